@@ -1,0 +1,191 @@
+//! A BVH over a mesh's triangles (obvhs) with closest-point and ray queries.
+//!
+//! obvhs builds the tree and casts rays; the closest-point search is written here over
+//! its public nodes: best-first descent, nearer child first, pruning every node whose
+//! box is farther than the best distance found so far. Distances are exact `f64` on the
+//! mesh's own positions; the `f32` boxes of obvhs are widened by [`BOX_SLACK`] so that
+//! rounding never prunes the true closest triangle.
+
+use crate::geometry::{Feature, closest_point_on_triangle};
+use glam::{DVec3, Vec3A};
+use obvhs::{
+    BvhBuildParams,
+    bvh2::{Bvh2, builder::build_bvh2_from_tris},
+    ray::{Ray, RayHit},
+    triangle::Triangle,
+};
+use std::time::Duration;
+
+/// Widening of the `f32` node boxes in the distance bound, in cube units.
+pub const BOX_SLACK: f64 = 1e-6;
+
+/// A BVH over the triangles of one mesh.
+pub struct ClosestBvh {
+    bvh: Bvh2,
+    tris: Vec<Triangle>,
+}
+
+impl ClosestBvh {
+    /// Builds the BVH of `triangles` over `positions`.
+    pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+        let tris: Vec<Triangle> = triangles
+            .iter()
+            .map(|t| {
+                let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
+                Triangle { v0, v1, v2 }
+            })
+            .collect();
+        let bvh = if tris.is_empty() {
+            Bvh2::default()
+        } else {
+            {
+                let mut build_time = Duration::ZERO;
+                build_bvh2_from_tris(&tris, BvhBuildParams::fast_build(), &mut build_time)
+            }
+        };
+        Self { bvh, tris }
+    }
+
+    /// The closest point of the mesh to `p`: triangle, point, squared distance and the
+    /// feature it lies on; ties go to the lowest triangle index. `None` for an empty mesh.
+    pub fn closest(
+        &self,
+        p: DVec3,
+        positions: &[DVec3],
+        triangles: &[[u32; 3]],
+    ) -> Option<(u32, DVec3, f64, Feature)> {
+        let nodes = &self.bvh.nodes;
+        if nodes.is_empty() {
+            return None;
+        }
+        let mut best: Option<(f64, u32, DVec3, Feature)> = None;
+        let mut stack: Vec<(f64, u32)> = Vec::with_capacity(64);
+        stack.push((0.0, 0));
+        while let Some((bound, n)) = stack.pop() {
+            if best.is_some_and(|(bd, ..)| bound > bd) {
+                continue;
+            }
+            let node = &nodes[n as usize];
+            if node.is_leaf() {
+                for slot in node.first_index..node.first_index + node.prim_count {
+                    let t = self.bvh.primitive_indices[slot as usize];
+                    let [a, b, c] = triangles[t as usize].map(|v| positions[v as usize]);
+                    let (q, d2, f) = closest_point_on_triangle(p, a, b, c);
+                    let better = match best {
+                        None => true,
+                        Some((bd, bt, ..)) => d2 < bd || (d2 == bd && t < bt),
+                    };
+                    if better {
+                        best = Some((d2, t, q, f));
+                    }
+                }
+                continue;
+            }
+            let l = node.first_index;
+            let (dl, dr) = (
+                box_dist2(p, &nodes[l as usize]),
+                box_dist2(p, &nodes[l as usize + 1]),
+            );
+            // Push the farther child first so the nearer one is searched first.
+            if dl <= dr {
+                stack.push((dr, l + 1));
+                stack.push((dl, l));
+            } else {
+                stack.push((dl, l));
+                stack.push((dr, l + 1));
+            }
+        }
+        best.map(|(d2, t, q, f)| (t, q, d2, f))
+    }
+
+    /// The first triangle hit by the ray `origin + t * dir`, `t` in `(tmin, tmax)`:
+    /// the triangle index and `t`.
+    pub fn ray_hit(&self, origin: DVec3, dir: DVec3, tmin: f32, tmax: f32) -> Option<(u32, f32)> {
+        if self.bvh.nodes.is_empty() {
+            return None;
+        }
+        let ray = Ray::new(origin.as_vec3a(), dir.as_vec3a(), tmin, tmax);
+        let mut hit = RayHit::none();
+        let tris = &self.tris;
+        let prim = &self.bvh.primitive_indices;
+        if self
+            .bvh
+            .ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r))
+        {
+            Some((prim[hit.primitive_id as usize], hit.t))
+        } else {
+            None
+        }
+    }
+}
+
+fn box_dist2(p: DVec3, node: &obvhs::bvh2::node::Bvh2Node) -> f64 {
+    let a = node.aabb();
+    let lo: Vec3A = a.min;
+    let hi: Vec3A = a.max;
+    let lo = lo.as_dvec3() - DVec3::splat(BOX_SLACK);
+    let hi = hi.as_dvec3() + DVec3::splat(BOX_SLACK);
+    let d = (lo - p).max(p - hi).max(DVec3::ZERO);
+    d.length_squared()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closest_matches_brute_force() {
+        // A bumpy grid of triangles.
+        let n = 12;
+        let mut pos = Vec::new();
+        for y in 0..=n {
+            for x in 0..=n {
+                let (fx, fy) = (x as f64 / n as f64 - 0.5, y as f64 / n as f64 - 0.5);
+                pos.push(DVec3::new(
+                    fx,
+                    fy,
+                    0.1 * (7.0 * fx).sin() * (5.0 * fy).cos(),
+                ));
+            }
+        }
+        let mut tris = Vec::new();
+        for y in 0..n {
+            for x in 0..n {
+                let v = y * (n + 1) + x;
+                tris.push([v, v + 1, v + n + 2]);
+                tris.push([v, v + n + 2, v + n + 1]);
+            }
+        }
+        let bvh = ClosestBvh::build(&pos, &tris);
+        let mut seed = 1u64;
+        for _ in 0..200 {
+            let mut r = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let p = DVec3::new(r(), r(), r());
+            let (t, _, d2, _) = bvh.closest(p, &pos, &tris).unwrap();
+            let mut bd = f64::INFINITY;
+            let mut bt = 0;
+            for (i, tri) in tris.iter().enumerate() {
+                let [a, b, c] = tri.map(|v| pos[v as usize]);
+                let (_, d, _) = closest_point_on_triangle(p, a, b, c);
+                if d < bd {
+                    bd = d;
+                    bt = i as u32;
+                }
+            }
+            assert_eq!(d2, bd);
+            assert_eq!(t, bt);
+        }
+        let hit = bvh.ray_hit(
+            DVec3::new(0.01, 0.02, 1.0),
+            DVec3::new(0.0, 0.0, -1.0),
+            0.0,
+            10.0,
+        );
+        assert!(hit.is_some());
+    }
+}

@@ -1,0 +1,29 @@
+//! gen-dataset: turns triangle meshes into 3PSDF training data (inside / outside / null
+//! labels with signed distances at the corners of an adaptive octree), written as
+//! sharded, zstd-compressed Parquet.
+//!
+//! Stages, one module each: [`source`] (what to process) → [`load`] → [`clean`] →
+//! [`normalise`] → [`octree`] → [`label`] → [`write`], driven by [`run`] through
+//! [`process`] one shape at a time.
+
+pub mod bvh;
+pub mod clean;
+pub mod config;
+pub mod demo;
+pub mod geometry;
+pub mod label;
+pub mod load;
+pub mod manifest;
+pub mod mesh;
+pub mod normalise;
+pub mod octree;
+pub mod params;
+pub mod procedural;
+pub mod process;
+pub mod progress;
+pub mod pseudonormal;
+pub mod read;
+pub mod run;
+pub mod schema;
+pub mod source;
+pub mod write;

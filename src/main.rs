@@ -1,0 +1,183 @@
+//! The `gen-dataset` command line: parses flags, calls the library, prints the summary, sets the exit code.
+
+use anyhow::Context;
+use clap::{Args, Parser};
+use gen_dataset::config::{self, Inputs, Overrides};
+use gen_dataset::label::Closest;
+use gen_dataset::progress::{ProgressMode, human_count};
+use gen_dataset::run::{self, RunSummary};
+use gen_dataset::{demo, source};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Turn triangle meshes into 3PSDF training data: inside / outside / null labels with
+/// signed distances at the corners of an adaptive octree, in sharded zstd Parquet.
+///
+/// With no input, labels the built-in demo set (closed, open, garment and sheet shapes).
+///
+/// Exit codes: 0 every shape done; 1 some shapes failed (listed in OUT/failures/);
+/// 2 usage, configuration or output errors.
+#[derive(Parser, Debug)]
+#[command(name = "gen-dataset", version, about, long_about, max_term_width = 100)]
+struct Cli {
+    #[command(flatten)]
+    generate: GenerateArgs,
+}
+
+#[derive(Args, Debug)]
+struct GenerateArgs {
+    /// Pipeline file (TOML) with the dataset's settings; flags override it.
+    #[arg(long, value_name = "FILE")]
+    pipeline: Option<PathBuf>,
+    /// A mesh file (.obj, .gltf, .glb, .ply), a folder (searched recursively) or a glob.
+    /// Repeatable. Without any, the built-in demo set is used.
+    #[arg(long, short, value_name = "PATH")]
+    input: Vec<String>,
+    /// Dataset directory to write [default: dataset].
+    #[arg(long, short, value_name = "DIR")]
+    output: Option<PathBuf>,
+    /// Octree depth D: the finest cells form a (2^D)^3 grid (6 = 64^3 ... 10 = 1024^3);
+    /// 1 to 15 [default: 8].
+    #[arg(long, short, value_name = "D")]
+    depth: Option<u8>,
+    /// Fit each shape into the cube [-0.5, 0.5]^3 leaving this fraction of the cube free
+    /// on each side [default: 0.05].
+    #[arg(long, value_name = "M", conflicts_with = "box_")]
+    margin: Option<f64>,
+    /// Use one fixed box for every shape instead of fitting each: six numbers
+    /// xmin,ymin,zmin,xmax,ymax,zmax in source units, or one half-size s for [-s, s]^3.
+    #[arg(long = "box", id = "box_", value_name = "BOX", value_delimiter = ',', num_args = 1..=6, allow_hyphen_values = true)]
+    box_: Option<Vec<f64>>,
+    /// Where a signed corner's closest point is searched: among the triangles of the
+    /// surface cells touching it (local, as in 3PSDF) or on the whole mesh (global).
+    #[arg(long, value_enum, value_name = "MODE")]
+    closest: Option<Closest>,
+    /// Also write float x, y, z columns (positions in the cube).
+    #[arg(long)]
+    xyz: bool,
+    /// Worker threads; 0 uses every core [default: 0].
+    #[arg(long, short = 'j', value_name = "N")]
+    threads: Option<usize>,
+    /// Shapes processed or waiting to be written at once; bounds memory [default: threads + 1].
+    #[arg(long, value_name = "N")]
+    in_flight: Option<usize>,
+    /// zstd compression level of the shards, 1 to 22 [default: 3].
+    #[arg(long, value_name = "L")]
+    zstd_level: Option<i32>,
+    /// Start a new shard once a points shard reaches this size, e.g. 256MiB, 1GB
+    /// [default: 256MiB].
+    #[arg(long, value_name = "SIZE")]
+    shard_size: Option<String>,
+    /// Replace earlier output of this rank written with other parameters (by default a
+    /// rerun with the same parameters resumes, and other parameters are refused).
+    #[arg(long)]
+    overwrite: bool,
+    /// Progress display: a bar on a terminal, log lines otherwise (auto).
+    #[arg(long, value_enum, default_value_t = ProgressMode::Auto, value_name = "MODE")]
+    progress: ProgressMode,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match generate(cli.generate) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("gen-dataset: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
+    let overrides = Overrides {
+        pipeline: a.pipeline,
+        inputs: a.input,
+        output: a.output,
+        depth: a.depth,
+        margin: a.margin,
+        box_: a.box_,
+        closest: a.closest,
+        xyz: a.xyz,
+        threads: a.threads,
+        in_flight: a.in_flight,
+        zstd_level: a.zstd_level,
+        shard_size: a.shard_size,
+        overwrite: a.overwrite,
+        progress: a.progress,
+    };
+    let resolved = config::resolve(&overrides)?;
+    let jobs = match &resolved.inputs {
+        Inputs::Demo => demo::jobs(),
+        Inputs::Files(list) => source::files(list)?,
+    };
+    if resolved.inputs == Inputs::Demo {
+        eprintln!(
+            "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
+            jobs.len()
+        );
+    }
+    let summary = run::run(jobs, &resolved.run)
+        .with_context(|| format!("run into {}", resolved.run.output.display()))?;
+    print_summary(&summary, &resolved.run.output);
+    Ok(if summary.stats.shapes_failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn print_summary(s: &RunSummary, out: &std::path::Path) {
+    let st = &s.stats;
+    let pct = |n: u64| {
+        if st.points == 0 {
+            0.0
+        } else {
+            100.0 * n as f64 / st.points as f64
+        }
+    };
+    println!(
+        "gen-dataset: {} shapes done, {} failed{} in {:.2} s",
+        st.shapes_done,
+        st.shapes_failed,
+        if st.shapes_skipped > 0 {
+            format!(", {} already done", st.shapes_skipped)
+        } else {
+            String::new()
+        },
+        st.wall_seconds
+    );
+    println!(
+        "points: {} (inside {:.1}%, outside {:.1}%, null {:.1}%), {} points/s",
+        human_count(st.points),
+        pct(st.counts[0]),
+        pct(st.counts[1]),
+        pct(st.counts[2]),
+        human_count(st.points_per_second as u64)
+    );
+    let t = &st.stage_seconds;
+    println!(
+        "stage seconds (summed over shapes): load {:.2}, clean {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
+        t.load, t.clean, t.normalise, t.octree, t.label, st.write_seconds
+    );
+    let bytes: u64 = s
+        .shards
+        .iter()
+        .map(|x| x.points_bytes + x.shapes_bytes)
+        .sum();
+    println!(
+        "output: {} ({} shard pairs, {:.1} MB){}",
+        out.display(),
+        s.shards.len(),
+        bytes as f64 / 1e6,
+        s.manifest
+            .as_ref()
+            .map(|m| format!(", manifest {}", m.display()))
+            .unwrap_or_default()
+    );
+    for f in &s.failures {
+        println!("failed: {f}");
+    }
+    if !s.failures.is_empty() {
+        println!("failures are listed in {}", out.join("failures").display());
+    }
+}

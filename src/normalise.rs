@@ -1,0 +1,192 @@
+//! Maps a mesh into the unit cube `[-0.5, 0.5]^3` and records the transform.
+
+use crate::mesh::Mesh;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// How source coordinates are mapped into the cube.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Normalisation {
+    /// Centre the shape's bounding box and scale it uniformly so that its longest side
+    /// spans `1 - 2 * margin` of the cube.
+    Fit {
+        /// Free space left on each side, as a fraction of the cube side, in `[0, 0.5)`.
+        margin: f64,
+    },
+    /// One box for the whole dataset, in source units: its centre goes to the origin and
+    /// its longest side spans the cube (a non-cubic box is padded to a cube about its
+    /// centre). Geometry outside the box is cut off by the cube.
+    Box {
+        /// Minimum corner in source units.
+        min: [f64; 3],
+        /// Maximum corner in source units.
+        max: [f64; 3],
+    },
+}
+
+/// The default margin of [`Normalisation::Fit`]: the shape's longest side spans 0.9 of
+/// the cube, so every shape keeps at least a 5% band of empty space around it.
+pub const DEFAULT_MARGIN: f64 = 0.05;
+
+impl Default for Normalisation {
+    fn default() -> Self {
+        Normalisation::Fit {
+            margin: DEFAULT_MARGIN,
+        }
+    }
+}
+
+/// `p_normalised = scale * p_source + offset`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Uniform scale factor.
+    pub scale: f64,
+    /// Translation applied after scaling.
+    pub offset: [f64; 3],
+}
+
+impl Default for Transform {
+    /// The identity.
+    fn default() -> Self {
+        Transform {
+            scale: 1.0,
+            offset: [0.0; 3],
+        }
+    }
+}
+
+impl Transform {
+    /// Applies the transform to a source point.
+    pub fn apply(&self, p: [f32; 3]) -> DVec3 {
+        DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * self.scale
+            + DVec3::from_array(self.offset)
+    }
+
+    /// Maps a normalised point back to source coordinates.
+    pub fn invert(&self, p: DVec3) -> DVec3 {
+        (p - DVec3::from_array(self.offset)) / self.scale
+    }
+}
+
+/// Errors of normalisation.
+#[derive(Debug, thiserror::Error)]
+pub enum NormaliseError {
+    /// The mesh has no triangles, so it has no bounding box.
+    #[error("the mesh has no triangles to normalise")]
+    Empty,
+    /// Every vertex sits at one point, so no scale exists.
+    #[error("the mesh's bounding box has zero size (every vertex at one point)")]
+    ZeroSize,
+    /// A bad parameter.
+    #[error("{0}")]
+    Parameter(String),
+}
+
+/// A mesh in normalised coordinates, with the transform that put it there.
+#[derive(Clone, Debug)]
+pub struct Normalised {
+    /// Vertex positions in the cube's coordinates.
+    pub positions: Vec<DVec3>,
+    /// Triangles, as in the source mesh.
+    pub triangles: Vec<[u32; 3]>,
+    /// The transform from source to normalised coordinates.
+    pub transform: Transform,
+    /// Vertices that fall outside the cube (only possible with a fixed box).
+    pub vertices_outside: usize,
+}
+
+/// Computes the transform for `mesh` under `mode`.
+pub fn transform_for(mesh: &Mesh, mode: &Normalisation) -> Result<Transform, NormaliseError> {
+    match *mode {
+        Normalisation::Fit { margin } => {
+            if !(0.0..0.5).contains(&margin) {
+                return Err(NormaliseError::Parameter(format!(
+                    "margin {margin} is outside [0, 0.5)"
+                )));
+            }
+            let (lo, hi) = mesh.bounds().ok_or(NormaliseError::Empty)?;
+            let (lo, hi) = (DVec3::from_array(lo), DVec3::from_array(hi));
+            let extent = (hi - lo).max_element();
+            if extent.is_nan() || extent <= 0.0 {
+                return Err(NormaliseError::ZeroSize);
+            }
+            let scale = (1.0 - 2.0 * margin) / extent;
+            let centre = (lo + hi) * 0.5;
+            Ok(Transform {
+                scale,
+                offset: (-centre * scale).to_array(),
+            })
+        }
+        Normalisation::Box { min, max } => box_transform(min, max),
+    }
+}
+
+/// The transform that maps the fixed box `[min, max]` onto the cube.
+pub fn box_transform(min: [f64; 3], max: [f64; 3]) -> Result<Transform, NormaliseError> {
+    let (lo, hi) = (DVec3::from_array(min), DVec3::from_array(max));
+    let extent = (hi - lo).max_element();
+    if extent.is_nan() || extent <= 0.0 || !extent.is_finite() || (hi - lo).min_element() < 0.0 {
+        return Err(NormaliseError::Parameter(format!(
+            "box {min:?}..{max:?} is empty or inverted"
+        )));
+    }
+    let scale = 1.0 / extent;
+    let centre = (lo + hi) * 0.5;
+    Ok(Transform {
+        scale,
+        offset: (-centre * scale).to_array(),
+    })
+}
+
+/// Normalises `mesh` under `mode`.
+pub fn normalise(mesh: &Mesh, mode: &Normalisation) -> Result<Normalised, NormaliseError> {
+    let transform = transform_for(mesh, mode)?;
+    let positions: Vec<DVec3> = mesh.positions.iter().map(|&p| transform.apply(p)).collect();
+    let vertices_outside = positions
+        .iter()
+        .filter(|p| p.abs().max_element() > 0.5)
+        .count();
+    Ok(Normalised {
+        positions,
+        triangles: mesh.triangles.clone(),
+        transform,
+        vertices_outside,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_centres_and_scales() {
+        let mesh = Mesh {
+            positions: vec![[1.0, 2.0, 3.0], [5.0, 2.0, 3.0], [1.0, 4.0, 4.0]],
+            triangles: vec![[0, 1, 2]],
+        };
+        let n = normalise(&mesh, &Normalisation::Fit { margin: 0.1 }).unwrap();
+        assert!((n.transform.scale - 0.8 / 4.0).abs() < 1e-15);
+        assert!((n.positions[0] - DVec3::new(-0.4, -0.2, -0.1)).length() < 1e-12);
+        assert!((n.positions[1] - DVec3::new(0.4, -0.2, -0.1)).length() < 1e-12);
+        let back = n.transform.invert(n.positions[2]);
+        assert!((back - DVec3::new(1.0, 4.0, 4.0)).length() < 1e-12);
+        assert_eq!(n.vertices_outside, 0);
+    }
+
+    #[test]
+    fn fixed_box_counts_outside_vertices() {
+        let mesh = Mesh {
+            positions: vec![[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            triangles: vec![[0, 1, 2]],
+        };
+        let mode = Normalisation::Box {
+            min: [-1.0, -1.0, -1.0],
+            max: [1.0, 1.0, 1.0],
+        };
+        let n = normalise(&mesh, &mode).unwrap();
+        assert_eq!(n.transform.scale, 0.5);
+        assert_eq!(n.vertices_outside, 1);
+        assert!(box_transform([0.0; 3], [0.0; 3]).is_err());
+    }
+}

@@ -1,0 +1,338 @@
+//! The adaptive octree over the cube: a cell is split iff a triangle overlaps its closed box.
+//!
+//! Cells are addressed on the integer lattice of the finest level: a cell at level `l`
+//! has its minimum corner at lattice point `(i, j, k)`, multiples of `2^(D - l)`, and
+//! spans that many finest cells. Every cell that meets the surface is split down to
+//! depth `D` (a *surface cell*); the empty children met on the way stay as leaves at
+//! their level (*empty leaves*). Triangle lists are narrowed from parent to child, so a
+//! triangle is only ever tested against the children of cells it overlaps.
+
+use crate::geometry::{Aabb3, triangle_overlaps_box};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// The deepest supported level: lattice coordinates `0..=2^15` fit in `u16`.
+pub const MAX_DEPTH: u8 = 15;
+
+/// Levels above this one build their eight subtrees in parallel.
+const PARALLEL_LEVELS: u8 = 3;
+
+/// An empty leaf: its minimum lattice corner and its level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EmptyLeaf {
+    /// Minimum corner on the finest lattice.
+    pub min: [u16; 3],
+    /// Level of the leaf (its side is `2^(depth - level)` finest cells).
+    pub level: u8,
+}
+
+/// The leaves of an octree of one shape.
+#[derive(Clone, Debug, Default)]
+pub struct Octree {
+    /// Maximum depth `D`.
+    pub depth: u8,
+    /// Minimum lattice corner of every surface cell (level `D`), in depth-first order.
+    pub surface: Vec<[u16; 3]>,
+    /// `surface_tris[surface_offsets[c]..surface_offsets[c + 1]]` are the triangles that
+    /// overlap surface cell `c`, in ascending order.
+    pub surface_offsets: Vec<u32>,
+    /// Concatenated triangle lists of the surface cells.
+    pub surface_tris: Vec<u32>,
+    /// Every empty leaf, in depth-first order.
+    pub empty: Vec<EmptyLeaf>,
+}
+
+impl Octree {
+    /// The triangles overlapping surface cell `c`.
+    #[inline]
+    pub fn cell_triangles(&self, c: usize) -> &[u32] {
+        &self.surface_tris[self.surface_offsets[c] as usize..self.surface_offsets[c + 1] as usize]
+    }
+
+    /// Number of finest cells per side of the cube: `2^D`.
+    pub fn resolution(&self) -> u32 {
+        1u32 << self.depth
+    }
+}
+
+/// The closed box of the cell at `level` with minimum lattice corner `min`, for an
+/// octree of depth `depth` over `[-0.5, 0.5]^3`. Exact in `f64`.
+#[inline]
+pub fn cell_box(min: [u32; 3], level: u8, depth: u8) -> Aabb3 {
+    let h = 1.0 / (1u64 << depth) as f64;
+    let size = (1u64 << (depth - level)) as f64 * h;
+    let lo = DVec3::new(min[0] as f64, min[1] as f64, min[2] as f64) * h - DVec3::splat(0.5);
+    Aabb3::new(lo, lo + DVec3::splat(size))
+}
+
+/// The position of lattice point `(i, j, k)` at depth `depth` in the cube.
+#[inline]
+pub fn lattice_point(i: u32, j: u32, k: u32, depth: u8) -> DVec3 {
+    let h = 1.0 / (1u64 << depth) as f64;
+    DVec3::new(i as f64, j as f64, k as f64) * h - DVec3::splat(0.5)
+}
+
+/// Errors of the octree stage.
+#[derive(Debug, thiserror::Error)]
+pub enum OctreeError {
+    /// The depth is outside `1..=MAX_DEPTH`.
+    #[error("depth {0} is outside 1..={MAX_DEPTH}")]
+    Depth(u8),
+}
+
+struct Ctx<'a> {
+    positions: &'a [DVec3],
+    triangles: &'a [[u32; 3]],
+    bounds: Vec<(DVec3, DVec3)>,
+    depth: u8,
+}
+
+#[derive(Default)]
+struct Out {
+    surface: Vec<[u16; 3]>,
+    offsets: Vec<u32>,
+    tris: Vec<u32>,
+    empty: Vec<EmptyLeaf>,
+}
+
+impl Out {
+    fn append(&mut self, other: Out) {
+        let base = self.tris.len() as u32;
+        self.surface.extend(other.surface);
+        self.offsets
+            .extend(other.offsets.into_iter().map(|o| o + base));
+        self.tris.extend(other.tris);
+        self.empty.extend(other.empty);
+    }
+}
+
+/// Builds the octree of depth `depth` over the triangles (in cube coordinates).
+///
+/// The root is tested against every triangle once; below it, each child only tests the
+/// triangles of its parent. A triangle whose bounding box lies in one octant of its
+/// parent overlaps that child without a test; when every other candidate child has been
+/// rejected, the last candidate is taken without a test too (the triangle meets the
+/// parent, so it meets one of its children).
+pub fn build(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    depth: u8,
+) -> Result<Octree, OctreeError> {
+    if depth == 0 || depth > MAX_DEPTH {
+        return Err(OctreeError::Depth(depth));
+    }
+    let bounds: Vec<(DVec3, DVec3)> = triangles
+        .par_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| positions[v as usize]);
+            (a.min(b).min(c), a.max(b).max(c))
+        })
+        .collect();
+    let ctx = Ctx {
+        positions,
+        triangles,
+        bounds,
+        depth,
+    };
+    let root = cell_box([0, 0, 0], 0, depth);
+    let root_tris: Vec<u32> = (0..triangles.len() as u32)
+        .into_par_iter()
+        .filter(|&t| ctx.overlaps(t, &root))
+        .collect();
+    let mut out = Out::default();
+    if root_tris.is_empty() {
+        out.empty.push(EmptyLeaf {
+            min: [0, 0, 0],
+            level: 0,
+        });
+    } else {
+        out = ctx.subtree([0, 0, 0], 0, &root_tris);
+    }
+    out.offsets.push(out.tris.len() as u32);
+    Ok(Octree {
+        depth,
+        surface: out.surface,
+        surface_offsets: out.offsets,
+        surface_tris: out.tris,
+        empty: out.empty,
+    })
+}
+
+impl Ctx<'_> {
+    #[inline]
+    fn overlaps(&self, t: u32, bx: &Aabb3) -> bool {
+        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        triangle_overlaps_box(a, b, c, bx)
+    }
+
+    /// Splits the triangles of an occupied cell among its eight children.
+    fn split(&self, min: [u32; 3], level: u8, tris: &[u32], children: &mut [Vec<u32>; 8]) {
+        for c in children.iter_mut() {
+            c.clear();
+        }
+        let half = 1u32 << (self.depth - level - 1);
+        let mid = cell_box(
+            [min[0] + half, min[1] + half, min[2] + half],
+            level + 1,
+            self.depth,
+        )
+        .min;
+        let boxes: [Aabb3; 8] = std::array::from_fn(|c| {
+            let cm = child_min(min, half, c);
+            cell_box(cm, level + 1, self.depth)
+        });
+        for &t in tris {
+            let (lo, hi) = self.bounds[t as usize];
+            // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
+            let ax = |a: usize| -> u8 {
+                (if lo[a] <= mid[a] { 1 } else { 0 }) | (if hi[a] >= mid[a] { 2 } else { 0 })
+            };
+            let (mx, my, mz) = (ax(0), ax(1), ax(2));
+            let mut candidates = [0usize; 8];
+            let mut n = 0;
+            for c in 0..8 {
+                let bit = |m: u8, s: usize| m & (1 << ((c >> s) & 1)) != 0;
+                if bit(mx, 0) && bit(my, 1) && bit(mz, 2) {
+                    candidates[n] = c;
+                    n += 1;
+                }
+            }
+            if n == 1 {
+                children[candidates[0]].push(t);
+                continue;
+            }
+            let mut found = false;
+            for (idx, &c) in candidates[..n].iter().enumerate() {
+                let last = idx + 1 == n;
+                if (last && !found) || self.overlaps(t, &boxes[c]) {
+                    children[c].push(t);
+                    found = true;
+                }
+            }
+        }
+    }
+
+    /// The leaves below an occupied cell.
+    fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Out {
+        if level < PARALLEL_LEVELS && level < self.depth {
+            let mut children: [Vec<u32>; 8] = Default::default();
+            self.split(min, level, tris, &mut children);
+            let half = 1u32 << (self.depth - level - 1);
+            let parts: Vec<Out> = children
+                .into_par_iter()
+                .enumerate()
+                .map(|(c, list)| {
+                    let cm = child_min(min, half, c);
+                    if list.is_empty() {
+                        let mut o = Out::default();
+                        o.empty.push(EmptyLeaf {
+                            min: cm.map(|v| v as u16),
+                            level: level + 1,
+                        });
+                        o
+                    } else {
+                        self.subtree(cm, level + 1, &list)
+                    }
+                })
+                .collect();
+            let mut out = Out::default();
+            for p in parts {
+                out.append(p);
+            }
+            out
+        } else {
+            let mut out = Out::default();
+            let mut scratch: Vec<[Vec<u32>; 8]> =
+                (level..self.depth).map(|_| Default::default()).collect();
+            self.serial(min, level, tris, &mut scratch, &mut out);
+            out
+        }
+    }
+
+    fn serial(
+        &self,
+        min: [u32; 3],
+        level: u8,
+        tris: &[u32],
+        scratch: &mut [[Vec<u32>; 8]],
+        out: &mut Out,
+    ) {
+        if level == self.depth {
+            out.surface.push(min.map(|v| v as u16));
+            out.offsets.push(out.tris.len() as u32);
+            out.tris.extend_from_slice(tris);
+            return;
+        }
+        let (mine, deeper) = scratch
+            .split_first_mut()
+            .expect("one scratch level per level");
+        self.split(min, level, tris, mine);
+        let half = 1u32 << (self.depth - level - 1);
+        for (c, slot) in mine.iter_mut().enumerate() {
+            let cm = child_min(min, half, c);
+            if slot.is_empty() {
+                out.empty.push(EmptyLeaf {
+                    min: cm.map(|v| v as u16),
+                    level: level + 1,
+                });
+            } else {
+                // Move the list out so the recursion may reuse deeper buffers.
+                let list = std::mem::take(slot);
+                self.serial(cm, level + 1, &list, deeper, out);
+                *slot = list;
+            }
+        }
+    }
+}
+
+#[inline]
+fn child_min(min: [u32; 3], half: u32, c: usize) -> [u32; 3] {
+    [
+        min[0] + if c & 1 != 0 { half } else { 0 },
+        min[1] + if c & 2 != 0 { half } else { 0 },
+        min[2] + if c & 4 != 0 { half } else { 0 },
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn single_triangle_cells_are_all_at_depth() {
+        let p = vec![
+            DVec3::new(-0.3, -0.2, 0.01),
+            DVec3::new(0.3, -0.25, 0.02),
+            DVec3::new(0.0, 0.35, -0.03),
+        ];
+        let tree = build(&p, &[[0, 1, 2]], 4).unwrap();
+        assert!(!tree.surface.is_empty());
+        assert_eq!(tree.surface_offsets.len(), tree.surface.len() + 1);
+        // Volume bookkeeping: leaves tile the cube exactly.
+        let n = 16u64;
+        let mut vol = tree.surface.len() as u64;
+        for e in &tree.empty {
+            let s = 1u64 << (4 - e.level);
+            vol += s * s * s;
+        }
+        assert_eq!(vol, n * n * n);
+        for c in 0..tree.surface.len() {
+            assert_eq!(tree.cell_triangles(c), &[0]);
+        }
+    }
+
+    #[test]
+    fn empty_mesh_is_one_empty_root() {
+        let tree = build(&[], &[], 3).unwrap();
+        assert!(tree.surface.is_empty());
+        assert_eq!(
+            tree.empty,
+            vec![EmptyLeaf {
+                min: [0, 0, 0],
+                level: 0
+            }]
+        );
+        assert!(build(&[], &[], 0).is_err());
+        assert!(build(&[], &[], 16).is_err());
+    }
+}

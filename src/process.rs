@@ -1,0 +1,224 @@
+//! Takes one shape through every stage: load, clean, normalise, octree, label.
+
+use crate::bvh::ClosestBvh;
+use crate::clean::{self, CleanError};
+use crate::label::{self, Closest, Surface};
+use crate::load::{self, LoadError};
+use crate::normalise::{self, NormaliseError};
+use crate::octree::{self, OctreeError};
+use crate::params::Params;
+use crate::pseudonormal::PseudoNormals;
+use crate::source::{Origin, ShapeJob};
+use crate::write::hashing::sha256_hex;
+use crate::write::{ShapeOutput, ShapeRecord, StageTimes};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::fmt;
+use std::path::Path;
+use std::time::Instant;
+
+/// The stage a shape failed in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// Reading or parsing the source.
+    Load,
+    /// Cleaning the mesh.
+    Clean,
+    /// Mapping into the cube.
+    Normalise,
+    /// Building the octree.
+    Octree,
+    /// Labelling corners.
+    Label,
+    /// Writing the shape's rows.
+    Write,
+    /// An internal error (a bug): the shape's processing panicked.
+    Internal,
+}
+
+impl fmt::Display for Stage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = match self {
+            Stage::Load => "load",
+            Stage::Clean => "clean",
+            Stage::Normalise => "normalise",
+            Stage::Octree => "octree",
+            Stage::Label => "label",
+            Stage::Write => "write",
+            Stage::Internal => "internal",
+        };
+        f.write_str(s)
+    }
+}
+
+/// A shape that could not be processed: one line of the failure list.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShapeFailure {
+    /// The shape id.
+    pub shape_id: String,
+    /// Its source (file path or `demo:NAME`).
+    pub source: String,
+    /// The stage that failed.
+    pub stage: Stage,
+    /// What went wrong, for a person.
+    pub error: String,
+}
+
+impl fmt::Display for ShapeFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} [{}]: {}", self.shape_id, self.stage, self.error)
+    }
+}
+
+/// Errors of processing one shape, by stage.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    /// Load failed.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// Clean failed.
+    #[error("{file}: {source}")]
+    Clean {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: CleanError,
+    },
+    /// Normalise failed.
+    #[error("{file}: {source}")]
+    Normalise {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: NormaliseError,
+    },
+    /// Octree failed.
+    #[error("{file}: {source}")]
+    Octree {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: OctreeError,
+    },
+}
+
+impl ProcessError {
+    /// The stage this error belongs to.
+    pub fn stage(&self) -> Stage {
+        match self {
+            ProcessError::Load(_) => Stage::Load,
+            ProcessError::Clean { .. } => Stage::Clean,
+            ProcessError::Normalise { .. } => Stage::Normalise,
+            ProcessError::Octree { .. } => Stage::Octree,
+        }
+    }
+}
+
+/// Loads the geometry of a job: the mesh, the source hash and warnings.
+pub fn load_job(job: &ShapeJob) -> Result<(crate::mesh::Mesh, String, Vec<String>), LoadError> {
+    match &job.origin {
+        Origin::File(path) => {
+            let loaded = load::load_path(path)?;
+            let mut h = Sha256::new();
+            for f in &loaded.files {
+                if let Ok(bytes) = std::fs::read(f) {
+                    h.update(&bytes);
+                }
+            }
+            let hash = crate::write::hashing::hex(&h.finalize());
+            Ok((loaded.mesh, hash, loaded.warnings))
+        }
+        Origin::Embedded {
+            name,
+            format,
+            bytes,
+        } => {
+            let loaded = load::load_bytes(*format, bytes, Path::new(name))?;
+            Ok((loaded.mesh, sha256_hex(bytes), loaded.warnings))
+        }
+        Origin::Procedural { make, .. } => {
+            let mesh = make();
+            let mut h = Sha256::new();
+            for p in &mesh.positions {
+                for c in p {
+                    h.update(c.to_le_bytes());
+                }
+            }
+            for t in &mesh.triangles {
+                for v in t {
+                    h.update(v.to_le_bytes());
+                }
+            }
+            Ok((mesh, crate::write::hashing::hex(&h.finalize()), Vec::new()))
+        }
+    }
+}
+
+/// Processes one shape.
+pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
+    let file = job.origin.describe();
+    let t0 = Instant::now();
+    let mut times = StageTimes::default();
+
+    let (mesh, source_sha256, warnings) = load_job(job)?;
+    let t1 = Instant::now();
+    times.load = (t1 - t0).as_secs_f64();
+
+    let (mesh, clean_stats) = clean::clean(&mesh).map_err(|source| ProcessError::Clean {
+        file: file.clone(),
+        source,
+    })?;
+    let t2 = Instant::now();
+    times.clean = (t2 - t1).as_secs_f64();
+
+    let norm = normalise::normalise(&mesh, &params.normalisation).map_err(|source| {
+        ProcessError::Normalise {
+            file: file.clone(),
+            source,
+        }
+    })?;
+    let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
+    let bvh = (params.closest == Closest::Global)
+        .then(|| ClosestBvh::build(&norm.positions, &norm.triangles));
+    let t3 = Instant::now();
+    times.normalise = (t3 - t2).as_secs_f64();
+
+    let tree = octree::build(&norm.positions, &norm.triangles, params.depth).map_err(|source| {
+        ProcessError::Octree {
+            file: file.clone(),
+            source,
+        }
+    })?;
+    let t4 = Instant::now();
+    times.octree = (t4 - t3).as_secs_f64();
+
+    let surface = Surface {
+        positions: &norm.positions,
+        triangles: &norm.triangles,
+        normals: &normals,
+        bvh: bvh.as_ref(),
+    };
+    let labels = label::label(&tree, &surface, params.closest);
+    let t5 = Instant::now();
+    times.label = (t5 - t4).as_secs_f64();
+    times.total = (t5 - t0).as_secs_f64();
+
+    let record = ShapeRecord {
+        shape_id: job.id.clone(),
+        source: file,
+        dataset: job.dataset.clone(),
+        category: job.category.clone(),
+        depth: params.depth,
+        transform: norm.transform,
+        counts: labels.counts(),
+        surface_cells: tree.surface.len() as u64,
+        empty_leaves: tree.empty.len() as u64,
+        clean: clean_stats,
+        vertices_outside_box: norm.vertices_outside as u64,
+        times,
+        source_sha256,
+        warnings,
+    };
+    Ok(ShapeOutput { record, labels })
+}

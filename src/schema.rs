@@ -1,0 +1,161 @@
+//! The output schemas (points, shapes), their versions and the Parquet metadata keys, defined once.
+//!
+//! `schemas/` documents these; a golden test keeps `schemas/*.json` equal to what
+//! [`describe`] prints from the definitions here.
+
+use arrow_schema::{DataType, Field, Schema};
+use serde::Serialize;
+use std::sync::Arc;
+
+/// Version of the Parquet schemas (points, shapes) and the manifest layout.
+pub const SCHEMA_VERSION: &str = "1.0.0";
+/// Version of the label semantics (rules v1).
+pub const LABEL_SEMANTICS: &str = "1";
+/// Name and version of this generator.
+pub const GENERATOR: &str = concat!("gen-dataset ", env!("CARGO_PKG_VERSION"));
+
+/// Parquet key-value metadata keys written in every shard.
+pub mod keys {
+    /// [`super::SCHEMA_VERSION`].
+    pub const SCHEMA_VERSION: &str = "gen_dataset.schema_version";
+    /// [`super::LABEL_SEMANTICS`].
+    pub const LABEL_SEMANTICS: &str = "gen_dataset.label_semantics";
+    /// Octree depth `D`.
+    pub const DEPTH: &str = "gen_dataset.depth";
+    /// The cube lattice coordinates live in, as JSON `{"min": [...], "max": [...]}`.
+    pub const CUBE: &str = "gen_dataset.cube";
+    /// The normalisation as JSON (fit with margin, or the fixed box).
+    pub const NORMALISATION: &str = "gen_dataset.normalisation";
+    /// Every row-affecting parameter as JSON.
+    pub const PARAMS: &str = "gen_dataset.params";
+    /// SHA-256 of the canonical JSON of the row-affecting parameters.
+    pub const PARAMS_HASH: &str = "gen_dataset.params_hash";
+    /// [`super::GENERATOR`].
+    pub const GENERATOR: &str = "gen_dataset.generator";
+    /// Which table the file holds: `points` or `shapes`.
+    pub const TABLE: &str = "gen_dataset.table";
+}
+
+/// Columns of a points shard (one row per labelled corner, one row group per shape).
+pub fn points_schema(xyz: bool) -> Arc<Schema> {
+    let mut fields = vec![
+        Field::new_dictionary("shape_id", DataType::Int32, DataType::Utf8, false),
+        Field::new("i", DataType::UInt16, false),
+        Field::new("j", DataType::UInt16, false),
+        Field::new("k", DataType::UInt16, false),
+        Field::new("level", DataType::UInt8, false),
+        Field::new("label", DataType::UInt8, false),
+        Field::new("sdf", DataType::Float32, false),
+    ];
+    if xyz {
+        for c in ["x", "y", "z"] {
+            fields.push(Field::new(c, DataType::Float32, false));
+        }
+    }
+    Arc::new(Schema::new(fields))
+}
+
+/// Columns of a shapes shard (one row per shape of the matching points shard).
+pub fn shapes_schema() -> Arc<Schema> {
+    use DataType::*;
+    let u64s = [
+        "points",
+        "inside",
+        "outside",
+        "null",
+        "surface_cells",
+        "empty_leaves",
+        "vertices_in",
+        "faces_in",
+        "faces_kept",
+        "vertices_removed",
+        "faces_degenerate",
+        "faces_duplicate",
+        "faces_opposite_pairs",
+        "vertices_outside_box",
+    ];
+    let secs = [
+        "t_load_s",
+        "t_clean_s",
+        "t_normalise_s",
+        "t_octree_s",
+        "t_label_s",
+        "t_total_s",
+    ];
+    let mut fields = vec![
+        Field::new("shape_id", Utf8, false),
+        Field::new("source", Utf8, false),
+        Field::new("dataset", Utf8, false),
+        Field::new("category", Utf8, true),
+        Field::new("points_shard", Utf8, false),
+        Field::new("row_group", UInt32, false),
+        Field::new("depth", UInt8, false),
+        Field::new("scale", Float64, false),
+        Field::new("offset_x", Float64, false),
+        Field::new("offset_y", Float64, false),
+        Field::new("offset_z", Float64, false),
+    ];
+    fields.extend(u64s.iter().map(|n| Field::new(*n, UInt64, false)));
+    fields.extend(secs.iter().map(|n| Field::new(*n, Float64, false)));
+    fields.push(Field::new("source_sha256", Utf8, false));
+    fields.push(Field::new("warnings", Utf8, true));
+    Arc::new(Schema::new(fields))
+}
+
+/// A column as documented in `schemas/*.json`.
+#[derive(Debug, Serialize)]
+pub struct ColumnDoc {
+    /// Column name.
+    pub name: String,
+    /// Arrow type, as Arrow prints it.
+    pub arrow_type: String,
+    /// Whether nulls may occur.
+    pub nullable: bool,
+}
+
+/// A machine-readable description of a schema (what `schemas/*.json` holds).
+#[derive(Debug, Serialize)]
+pub struct SchemaDoc {
+    /// Table name.
+    pub table: String,
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: String,
+    /// [`LABEL_SEMANTICS`].
+    pub label_semantics: String,
+    /// Columns in order.
+    pub columns: Vec<ColumnDoc>,
+}
+
+/// Describes a schema for `schemas/`.
+pub fn describe(table: &str, schema: &Schema) -> SchemaDoc {
+    SchemaDoc {
+        table: table.to_string(),
+        schema_version: SCHEMA_VERSION.to_string(),
+        label_semantics: LABEL_SEMANTICS.to_string(),
+        columns: schema
+            .fields()
+            .iter()
+            .map(|f| ColumnDoc {
+                name: f.name().clone(),
+                arrow_type: f.data_type().to_string(),
+                nullable: f.is_nullable(),
+            })
+            .collect(),
+    }
+}
+
+/// The pretty JSON that `schemas/NAME.json` must hold, for every table.
+pub fn golden_files() -> Vec<(&'static str, String)> {
+    let docs = [
+        ("points.json", describe("points", &points_schema(true))),
+        ("shapes.json", describe("shapes", &shapes_schema())),
+    ];
+    docs.into_iter()
+        .map(|(n, d)| {
+            (
+                n,
+                serde_json::to_string_pretty(&d).expect("schema docs serialise") + "\n",
+            )
+        })
+        .collect()
+}
