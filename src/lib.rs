@@ -3,7 +3,7 @@
 //! sharded, zstd-compressed Parquet.
 //!
 //! Stages, one module each: [`source`] (what to process) → [`load`] → [`clean`] →
-//! [`normalise`] → [`octree`] → [`label`] → [`write`], driven by [`run`] through
+//! [`normalise`] → [`octree`] → [`label`] → [`write`](mod@write), driven by [`run`] through
 //! [`process`] one shape at a time.
 
 pub mod bvh;

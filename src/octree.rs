@@ -109,10 +109,12 @@ impl Out {
 /// Builds the octree of depth `depth` over the triangles (in cube coordinates).
 ///
 /// The root is tested against every triangle once; below it, each child only tests the
-/// triangles of its parent. A triangle whose bounding box lies in one octant of its
-/// parent overlaps that child without a test; when every other candidate child has been
-/// rejected, the last candidate is taken without a test too (the triangle meets the
-/// parent, so it meets one of its children).
+/// triangles of its parent, and only the children its bounding box reaches. Above the
+/// last level, a triangle whose bounding box lies in one octant of its parent is passed
+/// to that child without a test (a superset is harmless: the finest level re-tests).
+/// Cells above depth `D` test a box widened by 1e-12, so rounding never loses a
+/// triangle on the way down; children at depth `D` are decided by the exact test on
+/// their own box, so the surface cells are exactly the finest cells the test accepts.
 pub fn build(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
@@ -134,7 +136,7 @@ pub fn build(
         bounds,
         depth,
     };
-    let root = cell_box([0, 0, 0], 0, depth);
+    let root = inflate(cell_box([0, 0, 0], 0, depth));
     let root_tris: Vec<u32> = (0..triangles.len() as u32)
         .into_par_iter()
         .filter(|&t| ctx.overlaps(t, &root))
@@ -177,9 +179,11 @@ impl Ctx<'_> {
             self.depth,
         )
         .min;
+        let last_level = level + 1 == self.depth;
         let boxes: [Aabb3; 8] = std::array::from_fn(|c| {
             let cm = child_min(min, half, c);
-            cell_box(cm, level + 1, self.depth)
+            let b = cell_box(cm, level + 1, self.depth);
+            if last_level { b } else { inflate(b) }
         });
         for &t in tris {
             let (lo, hi) = self.bounds[t as usize];
@@ -197,16 +201,13 @@ impl Ctx<'_> {
                     n += 1;
                 }
             }
-            if n == 1 {
+            if n == 1 && !last_level {
                 children[candidates[0]].push(t);
                 continue;
             }
-            let mut found = false;
-            for (idx, &c) in candidates[..n].iter().enumerate() {
-                let last = idx + 1 == n;
-                if (last && !found) || self.overlaps(t, &boxes[c]) {
+            for &c in &candidates[..n] {
+                if self.overlaps(t, &boxes[c]) {
                     children[c].push(t);
-                    found = true;
                 }
             }
         }
@@ -283,6 +284,16 @@ impl Ctx<'_> {
             }
         }
     }
+}
+
+/// Widening of the boxes of cells above the last level: their tests must never reject a
+/// triangle that touches a finest cell inside them, whatever the rounding, so they test a
+/// slightly larger box (extra candidates are harmless; the last level is exact).
+const SLACK: f64 = 1e-12;
+
+#[inline]
+fn inflate(b: Aabb3) -> Aabb3 {
+    Aabb3::new(b.min - DVec3::splat(SLACK), b.max + DVec3::splat(SLACK))
 }
 
 #[inline]

@@ -155,18 +155,32 @@ pub fn load_job(job: &ShapeJob) -> Result<(crate::mesh::Mesh, String, Vec<String
     }
 }
 
-/// Processes one shape.
-pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
-    let file = job.origin.describe();
-    let t0 = Instant::now();
+/// A mesh taken through clean, normalise, octree and label, with every intermediate.
+pub struct Labelled {
+    /// The cleaned mesh in cube coordinates.
+    pub normalised: normalise::Normalised,
+    /// Its pseudo-normals.
+    pub normals: PseudoNormals,
+    /// Its octree.
+    pub tree: octree::Octree,
+    /// The labelled corners.
+    pub labels: label::Labels,
+    /// What cleaning did.
+    pub clean: clean::CleanStats,
+    /// Stage timings (load excluded).
+    pub times: StageTimes,
+}
+
+/// Cleans, normalises, builds the octree and labels `mesh`; `file` names it in errors.
+pub fn label_mesh(
+    mesh: &crate::mesh::Mesh,
+    params: &Params,
+    file: &str,
+) -> Result<Labelled, ProcessError> {
     let mut times = StageTimes::default();
-
-    let (mesh, source_sha256, warnings) = load_job(job)?;
     let t1 = Instant::now();
-    times.load = (t1 - t0).as_secs_f64();
-
-    let (mesh, clean_stats) = clean::clean(&mesh).map_err(|source| ProcessError::Clean {
-        file: file.clone(),
+    let (mesh, clean_stats) = clean::clean(mesh).map_err(|source| ProcessError::Clean {
+        file: file.to_string(),
         source,
     })?;
     let t2 = Instant::now();
@@ -174,7 +188,7 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
 
     let norm = normalise::normalise(&mesh, &params.normalisation).map_err(|source| {
         ProcessError::Normalise {
-            file: file.clone(),
+            file: file.to_string(),
             source,
         }
     })?;
@@ -186,7 +200,7 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
 
     let tree = octree::build(&norm.positions, &norm.triangles, params.depth).map_err(|source| {
         ProcessError::Octree {
-            file: file.clone(),
+            file: file.to_string(),
             source,
         }
     })?;
@@ -200,25 +214,45 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
         bvh: bvh.as_ref(),
     };
     let labels = label::label(&tree, &surface, params.closest);
-    let t5 = Instant::now();
-    times.label = (t5 - t4).as_secs_f64();
-    times.total = (t5 - t0).as_secs_f64();
+    times.label = t4.elapsed().as_secs_f64();
+    Ok(Labelled {
+        normalised: norm,
+        normals,
+        tree,
+        labels,
+        clean: clean_stats,
+        times,
+    })
+}
 
+/// Processes one shape.
+pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
+    let file = job.origin.describe();
+    let t0 = Instant::now();
+    let (mesh, source_sha256, warnings) = load_job(job)?;
+    let load = t0.elapsed().as_secs_f64();
+    let l = label_mesh(&mesh, params, &file)?;
+    let mut times = l.times;
+    times.load = load;
+    times.total = t0.elapsed().as_secs_f64();
     let record = ShapeRecord {
         shape_id: job.id.clone(),
         source: file,
         dataset: job.dataset.clone(),
         category: job.category.clone(),
         depth: params.depth,
-        transform: norm.transform,
-        counts: labels.counts(),
-        surface_cells: tree.surface.len() as u64,
-        empty_leaves: tree.empty.len() as u64,
-        clean: clean_stats,
-        vertices_outside_box: norm.vertices_outside as u64,
+        transform: l.normalised.transform,
+        counts: l.labels.counts(),
+        surface_cells: l.tree.surface.len() as u64,
+        empty_leaves: l.tree.empty.len() as u64,
+        clean: l.clean,
+        vertices_outside_box: l.normalised.vertices_outside as u64,
         times,
         source_sha256,
         warnings,
     };
-    Ok(ShapeOutput { record, labels })
+    Ok(ShapeOutput {
+        record,
+        labels: l.labels,
+    })
 }

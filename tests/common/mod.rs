@@ -1,0 +1,156 @@
+//! Helpers shared by the integration tests: fixtures, reference computations.
+#![allow(dead_code)]
+
+use gen_dataset::geometry::{Aabb3, closest_point_on_triangle, triangle_overlaps_box};
+use gen_dataset::load::load_path;
+use gen_dataset::mesh::Mesh;
+use gen_dataset::normalise::Normalisation;
+use gen_dataset::octree::{cell_box, lattice_point};
+use gen_dataset::params::Params;
+use gen_dataset::process::{Labelled, label_mesh};
+use glam::DVec3;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Path of a fixture under tests/fixtures.
+pub fn fixture(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(rel)
+}
+
+/// Loads a fixture mesh.
+pub fn load_fixture(rel: &str) -> Mesh {
+    load_path(&fixture(rel)).expect("fixture loads").mesh
+}
+
+/// Labels `mesh` at `depth` with default parameters otherwise.
+pub fn label_at(mesh: &Mesh, depth: u8) -> Labelled {
+    label_with(mesh, depth, Normalisation::default())
+}
+
+/// Labels `mesh` at `depth` with `normalisation`.
+pub fn label_with(mesh: &Mesh, depth: u8, normalisation: Normalisation) -> Labelled {
+    let params = Params {
+        depth,
+        normalisation,
+        ..Params::default()
+    };
+    label_mesh(mesh, &params, "test mesh").expect("labels")
+}
+
+/// The identity normalisation: a fixed box equal to the cube.
+pub fn identity() -> Normalisation {
+    Normalisation::Box {
+        min: [-0.5; 3],
+        max: [0.5; 3],
+    }
+}
+
+/// Generalised winding number of the closed mesh at `p` (1 inside, 0 outside).
+pub fn winding_number(p: DVec3, pos: &[DVec3], tris: &[[u32; 3]]) -> f64 {
+    let mut total = 0.0;
+    for t in tris {
+        let [a, b, c] = t.map(|v| pos[v as usize] - p);
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        let det = a.dot(b.cross(c));
+        let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+        total += 2.0 * det.atan2(den);
+    }
+    total / (4.0 * std::f64::consts::PI)
+}
+
+/// Every finest cell a triangle overlaps, found independently of the octree: each
+/// triangle is tested against every finest cell of its bounding range.
+pub fn brute_cells(pos: &[DVec3], tris: &[[u32; 3]], depth: u8) -> HashMap<[u32; 3], Vec<u32>> {
+    let n = 1u32 << depth;
+    let h = 1.0 / n as f64;
+    let mut map: HashMap<[u32; 3], Vec<u32>> = HashMap::new();
+    for (ti, t) in tris.iter().enumerate() {
+        let [a, b, c] = t.map(|v| pos[v as usize]);
+        let lo = a.min(b).min(c);
+        let hi = a.max(b).max(c);
+        let range = |l: f64, u: f64| {
+            let s = (((l + 0.5) / h).floor() as i64 - 1).max(0) as u32;
+            let e = (((u + 0.5) / h).floor() as i64 + 1)
+                .min(n as i64 - 1)
+                .max(0) as u32;
+            s..=e
+        };
+        for k in range(lo.z, hi.z) {
+            for j in range(lo.y, hi.y) {
+                for i in range(lo.x, hi.x) {
+                    let bx: Aabb3 = cell_box([i, j, k], depth, depth);
+                    if triangle_overlaps_box(a, b, c, &bx) {
+                        map.entry([i, j, k]).or_default().push(ti as u32);
+                    }
+                }
+            }
+        }
+    }
+    map
+}
+
+/// The local distance of corner `(i, j, k)`: to the closest triangle among those of the
+/// surface cells touching it, from [`brute_cells`].
+pub fn brute_local_distance(
+    c: [u32; 3],
+    cells: &HashMap<[u32; 3], Vec<u32>>,
+    pos: &[DVec3],
+    tris: &[[u32; 3]],
+    depth: u8,
+) -> Option<f64> {
+    let p = lattice_point(c[0], c[1], c[2], depth);
+    let mut best: Option<f64> = None;
+    for d in 0..8u32 {
+        let off = [d & 1, (d >> 1) & 1, (d >> 2) & 1];
+        if (0..3).any(|a| c[a] < off[a]) {
+            continue;
+        }
+        let cell = [c[0] - off[0], c[1] - off[1], c[2] - off[2]];
+        if let Some(list) = cells.get(&cell) {
+            for &t in list {
+                let [a, b, cc] = tris[t as usize].map(|v| pos[v as usize]);
+                let (_, d2, _) = closest_point_on_triangle(p, a, b, cc);
+                best = Some(best.map_or(d2, |x: f64| x.min(d2)));
+            }
+        }
+    }
+    best.map(f64::sqrt)
+}
+
+/// Distance from `p` to the whole mesh, by brute force.
+pub fn mesh_distance(p: DVec3, pos: &[DVec3], tris: &[[u32; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| pos[v as usize]);
+            closest_point_on_triangle(p, a, b, c).1
+        })
+        .fold(f64::INFINITY, f64::min)
+        .sqrt()
+}
+
+/// Lattice coordinates of row `r`.
+pub fn corner(l: &gen_dataset::label::Labels, r: usize) -> [u32; 3] {
+    [l.i[r] as u32, l.j[r] as u32, l.k[r] as u32]
+}
+
+/// Lower-side, upper-side boundary edges: undirected edges used by exactly one face.
+pub fn boundary_edges(tris: &[[u32; 3]]) -> Vec<(u32, u32, u32)> {
+    let mut count: HashMap<(u32, u32), (u32, u32)> = HashMap::new();
+    for (ti, t) in tris.iter().enumerate() {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            let key = (a.min(b), a.max(b));
+            let entry = count.entry(key).or_insert((0, ti as u32));
+            entry.0 += 1;
+        }
+    }
+    let mut v: Vec<(u32, u32, u32)> = count
+        .into_iter()
+        .filter(|(_, (n, _))| *n == 1)
+        .map(|((a, b), (_, t))| (a, b, t))
+        .collect();
+    v.sort_unstable();
+    v
+}

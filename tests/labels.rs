@@ -1,0 +1,297 @@
+//! Label rules v1 checked against independent references on real and procedural meshes.
+
+mod common;
+
+use common::*;
+use gen_dataset::label::{INSIDE, NULL, OUTSIDE};
+use gen_dataset::mesh::Mesh;
+use gen_dataset::octree::lattice_point;
+use gen_dataset::procedural;
+use gen_dataset::process::Labelled;
+use gen_dataset::pseudonormal::PseudoNormals;
+use glam::DVec3;
+use rayon::prelude::*;
+use std::collections::HashSet;
+
+/// Checks a closed shape: signs against the winding number, |sdf| against the brute-force
+/// local distance, nulls at least one cell from the surface. Returns the number of signed
+/// corners whose sign was checked.
+fn check_closed(mesh: &Mesh, depth: u8) -> usize {
+    let l = label_at(mesh, depth);
+    let pos = &l.normalised.positions;
+    let tris = &l.normalised.triangles;
+    let h = 1.0 / (1u64 << depth) as f64;
+    let cells = brute_cells(pos, tris, depth);
+    let rows: Vec<usize> = (0..l.labels.len()).collect();
+    let checked: usize = rows
+        .par_iter()
+        .map(|&r| {
+            let c = corner(&l.labels, r);
+            let p = lattice_point(c[0], c[1], c[2], depth);
+            let label = l.labels.label[r];
+            let sdf = l.labels.sdf[r] as f64;
+            if label == NULL {
+                assert!(sdf.is_nan(), "null corner {c:?} has sdf {sdf}");
+                assert!(
+                    brute_local_distance(c, &cells, pos, tris, depth).is_none(),
+                    "null corner {c:?} touches a surface cell"
+                );
+                let d = mesh_distance(p, pos, tris);
+                assert!(d >= h * (1.0 - 1e-9), "null corner {c:?} is {d} from the surface (cell {h})");
+                return 0;
+            }
+            let d = brute_local_distance(c, &cells, pos, tris, depth)
+                .unwrap_or_else(|| panic!("signed corner {c:?} touches no surface cell"));
+            assert!(
+                (sdf.abs() - d).abs() <= 1e-5,
+                "corner {c:?}: |sdf| {} vs brute-force local distance {d}",
+                sdf.abs()
+            );
+            assert_eq!(label == INSIDE, sdf < 0.0, "label/sdf mismatch at {c:?}");
+            if d <= 1e-6 {
+                return 0;
+            }
+            let inside = winding_number(p, pos, tris) > 0.5;
+            assert_eq!(
+                label == INSIDE,
+                inside,
+                "corner {c:?} (sdf {sdf}) labelled {label} but the winding number says inside={inside}"
+            );
+            1
+        })
+        .sum();
+    assert!(checked > 100, "too few signed corners checked: {checked}");
+    checked
+}
+
+#[test]
+fn closed_sphere_signs_distances_and_nulls() {
+    check_closed(&procedural::sphere(0.4, 48, 24), 7);
+}
+
+#[test]
+fn closed_torus_signs_distances_and_nulls() {
+    check_closed(&procedural::torus(0.3, 0.1, 48, 24), 7);
+}
+
+#[test]
+fn closed_spot_signs_distances_and_nulls() {
+    check_closed(&load_fixture("classic/spot_triangulated.obj"), 7);
+}
+
+/// No signed corner farther than √3 cells from the surface, and null corners on both
+/// sides of the surface just beyond its rim.
+fn check_open(rel: &str, depth: u8) {
+    let mesh = load_fixture(rel);
+    let l = label_at(&mesh, depth);
+    let pos = &l.normalised.positions;
+    let tris = &l.normalised.triangles;
+    let h = 1.0 / (1u64 << depth) as f64;
+    let bvh = gen_dataset::bvh::ClosestBvh::build(pos, tris);
+    let rim = boundary_edges(tris);
+    assert!(!rim.is_empty(), "{rel} has no boundary");
+    let mut sides = [0usize; 2];
+    for r in 0..l.labels.len() {
+        let c = corner(&l.labels, r);
+        let p = lattice_point(c[0], c[1], c[2], depth);
+        let (t, q, d2, _) = bvh.closest(p, pos, tris).unwrap();
+        let d = d2.sqrt();
+        if l.labels.label[r] != NULL {
+            assert!(
+                d <= 3f64.sqrt() * h * (1.0 + 1e-9),
+                "{rel}: signed corner {c:?} is {d} away"
+            );
+            continue;
+        }
+        // A null corner whose closest point is on the rim, within 3 cells: which side?
+        if d > 3.0 * h {
+            continue;
+        }
+        let tri = tris[t as usize];
+        let on_rim = rim.iter().any(|&(a, b, _)| {
+            let (pa, pb) = (pos[a as usize], pos[b as usize]);
+            tri.contains(&a) && tri.contains(&b) && {
+                let e = pb - pa;
+                let s = ((q - pa).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+                (pa + e * s - q).length() < 1e-9
+            }
+        });
+        if on_rim {
+            let n = l.normals.face[t as usize];
+            sides[(n.dot(p - q) >= 0.0) as usize] += 1;
+        }
+    }
+    assert!(
+        sides[0] > 0 && sides[1] > 0,
+        "{rel}: null corners beyond the rim on each side: {sides:?}"
+    );
+}
+
+#[test]
+fn open_disk() {
+    check_open("topology/disk.obj", 6);
+}
+
+#[test]
+fn open_hemisphere() {
+    check_open("topology/hemisphere.obj", 6);
+}
+
+#[test]
+fn open_blub() {
+    check_open("classic/blub_open.obj", 6);
+}
+
+#[test]
+fn parallel_planes_are_separated_by_a_null_layer() {
+    // Depth 5 (h = 1/32), identity normalisation: planes at 16.75 h and 19.25 h above the
+    // cube's floor, 2.5 cells apart; lattice plane k = 18 touches only empty cells.
+    let depth = 5u8;
+    let h = 1.0 / 32.0;
+    let z0 = -0.5 + 16.75 * h;
+    let z1 = -0.5 + 19.25 * h;
+    let mesh = procedural::parallel_planes(0.5, z0, z1, 4);
+    let l = label_with(&mesh, depth, identity());
+    let mut columns = 0;
+    for i in 10..=22u16 {
+        for j in 10..=22u16 {
+            let at = |k: u16| {
+                (0..l.labels.len())
+                    .find(|&r| l.labels.i[r] == i && l.labels.j[r] == j && l.labels.k[r] == k)
+                    .map(|r| l.labels.label[r])
+            };
+            assert_eq!(at(17), Some(OUTSIDE), "({i},{j},17) above the lower plane");
+            assert_eq!(at(18), Some(NULL), "({i},{j},18) between the planes");
+            assert_eq!(at(19), Some(INSIDE), "({i},{j},19) below the upper plane");
+            columns += 1;
+        }
+    }
+    assert_eq!(columns, 169);
+}
+
+#[test]
+fn octree_surface_cells_equal_brute_force_and_corners_are_unique() {
+    for (rel, mesh) in [
+        ("hemisphere", load_fixture("topology/hemisphere.obj")),
+        ("cube_soup", load_fixture("topology/cube_soup.obj")),
+        ("sphere", procedural::sphere(0.3, 16, 8)),
+    ] {
+        let depth = 5;
+        let l = label_at(&mesh, depth);
+        let pos = &l.normalised.positions;
+        let tris = &l.normalised.triangles;
+        // Brute force over every finest cell, against every triangle.
+        let mut brute = HashSet::new();
+        let mut pairs = HashSet::new();
+        for k in 0..32 {
+            for j in 0..32 {
+                for i in 0..32 {
+                    let bx = gen_dataset::octree::cell_box([i, j, k], depth, depth);
+                    for (ti, t) in tris.iter().enumerate() {
+                        let [a, b, c] = t.map(|v| pos[v as usize]);
+                        if gen_dataset::geometry::triangle_overlaps_box(a, b, c, &bx) {
+                            brute.insert([i, j, k]);
+                            pairs.insert(([i, j, k], ti as u32));
+                        }
+                    }
+                }
+            }
+        }
+        let tree: HashSet<[u32; 3]> = l.tree.surface.iter().map(|c| c.map(|v| v as u32)).collect();
+        assert_eq!(
+            tree.len(),
+            l.tree.surface.len(),
+            "{rel}: a surface cell twice"
+        );
+        assert_eq!(tree, brute, "{rel}: surface cells differ from brute force");
+        let mut tree_pairs = HashSet::new();
+        for c in 0..l.tree.surface.len() {
+            for &t in l.tree.cell_triangles(c) {
+                tree_pairs.insert((l.tree.surface[c].map(|v| v as u32), t));
+            }
+        }
+        assert_eq!(tree_pairs, pairs, "{rel}: cell triangle lists differ");
+        let corners: HashSet<[u32; 3]> =
+            (0..l.labels.len()).map(|r| corner(&l.labels, r)).collect();
+        assert_eq!(
+            corners.len(),
+            l.labels.len(),
+            "{rel}: duplicate lattice points"
+        );
+        // Leaves tile the cube, and every leaf corner is a row.
+        let mut vol = l.tree.surface.len() as u64;
+        for e in &l.tree.empty {
+            let s = 1u64 << (depth - e.level);
+            vol += s * s * s;
+            for d in 0..8u32 {
+                let c = [0, 1, 2].map(|a| e.min[a] as u32 + ((d >> a) & 1) * s as u32);
+                assert!(
+                    corners.contains(&c),
+                    "{rel}: corner {c:?} of an empty leaf missing"
+                );
+            }
+        }
+        assert_eq!(vol, 32 * 32 * 32);
+    }
+}
+
+#[test]
+fn sharp_wedge_needs_pseudo_normals() {
+    let mesh = procedural::wedge(15.0, 1.0, 0.6);
+    let depth = 6;
+    let l: Labelled = label_at(&mesh, depth);
+    let pos = &l.normalised.positions;
+    let tris = &l.normalised.triangles;
+    // Face normals only: zero edge and vertex pseudo-normals fall back to face normals.
+    let face_only = PseudoNormals {
+        face: l.normals.face.clone(),
+        edge: vec![[DVec3::ZERO; 3]; tris.len()],
+        vertex: vec![DVec3::ZERO; pos.len()],
+    };
+    let cells = brute_cells(pos, tris, depth);
+    let surface = gen_dataset::label::Surface {
+        positions: pos,
+        triangles: tris,
+        normals: &face_only,
+        bvh: None,
+    };
+    let (mut wrong_with_faces, mut checked) = (0, 0);
+    for r in 0..l.labels.len() {
+        if l.labels.label[r] == NULL {
+            continue;
+        }
+        let c = corner(&l.labels, r);
+        let p = lattice_point(c[0], c[1], c[2], depth);
+        if mesh_distance(p, pos, tris) <= 1e-6 {
+            continue;
+        }
+        let inside = winding_number(p, pos, tris) > 0.5;
+        assert_eq!(
+            l.labels.label[r] == INSIDE,
+            inside,
+            "pseudo-normal sign wrong at {c:?}"
+        );
+        checked += 1;
+        // The same closest-point search with face normals only.
+        let mut cand: Vec<u32> = Vec::new();
+        for d in 0..8u32 {
+            let off = [d & 1, (d >> 1) & 1, (d >> 2) & 1];
+            if (0..3).all(|a| c[a] >= off[a])
+                && let Some(list) = cells.get(&[c[0] - off[0], c[1] - off[1], c[2] - off[2]])
+            {
+                cand.extend(list);
+            }
+        }
+        cand.sort_unstable();
+        cand.dedup();
+        let s = surface.signed_among(p, cand.into_iter()).unwrap();
+        if (s.sdf < 0.0) != inside {
+            wrong_with_faces += 1;
+        }
+    }
+    assert!(checked > 100);
+    assert!(
+        wrong_with_faces > 0,
+        "face normals alone were never wrong: the test does not exercise the sharp edge"
+    );
+}
