@@ -146,6 +146,35 @@ pub fn wedge(apex_deg: f64, len: f64, depth: f64) -> Mesh {
     }
 }
 
+/// Splits every triangle into four at its edge midpoints (shared midpoints are shared
+/// vertices), keeping the surface and winding: `levels` rounds multiply the face count by
+/// `4^levels`. Used to make large benchmark meshes from small real ones.
+pub fn subdivide(mesh: &Mesh, levels: u32) -> Mesh {
+    let mut m = mesh.clone();
+    for _ in 0..levels {
+        let mut mid: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
+        let mut tris = Vec::with_capacity(m.triangles.len() * 4);
+        for t in &m.triangles {
+            let mut e = [0u32; 3];
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                e[k] = *mid.entry(key).or_insert_with(|| {
+                    let (pa, pb) = (m.positions[a as usize], m.positions[b as usize]);
+                    m.positions.push([0, 1, 2].map(|i| (pa[i] + pb[i]) * 0.5));
+                    m.positions.len() as u32 - 1
+                });
+            }
+            tris.push([t[0], e[0], e[2]]);
+            tris.push([e[0], t[1], e[1]]);
+            tris.push([e[2], e[1], t[2]]);
+            tris.push([e[0], e[1], e[2]]);
+        }
+        m.triangles = tris;
+    }
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,5 +193,8 @@ mod tests {
         let half = 7.5f64.to_radians();
         let exact = half.cos() * half.sin() * 0.5;
         assert!((w.signed_volume() - exact).abs() < 1e-6);
+        let sub = subdivide(&s, 2);
+        assert_eq!(sub.triangles.len(), s.triangles.len() * 16);
+        assert!((sub.signed_volume() - s.signed_volume()).abs() < 1e-4);
     }
 }

@@ -1,0 +1,54 @@
+//! Criterion benches of the core stages on the shared spot (5,856 faces):
+//! octree build, labelling, and one whole shape (clean to label) at depths 7 and 8.
+//! Run: `cargo bench --bench core` (numbers go to docs/PERFORMANCE.md).
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use gen_dataset::clean::clean;
+use gen_dataset::label::{Closest, Surface, label};
+use gen_dataset::normalise::{Normalisation, normalise};
+use gen_dataset::octree;
+use gen_dataset::params::Params;
+use gen_dataset::process::label_mesh;
+use gen_dataset::pseudonormal::PseudoNormals;
+use std::path::Path;
+
+fn spot() -> gen_dataset::mesh::Mesh {
+    let p =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/classic/spot_triangulated.obj");
+    gen_dataset::load::load_path(&p).unwrap().mesh
+}
+
+fn benches(c: &mut Criterion) {
+    let mesh = spot();
+    let (cleaned, _) = clean(&mesh).unwrap();
+    let norm = normalise(&cleaned, &Normalisation::default()).unwrap();
+    let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
+    let mut g = c.benchmark_group("spot");
+    g.sample_size(10);
+    for depth in [7u8, 8] {
+        g.bench_with_input(BenchmarkId::new("octree", depth), &depth, |b, &d| {
+            b.iter(|| octree::build(&norm.positions, &norm.triangles, d).unwrap())
+        });
+        let tree = octree::build(&norm.positions, &norm.triangles, depth).unwrap();
+        let surface = Surface {
+            positions: &norm.positions,
+            triangles: &norm.triangles,
+            normals: &normals,
+            bvh: None,
+        };
+        g.bench_with_input(BenchmarkId::new("label", depth), &depth, |b, _| {
+            b.iter(|| label(&tree, &surface, Closest::Local))
+        });
+        let params = Params {
+            depth,
+            ..Params::default()
+        };
+        g.bench_with_input(BenchmarkId::new("shape", depth), &depth, |b, _| {
+            b.iter(|| label_mesh(&mesh, &params, "spot").unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(core, benches);
+criterion_main!(core);
