@@ -295,3 +295,53 @@ fn sharp_wedge_needs_pseudo_normals() {
         "face normals alone were never wrong: the test does not exercise the sharp edge"
     );
 }
+
+#[test]
+fn global_closest_uses_the_whole_mesh() {
+    let mesh = load_fixture("classic/spot_triangulated.obj");
+    let depth = 6;
+    let params = gen_dataset::params::Params {
+        depth,
+        closest: gen_dataset::label::Closest::Global,
+        ..Default::default()
+    };
+    let l = gen_dataset::process::label_mesh(&mesh, &params, "spot").unwrap();
+    let local = label_at(&mesh, depth);
+    let pos = &l.normalised.positions;
+    let tris = &l.normalised.triangles;
+    // Same corners and the same null set as the local rule.
+    assert_eq!(l.labels.i, local.labels.i);
+    assert_eq!(l.labels.k, local.labels.k);
+    assert_eq!(
+        l.labels
+            .label
+            .iter()
+            .map(|&x| x == NULL)
+            .collect::<Vec<_>>(),
+        local
+            .labels
+            .label
+            .iter()
+            .map(|&x| x == NULL)
+            .collect::<Vec<_>>()
+    );
+    let rows: Vec<usize> = (0..l.labels.len())
+        .filter(|&r| l.labels.label[r] != NULL)
+        .collect();
+    let checked: usize = rows
+        .par_iter()
+        .map(|&r| {
+            let c = corner(&l.labels, r);
+            let p = lattice_point(c[0], c[1], c[2], depth);
+            let d = mesh_distance(p, pos, tris);
+            let sdf = l.labels.sdf[r] as f64;
+            assert!((sdf.abs() - d).abs() <= 1e-6, "{c:?}: |sdf| {sdf} vs {d}");
+            if d > 1e-6 {
+                let inside = winding_number(p, pos, tris) > 0.5;
+                assert_eq!(l.labels.label[r] == INSIDE, inside, "{c:?}");
+            }
+            1
+        })
+        .sum();
+    assert!(checked > 1000);
+}

@@ -1,7 +1,7 @@
-//! The `gen-dataset` command line: parses flags, calls the library, prints the summary, sets the exit code.
+//! The default verb: label meshes into a dataset.
 
 use anyhow::Context;
-use clap::{Args, Parser};
+use clap::Args;
 use gen_dataset::config::{self, Inputs, Overrides};
 use gen_dataset::label::Closest;
 use gen_dataset::progress::{ProgressMode, human_count};
@@ -10,85 +10,62 @@ use gen_dataset::{demo, source};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Turn triangle meshes into 3PSDF training data: inside / outside / null labels with
-/// signed distances at the corners of an adaptive octree, in sharded zstd Parquet.
-///
-/// With no input, labels the built-in demo set (closed, open, garment and sheet shapes).
-///
-/// Exit codes: 0 every shape done; 1 some shapes failed (listed in OUT/failures/);
-/// 2 usage, configuration or output errors.
-#[derive(Parser, Debug)]
-#[command(name = "gen-dataset", version, about, long_about, max_term_width = 100)]
-struct Cli {
-    #[command(flatten)]
-    generate: GenerateArgs,
-}
-
+/// Flags of the generate verb.
 #[derive(Args, Debug)]
-struct GenerateArgs {
+pub struct GenerateArgs {
     /// Pipeline file (TOML) with the dataset's settings; flags override it.
     #[arg(long, value_name = "FILE")]
-    pipeline: Option<PathBuf>,
+    pub pipeline: Option<PathBuf>,
     /// A mesh file (.obj, .gltf, .glb, .ply), a folder (searched recursively) or a glob.
     /// Repeatable. Without any, the built-in demo set is used.
     #[arg(long, short, value_name = "PATH")]
-    input: Vec<String>,
+    pub input: Vec<String>,
     /// Dataset directory to write [default: dataset].
     #[arg(long, short, value_name = "DIR")]
-    output: Option<PathBuf>,
+    pub output: Option<PathBuf>,
     /// Octree depth D: the finest cells form a (2^D)^3 grid (6 = 64^3 ... 10 = 1024^3);
     /// 1 to 15 [default: 8].
     #[arg(long, short, value_name = "D")]
-    depth: Option<u8>,
+    pub depth: Option<u8>,
     /// Fit each shape into the cube [-0.5, 0.5]^3 leaving this fraction of the cube free
     /// on each side [default: 0.05].
     #[arg(long, value_name = "M", conflicts_with = "box_")]
-    margin: Option<f64>,
+    pub margin: Option<f64>,
     /// Use one fixed box for every shape instead of fitting each: six numbers
     /// xmin,ymin,zmin,xmax,ymax,zmax in source units, or one half-size s for [-s, s]^3.
     #[arg(long = "box", id = "box_", value_name = "BOX", value_delimiter = ',', num_args = 1..=6, allow_hyphen_values = true)]
-    box_: Option<Vec<f64>>,
+    pub box_: Option<Vec<f64>>,
     /// Where a signed corner's closest point is searched: among the triangles of the
     /// surface cells touching it (local, as in 3PSDF) or on the whole mesh (global).
     #[arg(long, value_enum, value_name = "MODE")]
-    closest: Option<Closest>,
+    pub closest: Option<Closest>,
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
-    xyz: bool,
+    pub xyz: bool,
     /// Worker threads; 0 uses every core [default: 0].
     #[arg(long, short = 'j', value_name = "N")]
-    threads: Option<usize>,
+    pub threads: Option<usize>,
     /// Shapes processed or waiting to be written at once; bounds memory [default: threads + 1].
     #[arg(long, value_name = "N")]
-    in_flight: Option<usize>,
+    pub in_flight: Option<usize>,
     /// zstd compression level of the shards, 1 to 22 [default: 3].
     #[arg(long, value_name = "L")]
-    zstd_level: Option<i32>,
+    pub zstd_level: Option<i32>,
     /// Start a new shard once a points shard reaches this size, e.g. 256MiB, 1GB
     /// [default: 256MiB].
     #[arg(long, value_name = "SIZE")]
-    shard_size: Option<String>,
+    pub shard_size: Option<String>,
     /// Replace earlier output of this rank written with other parameters (by default a
     /// rerun with the same parameters resumes, and other parameters are refused).
     #[arg(long)]
-    overwrite: bool,
+    pub overwrite: bool,
     /// Progress display: a bar on a terminal, log lines otherwise (auto).
     #[arg(long, value_enum, default_value_t = ProgressMode::Auto, value_name = "MODE")]
-    progress: ProgressMode,
+    pub progress: ProgressMode,
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match generate(cli.generate) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("gen-dataset: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
-}
-
-fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
+/// Runs the generate verb.
+pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     let overrides = Overrides {
         pipeline: a.pipeline,
         inputs: a.input,
