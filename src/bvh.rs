@@ -119,6 +119,56 @@ impl ClosestBvh {
     }
 }
 
+/// A compressed wide BVH (obvhs CWBVH, SIMD traversal) for casting many rays.
+pub struct RayBvh {
+    bvh: obvhs::cwbvh::CwBvh,
+    tris: Vec<Triangle>,
+}
+
+impl RayBvh {
+    /// Builds the ray BVH of `triangles` over `positions`.
+    pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+        let tris: Vec<Triangle> = triangles
+            .iter()
+            .map(|t| {
+                let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
+                Triangle { v0, v1, v2 }
+            })
+            .collect();
+        let mut build_time = Duration::ZERO;
+        let bvh = if tris.is_empty() {
+            obvhs::cwbvh::CwBvh::default()
+        } else {
+            obvhs::cwbvh::builder::build_cwbvh_from_tris(
+                &tris,
+                BvhBuildParams::fast_build(),
+                &mut build_time,
+            )
+        };
+        Self { bvh, tris }
+    }
+
+    /// The first triangle hit by the ray `origin + t * dir`, `t` in `(tmin, tmax)`:
+    /// the triangle index and `t`.
+    pub fn ray_hit(&self, origin: DVec3, dir: DVec3, tmin: f32, tmax: f32) -> Option<(u32, f32)> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let ray = Ray::new(origin.as_vec3a(), dir.as_vec3a(), tmin, tmax);
+        let mut hit = RayHit::none();
+        let tris = &self.tris;
+        let prim = &self.bvh.primitive_indices;
+        if self
+            .bvh
+            .ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r))
+        {
+            Some((prim[hit.primitive_id as usize], hit.t))
+        } else {
+            None
+        }
+    }
+}
+
 fn box_dist2(p: DVec3, node: &obvhs::bvh2::node::Bvh2Node) -> f64 {
     let a = node.aabb();
     let lo: Vec3A = a.min;

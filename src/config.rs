@@ -6,6 +6,7 @@
 
 use crate::label::Closest;
 use crate::normalise::{DEFAULT_MARGIN, Normalisation};
+use crate::orient::{OrientMode, OrientParams};
 use crate::params::Params;
 use crate::progress::ProgressMode;
 use crate::run::{DEFAULT_SHARD_SIZE, DEFAULT_ZSTD_LEVEL, RunOptions};
@@ -23,6 +24,9 @@ pub struct PipelineFile {
     /// Octree settings.
     #[serde(default)]
     pub octree: OctreeSection,
+    /// Orientation settings.
+    #[serde(default)]
+    pub orient: OrientSection,
     /// Normalisation settings.
     #[serde(default)]
     pub normalise: NormaliseSection,
@@ -63,6 +67,24 @@ pub enum SourceKind {
 pub struct OctreeSection {
     /// Maximum depth.
     pub depth: Option<u8>,
+}
+
+/// `[orient]`: visibility re-orientation (defaults in [`OrientParams::default`]).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrientSection {
+    /// `visibility` or `none`.
+    pub mode: Option<OrientMode>,
+    /// Exterior view directions.
+    pub views: Option<u32>,
+    /// Rays per side of each exterior view.
+    pub resolution: Option<u32>,
+    /// Vote from interior viewpoints too.
+    pub interior: Option<bool>,
+    /// At most this many interior viewpoints.
+    pub interior_viewpoints: Option<u32>,
+    /// Rays per interior viewpoint.
+    pub interior_rays: Option<u32>,
 }
 
 /// `[normalise]`.
@@ -248,6 +270,8 @@ pub struct Overrides {
     pub box_: Option<Vec<f64>>,
     /// `--closest`.
     pub closest: Option<Closest>,
+    /// `--orient`.
+    pub orient: Option<OrientMode>,
     /// `--xyz`.
     pub xyz: bool,
     /// `--threads`.
@@ -362,8 +386,26 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
             "zstd level {zstd_level} is outside 1..=22"
         )));
     }
+    let d = OrientParams::default();
+    let os = &file.orient;
+    let orientation = OrientParams {
+        mode: o.orient.or(os.mode).unwrap_or(d.mode),
+        views: os.views.unwrap_or(d.views),
+        resolution: os.resolution.unwrap_or(d.resolution),
+        interior: os.interior.unwrap_or(d.interior),
+        interior_viewpoints: os.interior_viewpoints.unwrap_or(d.interior_viewpoints),
+        interior_rays: os.interior_rays.unwrap_or(d.interior_rays),
+    };
+    if orientation.mode == OrientMode::Visibility
+        && (orientation.views == 0 || orientation.resolution == 0)
+    {
+        return Err(ConfigError::Invalid(
+            "[orient] views and resolution must be at least 1 (or mode = \"none\")".into(),
+        ));
+    }
     let params = Params {
         depth,
+        orientation,
         normalisation,
         closest: o.closest.or(file.label.closest).unwrap_or(Closest::Local),
         xyz: o.xyz || file.output.xyz.unwrap_or(false),

@@ -2,7 +2,7 @@
 //! labels with signed distances at the corners of an adaptive octree), written as
 //! sharded, zstd-compressed Parquet.
 //!
-//! Stages, one module each: [`source`] (what to process) → [`load`] → [`clean`] →
+//! Stages, one module each: [`source`] (what to process) → [`load`] → [`clean`] → [`orient`] →
 //! [`normalise`] → [`octree`] → [`label`] → [`write`](mod@write), driven by [`run`] through
 //! [`process`] one shape at a time.
 
@@ -17,6 +17,7 @@ pub mod manifest;
 pub mod mesh;
 pub mod normalise;
 pub mod octree;
+pub mod orient;
 pub mod params;
 pub mod procedural;
 pub mod process;

@@ -2,6 +2,7 @@
 
 use crate::label::Closest;
 use crate::normalise::Normalisation;
+use crate::orient::OrientParams;
 use crate::schema::LABEL_SEMANTICS;
 use crate::write::hashing::sha256_hex;
 use serde::{Deserialize, Serialize};
@@ -13,6 +14,8 @@ use serde::{Deserialize, Serialize};
 pub struct Params {
     /// Octree depth `D` (`(2^D)^3` finest cells).
     pub depth: u8,
+    /// Face re-orientation before labelling.
+    pub orientation: OrientParams,
     /// Source-to-cube mapping.
     pub normalisation: Normalisation,
     /// Where closest points are searched.
@@ -27,6 +30,7 @@ impl Default for Params {
     fn default() -> Self {
         Self {
             depth: 8,
+            orientation: OrientParams::default(),
             normalisation: Normalisation::default(),
             closest: Closest::Local,
             xyz: false,

@@ -167,6 +167,8 @@ pub struct Labelled {
     pub labels: label::Labels,
     /// What cleaning did.
     pub clean: clean::CleanStats,
+    /// What orientation did.
+    pub orient: crate::orient::OrientStats,
     /// Stage timings (load excluded).
     pub times: StageTimes,
 }
@@ -183,8 +185,10 @@ pub fn label_mesh(
         file: file.to_string(),
         source,
     })?;
+    times.clean = t1.elapsed().as_secs_f64();
+    let (mesh, orient_stats, orient_s) = crate::orient::orient(&mesh, &params.orientation);
+    times.orient = orient_s;
     let t2 = Instant::now();
-    times.clean = (t2 - t1).as_secs_f64();
 
     let norm = normalise::normalise(&mesh, &params.normalisation).map_err(|source| {
         ProcessError::Normalise {
@@ -221,6 +225,7 @@ pub fn label_mesh(
         tree,
         labels,
         clean: clean_stats,
+        orient: orient_stats,
         times,
     })
 }
@@ -246,6 +251,7 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
         surface_cells: l.tree.surface.len() as u64,
         empty_leaves: l.tree.empty.len() as u64,
         clean: l.clean,
+        orient: l.orient,
         vertices_outside_box: l.normalised.vertices_outside as u64,
         times,
         source_sha256,

@@ -151,7 +151,17 @@ fn parallel_planes_are_separated_by_a_null_layer() {
     let z0 = -0.5 + 16.75 * h;
     let z1 = -0.5 + 19.25 * h;
     let mesh = procedural::parallel_planes(0.5, z0, z1, 4);
-    let l = label_with(&mesh, depth, identity());
+    // Winding as built (both normals +z): visibility would turn the lower sheet down.
+    let params = gen_dataset::params::Params {
+        depth,
+        normalisation: identity(),
+        orientation: gen_dataset::orient::OrientParams {
+            mode: gen_dataset::orient::OrientMode::None,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let l = gen_dataset::process::label_mesh(&mesh, &params, "planes").unwrap();
     let mut columns = 0;
     for i in 10..=22u16 {
         for j in 10..=22u16 {

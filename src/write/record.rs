@@ -3,6 +3,7 @@
 use crate::clean::CleanStats;
 use crate::label::Labels;
 use crate::normalise::Transform;
+use crate::orient::OrientStats;
 use serde::{Deserialize, Serialize};
 
 /// Seconds spent in each stage of one shape.
@@ -12,6 +13,8 @@ pub struct StageTimes {
     pub load: f64,
     /// Welding and dropping faces.
     pub clean: f64,
+    /// Re-orienting faces by visibility.
+    pub orient: f64,
     /// Mapping into the cube and computing pseudo-normals.
     pub normalise: f64,
     /// Building the octree.
@@ -27,6 +30,7 @@ impl StageTimes {
     pub fn add(&mut self, other: &StageTimes) {
         self.load += other.load;
         self.clean += other.clean;
+        self.orient += other.orient;
         self.normalise += other.normalise;
         self.octree += other.octree;
         self.label += other.label;
@@ -57,6 +61,8 @@ pub struct ShapeRecord {
     pub empty_leaves: u64,
     /// What cleaning did.
     pub clean: CleanStats,
+    /// What orientation did.
+    pub orient: OrientStats,
     /// Vertices outside the cube (fixed box only).
     pub vertices_outside_box: u64,
     /// Stage timings.

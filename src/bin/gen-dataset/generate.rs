@@ -39,6 +39,10 @@ pub struct GenerateArgs {
     /// surface cells touching it (local, as in 3PSDF) or on the whole mesh (global).
     #[arg(long, value_enum, value_name = "MODE")]
     pub closest: Option<Closest>,
+    /// Re-orient faces by visibility before labelling (visibility), or keep the winding as
+    /// loaded (none) [default: visibility].
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub orient: Option<gen_dataset::orient::OrientMode>,
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
@@ -74,6 +78,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         margin: a.margin,
         box_: a.box_,
         closest: a.closest,
+        orient: a.orient,
         xyz: a.xyz,
         threads: a.threads,
         in_flight: a.in_flight,
@@ -133,8 +138,8 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
     );
     let t = &st.stage_seconds;
     println!(
-        "stage seconds (summed over shapes): load {:.2}, clean {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
-        t.load, t.clean, t.normalise, t.octree, t.label, st.write_seconds
+        "stage seconds (summed over shapes): load {:.2}, clean {:.2}, orient {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
+        t.load, t.clean, t.orient, t.normalise, t.octree, t.label, st.write_seconds
     );
     let bytes: u64 = s
         .shards
