@@ -11,6 +11,10 @@ use crate::params::Params;
 use crate::progress::ProgressMode;
 use crate::run::{DEFAULT_SHARD_SIZE, DEFAULT_ZSTD_LEVEL, RunOptions};
 use crate::schema::LABEL_SEMANTICS;
+use crate::source::SourceSpec;
+use crate::source::front3d::{FrontOptions, FrontUnit};
+use crate::source::mgn::{MgnOptions, MgnUnit};
+use crate::source::shapenet::ShapeNetOptions;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -41,24 +45,51 @@ pub struct PipelineFile {
     pub run: RunSection,
 }
 
-/// `[source]`.
+/// `[source]`: the layout and its options (each option belongs to the kinds named).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SourceSection {
-    /// `demo` (the built-in set) or `files`.
+    /// `demo`, `files`, `shapenet`, `mgn` or `3d-front`.
     pub kind: Option<SourceKind>,
-    /// Files, folders or globs; relative paths are relative to the pipeline file.
+    /// Files, folders or globs (files), or dataset roots; relative paths are relative to
+    /// the pipeline file.
     pub inputs: Option<Vec<String>>,
+    /// shapenet: only these synsets.
+    pub synsets: Option<Vec<String>>,
+    /// shapenet: an id list or the official split CSV.
+    pub ids_file: Option<String>,
+    /// shapenet: the split to keep from the split CSV.
+    pub split: Option<String>,
+    /// mgn: `garment` or `subject`; 3d-front: `scene` or `room`.
+    pub unit: Option<String>,
+    /// mgn: garment classes to keep.
+    pub garments: Option<Vec<String>>,
+    /// mgn: include body meshes.
+    pub include_body: Option<bool>,
+    /// 3d-front: the 3D-FUTURE model folder.
+    pub models: Option<String>,
+    /// 3d-front: architecture mesh types to keep.
+    pub mesh_types: Option<Vec<String>>,
+    /// 3d-front: fail scenes with missing models.
+    pub strict: Option<bool>,
 }
 
 /// Source kinds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum SourceKind {
     /// The built-in demo set.
     Demo,
     /// Mesh files, folders and globs.
     Files,
+    /// ShapeNetCore v1 or v2 trees.
+    Shapenet,
+    /// Multi-Garment Net subject folders.
+    Mgn,
+    /// 3D-FRONT scene JSON files with the 3D-FUTURE model folder.
+    #[serde(rename = "3d-front")]
+    #[value(name = "3d-front")]
+    Front3d,
 }
 
 /// `[octree]`.
@@ -260,6 +291,22 @@ pub struct Overrides {
     pub pipeline: Option<PathBuf>,
     /// `--input` (repeatable).
     pub inputs: Vec<String>,
+    /// `--source`.
+    pub source: Option<SourceKind>,
+    /// `--models`.
+    pub models: Option<String>,
+    /// `--unit`.
+    pub unit: Option<String>,
+    /// `--strict`.
+    pub strict: bool,
+    /// `--synset` (repeatable).
+    pub synsets: Vec<String>,
+    /// `--ids`.
+    pub ids_file: Option<String>,
+    /// `--split`.
+    pub split: Option<String>,
+    /// `--include-body`.
+    pub include_body: bool,
     /// `--output`.
     pub output: Option<PathBuf>,
     /// `--depth`.
@@ -288,20 +335,11 @@ pub struct Overrides {
     pub progress: ProgressMode,
 }
 
-/// What to read, resolved.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Inputs {
-    /// The demo set.
-    Demo,
-    /// Files, folders, globs.
-    Files(Vec<String>),
-}
-
 /// The resolved plan of a generate run.
 #[derive(Clone, Debug)]
 pub struct Resolved {
     /// What to read.
-    pub inputs: Inputs,
+    pub inputs: SourceSpec,
     /// How to run.
     pub run: RunOptions,
 }
@@ -315,30 +353,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         ),
         None => (PipelineFile::default(), PathBuf::new()),
     };
-    let inputs = if !o.inputs.is_empty() {
-        Inputs::Files(o.inputs.clone())
-    } else {
-        match (file.source.kind, &file.source.inputs) {
-            (Some(SourceKind::Demo), _) | (None, None) => Inputs::Demo,
-            (_, Some(list)) if !list.is_empty() => Inputs::Files(
-                list.iter()
-                    .map(|s| {
-                        if Path::new(s).is_absolute() {
-                            s.clone()
-                        } else {
-                            base.join(s).to_string_lossy().into_owned()
-                        }
-                    })
-                    .collect(),
-            ),
-            _ => {
-                return Err(ConfigError::Invalid(
-                    "source kind \"files\" needs inputs: give --input PATH or [source] inputs"
-                        .into(),
-                ));
-            }
-        }
-    };
+    let inputs = resolve_source(o, &file, &base)?;
     let depth = o.depth.or(file.octree.depth).unwrap_or(8);
     if !(1..=crate::octree::MAX_DEPTH).contains(&depth) {
         return Err(ConfigError::Invalid(format!(
@@ -430,6 +445,159 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
     Ok(Resolved { inputs, run })
 }
 
+fn resolve_source(
+    o: &Overrides,
+    file: &PipelineFile,
+    base: &Path,
+) -> Result<SourceSpec, ConfigError> {
+    let src = &file.source;
+    let rel = |s: &str| -> String {
+        if Path::new(s).is_absolute() {
+            s.to_string()
+        } else {
+            base.join(s).to_string_lossy().into_owned()
+        }
+    };
+    let inputs: Vec<String> = if !o.inputs.is_empty() {
+        o.inputs.clone()
+    } else {
+        src.inputs.iter().flatten().map(|s| rel(s)).collect()
+    };
+    let kind = o.source.or(src.kind).unwrap_or(if inputs.is_empty() {
+        SourceKind::Demo
+    } else {
+        SourceKind::Files
+    });
+    let name = match kind {
+        SourceKind::Demo => "demo",
+        SourceKind::Files => "files",
+        SourceKind::Shapenet => "shapenet",
+        SourceKind::Mgn => "mgn",
+        SourceKind::Front3d => "3d-front",
+    };
+    // Options given for another kind are errors, not silently ignored.
+    let given = |flag: bool, key: &str, kinds: &[SourceKind]| -> Result<(), ConfigError> {
+        if flag && !kinds.contains(&kind) {
+            return Err(ConfigError::Invalid(format!(
+                "source option {key} does not apply to source kind {name}"
+            )));
+        }
+        Ok(())
+    };
+    use SourceKind::*;
+    given(
+        src.synsets.is_some() || !o.synsets.is_empty(),
+        "synsets",
+        &[Shapenet],
+    )?;
+    given(
+        src.ids_file.is_some() || o.ids_file.is_some(),
+        "ids_file",
+        &[Shapenet],
+    )?;
+    given(
+        src.split.is_some() || o.split.is_some(),
+        "split",
+        &[Shapenet],
+    )?;
+    given(
+        src.unit.is_some() || o.unit.is_some(),
+        "unit",
+        &[Mgn, Front3d],
+    )?;
+    given(src.garments.is_some(), "garments", &[Mgn])?;
+    given(
+        src.include_body.is_some() || o.include_body,
+        "include_body",
+        &[Mgn],
+    )?;
+    given(
+        src.models.is_some() || o.models.is_some(),
+        "models",
+        &[Front3d],
+    )?;
+    given(src.mesh_types.is_some(), "mesh_types", &[Front3d])?;
+    given(src.strict.is_some() || o.strict, "strict", &[Front3d])?;
+    let roots = || -> Result<Vec<PathBuf>, ConfigError> {
+        if inputs.is_empty() {
+            return Err(ConfigError::Invalid(format!(
+                "source kind {name} needs inputs: give --input PATH or [source] inputs"
+            )));
+        }
+        Ok(inputs.iter().map(PathBuf::from).collect())
+    };
+    let unit = o.unit.clone().or(src.unit.clone());
+    Ok(match kind {
+        Demo => {
+            if !inputs.is_empty() {
+                return Err(ConfigError::Invalid(
+                    "source kind demo takes no inputs".into(),
+                ));
+            }
+            SourceSpec::Demo
+        }
+        Files => SourceSpec::Files(roots()?.iter().map(|p| p.to_string_lossy().into_owned()).collect()),
+        Shapenet => SourceSpec::ShapeNet(
+            roots()?,
+            ShapeNetOptions {
+                synsets: if o.synsets.is_empty() {
+                    src.synsets.clone().unwrap_or_default()
+                } else {
+                    o.synsets.clone()
+                },
+                ids_file: o
+                    .ids_file
+                    .clone()
+                    .or(src.ids_file.as_deref().map(rel))
+                    .map(PathBuf::from),
+                split: o.split.clone().or(src.split.clone()),
+            },
+        ),
+        Mgn => SourceSpec::Mgn(
+            roots()?,
+            MgnOptions {
+                unit: match unit.as_deref() {
+                    None | Some("garment") => MgnUnit::Garment,
+                    Some("subject") => MgnUnit::Subject,
+                    Some(u) => {
+                        return Err(ConfigError::Invalid(format!(
+                            "mgn unit {u:?}: expected \"garment\" or \"subject\""
+                        )));
+                    }
+                },
+                garments: src.garments.clone().unwrap_or_default(),
+                include_body: o.include_body || src.include_body.unwrap_or(false),
+            },
+        ),
+        Front3d => SourceSpec::Front3d(
+            roots()?,
+            FrontOptions {
+                models: o
+                    .models
+                    .clone()
+                    .or(src.models.as_deref().map(rel))
+                    .map(PathBuf::from)
+                    .ok_or_else(|| {
+                        ConfigError::Invalid(
+                            "source kind 3d-front needs the 3D-FUTURE model folder: give --models DIR or [source] models".into(),
+                        )
+                    })?,
+                unit: match unit.as_deref() {
+                    None | Some("scene") => FrontUnit::Scene,
+                    Some("room") => FrontUnit::Room,
+                    Some(u) => {
+                        return Err(ConfigError::Invalid(format!(
+                            "3d-front unit {u:?}: expected \"scene\" or \"room\""
+                        )));
+                    }
+                },
+                mesh_types: src.mesh_types.clone().unwrap_or_default(),
+                strict: o.strict || src.strict.unwrap_or(false),
+            },
+        ),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -469,14 +637,10 @@ mod tests {
         assert_eq!(r.run.params.depth, 7);
         assert!(r.run.params.xyz);
         assert_eq!(r.run.shard_size, 1 << 20);
-        assert_eq!(
-            r.inputs,
-            Inputs::Files(vec![
-                dir.path().join("meshes").to_string_lossy().into_owned()
-            ])
-        );
+        let want = vec![dir.path().join("meshes").to_string_lossy().into_owned()];
+        assert!(matches!(&r.inputs, SourceSpec::Files(v) if *v == want));
         let r = resolve(&Overrides::default()).unwrap();
-        assert_eq!(r.inputs, Inputs::Demo);
+        assert!(matches!(r.inputs, SourceSpec::Demo));
         assert_eq!(r.run.params.depth, 8);
         assert!(
             resolve(&Overrides {

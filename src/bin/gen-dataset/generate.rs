@@ -2,11 +2,11 @@
 
 use anyhow::Context;
 use clap::Args;
-use gen_dataset::config::{self, Inputs, Overrides};
+use gen_dataset::config::{self, Overrides, SourceKind};
 use gen_dataset::label::Closest;
 use gen_dataset::progress::{ProgressMode, human_count};
 use gen_dataset::run::{self, RunSummary};
-use gen_dataset::{demo, source};
+use gen_dataset::source::{ShapeJob, SourceSpec};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,6 +20,33 @@ pub struct GenerateArgs {
     /// Repeatable. Without any, the built-in demo set is used.
     #[arg(long, short, value_name = "PATH")]
     pub input: Vec<String>,
+    /// The layout of the inputs: files (meshes, folders, globs), shapenet (ShapeNetCore v1/v2
+    /// roots), mgn (Multi-Garment Net roots), 3d-front (scene JSON folders; needs --models),
+    /// demo [default: files with --input, else demo].
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub source: Option<SourceKind>,
+    /// 3d-front: the 3D-FUTURE model folder (JID/raw_model.obj).
+    #[arg(long, value_name = "DIR")]
+    pub models: Option<String>,
+    /// What one shape is: mgn garment|subject, 3d-front scene|room.
+    #[arg(long, value_name = "UNIT")]
+    pub unit: Option<String>,
+    /// 3d-front: fail a scene whose furniture model is missing (default: warn and skip it).
+    #[arg(long)]
+    pub strict: bool,
+    /// shapenet: only this synset (repeatable), e.g. 03001627.
+    #[arg(long, value_name = "SYNSET")]
+    pub synset: Vec<String>,
+    /// shapenet: only the ids in this file (one ID or SYNSET/ID per line, or the official
+    /// split CSV).
+    #[arg(long = "ids", value_name = "FILE")]
+    pub ids_file: Option<String>,
+    /// shapenet: with the official split CSV, only this split (train, val, test).
+    #[arg(long, value_name = "NAME")]
+    pub split: Option<String>,
+    /// mgn: also take body meshes (smpl_registered.obj, scan.obj, body.obj).
+    #[arg(long)]
+    pub include_body: bool,
     /// Dataset directory to write [default: dataset].
     #[arg(long, short, value_name = "DIR")]
     pub output: Option<PathBuf>,
@@ -73,6 +100,14 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     let overrides = Overrides {
         pipeline: a.pipeline,
         inputs: a.input,
+        source: a.source,
+        models: a.models,
+        unit: a.unit,
+        strict: a.strict,
+        synsets: a.synset,
+        ids_file: a.ids_file,
+        split: a.split,
+        include_body: a.include_body,
         output: a.output,
         depth: a.depth,
         margin: a.margin,
@@ -88,11 +123,8 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         progress: a.progress,
     };
     let resolved = config::resolve(&overrides)?;
-    let jobs = match &resolved.inputs {
-        Inputs::Demo => demo::jobs(),
-        Inputs::Files(list) => source::files(list)?,
-    };
-    if resolved.inputs == Inputs::Demo {
+    let jobs: Vec<ShapeJob> = resolved.inputs.jobs()?.collect::<Result<_, _>>()?;
+    if matches!(resolved.inputs, SourceSpec::Demo) {
         eprintln!(
             "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
             jobs.len()
