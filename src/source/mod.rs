@@ -1,6 +1,6 @@
 //! Turns what a user names (files, folders, globs, dataset layouts, the demo set) into sorted shape jobs.
 //!
-//! One module per layout: [`files`], [`shapenet`], [`mgn`], [`front3d`] (3D-FRONT scenes).
+//! One module per layout: [`files`](mod@files), [`shapenet`], [`mgn`], [`front3d`] (3D-FRONT scenes).
 //! Every layout lists its shapes sorted, folder by folder, so the order is the same on
 //! every run and a large dataset starts processing before it is fully listed.
 
