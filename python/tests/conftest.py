@@ -1,0 +1,57 @@
+"""Test datasets, generated once per session by the real gen-dataset binary."""
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+DEPTH = 5
+
+
+def gen_bin() -> str:
+    """The gen-dataset binary: GEN_DATASET_BIN (set by scripts/test-python.sh) or target/release."""
+    b = os.environ.get("GEN_DATASET_BIN")
+    if b:
+        return b
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    b = target / "release" / "gen-dataset"
+    if not b.exists():
+        pytest.fail(f"no gen-dataset binary at {b}: run scripts/test-python.sh, or "
+                    "cargo build --release and set GEN_DATASET_BIN")
+    return str(b)
+
+
+def generate(out: Path, *args: str) -> Path:
+    """Runs gen-dataset on its built-in demo set into `out` and checks it succeeded."""
+    cmd = [gen_bin(), "--progress", "quiet", "-o", str(out), *args]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}"
+    return out
+
+
+@pytest.fixture(scope="session")
+def single(tmp_path_factory) -> Path:
+    """Demo set, depth 5, with x, y, z: one shard, one row group per shape."""
+    return generate(tmp_path_factory.mktemp("single") / "out", "--depth", str(DEPTH), "--xyz")
+
+
+@pytest.fixture(scope="session")
+def multi(tmp_path_factory) -> Path:
+    """Demo set, depth 5, with x, y, z and --shard-size 1: one shard per shape."""
+    return generate(tmp_path_factory.mktemp("multi") / "out", "--depth", str(DEPTH), "--xyz",
+                    "--shard-size", "1")
+
+
+@pytest.fixture
+def copy_of(tmp_path):
+    """Copies a dataset folder so a test can damage it."""
+
+    def copy(src: Path) -> Path:
+        dst = tmp_path / "copy"
+        shutil.copytree(src, dst)
+        return dst
+
+    return copy

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Trainer-side tests: builds the release binary, prepares a cached venv with pip, runs pytest on
+# python/tests (the tests generate their small datasets with that binary).
+#
+# Environment:
+#   GEN_DATASET_CACHE   where the venv lives [${XDG_CACHE_HOME:-~/.cache}/gen-dataset]
+#   GEN_DATASET_TORCH   1: also pip-install torch into the venv (several GB of CUDA wheels from
+#                       PyPI, ~10 min here); 0: hide torch; unset: use torch if the venv has it
+#   PYTHON              the interpreter the venv is made from [python3]
+#   extra arguments go to pytest (e.g. -k torch -x)
+# Exit status: non-zero when the build, the venv set-up or any test fails, or no test ran.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+PY=${PYTHON:-python3}
+CACHE=${GEN_DATASET_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/gen-dataset}
+TAG=$("$PY" -c 'import sys, platform; print("py%d%d-%s" % (sys.version_info[:2] + (platform.machine(),)))')
+VENV=$CACHE/venv-$TAG
+REQ=python/requirements-test.txt
+STAMP_WANT=$("$PY" -c 'import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], "rb").read()).hexdigest())' "$REQ")
+
+echo "== cargo build --release (the gen-dataset binary the tests run)"
+cargo build --release --quiet --bin gen-dataset
+TARGET=${CARGO_TARGET_DIR:-target}
+case $TARGET in /*) ;; *) TARGET=$ROOT/$TARGET ;; esac
+export GEN_DATASET_BIN=$TARGET/release/gen-dataset
+[ -x "$GEN_DATASET_BIN" ] || { echo "test-python: no binary at $GEN_DATASET_BIN" >&2; exit 1; }
+
+mkdir -p "$CACHE"
+if [ "$(cat "$VENV/.gen-dataset-stamp" 2>/dev/null || true)" != "$STAMP_WANT" ]; then
+    echo "== creating the venv $VENV (pip install -r $REQ)"
+    rm -rf "$VENV"
+    "$PY" -m venv "$VENV" || {
+        echo "test-python: '$PY -m venv' failed (on Debian: apt-get install python3-venv)" >&2
+        exit 1
+    }
+    "$VENV/bin/python" -m pip install --quiet --progress-bar off -r "$REQ"
+    echo "$STAMP_WANT" > "$VENV/.gen-dataset-stamp"   # written last: a half-made venv is redone
+else
+    echo "== reusing the venv $VENV"
+fi
+VPY=$VENV/bin/python
+
+case ${GEN_DATASET_TORCH:-} in
+    1)
+        if ! "$VPY" -c 'import torch' 2>/dev/null; then
+            echo "== pip install torch (PyPI's Linux wheel brings CUDA libraries: several GB)"
+            "$VPY" -m pip install --quiet --progress-bar off torch
+        fi ;;
+    0) export GEN_DATASET_NO_TORCH=1 ;;
+    "") ;;
+    *) echo "test-python: GEN_DATASET_TORCH must be 1, 0 or unset" >&2; exit 2 ;;
+esac
+
+# Test the package as pip installs it (not the source folder): a packaging mistake fails here.
+WORK=$(mktemp -d "${TMPDIR:-/tmp}/gen-dataset-pytest.XXXXXX")
+trap 'rm -rf "$WORK"' EXIT
+echo "== pip install ./python into a scratch folder"
+"$VPY" -m pip install --quiet --no-deps --no-build-isolation --target "$WORK/site" ./python
+rm -rf python/build python/*.egg-info
+export PYTHONPATH=$WORK/site
+"$VPY" -c 'import gen_dataset, sys; sys.exit(0 if gen_dataset.__file__.startswith(sys.argv[1]) else 1)' "$WORK/site" \
+    || { echo "test-python: gen_dataset was not imported from the installed copy" >&2; exit 1; }
+
+echo "== pytest python/tests"
+set +e
+(cd python && "$VPY" -m pytest -p no:cacheprovider --basetemp="$WORK/tmp" -ra tests "$@")
+rc=$?
+set -e
+if [ "$rc" -eq 5 ]; then
+    echo "test-python: pytest collected no tests: failing" >&2
+    exit 1
+fi
+exit "$rc"
