@@ -195,3 +195,21 @@ def test_row_group_read_reads_no_byte_of_the_other_shapes(single, monkeypatch):
         assert lo <= a and b <= hi, f"read {a}..{b} outside the row group's {lo}..{hi}"
         assert not any(a < y and x < b for x, y in others)
     assert sum(b - a for a, b in f.reads) == hi - lo           # each byte of it read once
+
+
+def test_to_source_maps_the_cube_back_onto_the_recorded_box(tmp_path):
+    from conftest import generate
+
+    root = generate(tmp_path / "box", "--depth", "4", "--box", "-3,-1,-2,1,2,2")
+    ds = gd.open(root)
+    norm = json.loads(ds.metadata["gen_dataset.normalisation"])["box"]
+    lo, hi = np.array(norm["min"], dtype=float), np.array(norm["max"], dtype=float)
+    side = (hi - lo).max()                       # a non-cubic box is padded to a cube
+    centre = (lo + hi) / 2
+    for s in ds:
+        pts = ds.points(s)
+        src = s.to_source(pts["xyz"])
+        expected = centre - side / 2 + pts["ijk"] * (side / 16)
+        assert np.allclose(src, expected, rtol=0, atol=1e-6 * side), s.shape_id
+        signed = pts["label"] != gd.NULL
+        assert np.allclose(s.sdf_to_source(pts["sdf"][signed]), pts["sdf"][signed] * side)
