@@ -59,12 +59,12 @@ echo "== pip install ./python into a scratch folder"
 "$VPY" -m pip install --quiet --no-deps --no-build-isolation --target "$WORK/site" ./python
 rm -rf python/build python/*.egg-info
 export PYTHONPATH=$WORK/site
-"$VPY" -c 'import gen_dataset, sys; sys.exit(0 if gen_dataset.__file__.startswith(sys.argv[1]) else 1)' "$WORK/site" \
-    || { echo "test-python: gen_dataset was not imported from the installed copy" >&2; exit 1; }
+export GEN_DATASET_SITE=$WORK/site   # a test checks gen_dataset is imported from there
 
 echo "== pytest python/tests"
 set +e
-(cd python && "$VPY" -m pytest -p no:cacheprovider --basetemp="$WORK/tmp" -ra tests "$@")
+# the venv's pytest script, not `python -m pytest`, which would put python/ (the sources) first
+(cd python && "$VENV/bin/pytest" -p no:cacheprovider --basetemp="$WORK/tmp" -ra tests "$@")
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then

@@ -282,9 +282,32 @@ class Dataset:
         Computed in float64 and rounded once, the same way the generator writes ``x, y, z``.
         """
         lo, hi = self.cube
-        ijk = np.stack([np.asarray(i), np.asarray(j), np.asarray(k)], axis=-1).astype(np.float64)
-        h = (np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)) / float(1 << depth)
-        return (ijk * h + np.asarray(lo, dtype=np.float64)).astype(np.float32)
+        axes = [np.asarray(i), np.asarray(j), np.asarray(k)]
+        out = np.empty((axes[0].shape[0], 3), dtype=np.float32)
+        for a, (c, l, u) in enumerate(zip(axes, lo, hi)):
+            h = (float(u) - float(l)) / float(1 << depth)
+            out[:, a] = c.astype(np.float64) * h + float(l)
+        return out
+
+    def _columns(self, s: Shape, xyz: bool) -> Dict[str, np.ndarray]:
+        cols = ["i", "j", "k", "label", "sdf"] + (["x", "y", "z"] if xyz else [])
+        t = self.read(s, columns=cols)
+        return {c: t.column(c).to_numpy() for c in cols}
+
+    def _arrays(self, s: Shape, c: Dict[str, np.ndarray], idx: Optional[np.ndarray],
+                xyz: bool) -> Dict[str, np.ndarray]:
+        pick = (lambda a: a) if idx is None else (lambda a: a[idx])
+        i, j, k = pick(c["i"]), pick(c["j"]), pick(c["k"])
+        if xyz:
+            p = np.stack([pick(c["x"]), pick(c["y"]), pick(c["z"])], axis=-1)
+        else:
+            p = self.positions(i, j, k, s.depth)
+        return {
+            "xyz": np.ascontiguousarray(p, dtype=np.float32),
+            "sdf": pick(c["sdf"]),
+            "label": pick(c["label"]),
+            "ijk": np.stack([i, j, k], axis=-1),
+        }
 
     def points(self, shape: Union[int, str, Shape], xyz: bool = False) -> Dict[str, np.ndarray]:
         """One shape's rows as numpy arrays: ``xyz`` (n, 3) float32, ``sdf``, ``label``, ``ijk``.
@@ -293,26 +316,23 @@ class Dataset:
         (``xyz=True``; the dataset must have been generated with ``--xyz``).
         """
         s = self.shape(shape)
-        cols = ["i", "j", "k", "label", "sdf"] + (["x", "y", "z"] if xyz else [])
-        t = self.read(s, columns=cols)
-        i, j, k = (t.column(c).to_numpy() for c in ("i", "j", "k"))
-        if xyz:
-            p = np.stack([t.column(c).to_numpy() for c in ("x", "y", "z")], axis=-1)
-        else:
-            p = self.positions(i, j, k, s.depth)
-        return {
-            "xyz": np.ascontiguousarray(p, dtype=np.float32),
-            "sdf": t.column("sdf").to_numpy(),
-            "label": t.column("label").to_numpy(),
-            "ijk": np.stack([i, j, k], axis=-1),
-        }
+        return self._arrays(s, self._columns(s, xyz), None, xyz)
 
     def sample(self, shape: Union[int, str, Shape], n: int, balance: Any = None, seed: Any = 0,
                xyz: bool = False) -> Dict[str, np.ndarray]:
-        """``n`` points of one shape; see :func:`gen_dataset.sampling.sample`."""
-        from .sampling import sample
+        """``n`` points of one shape, drawn as :func:`gen_dataset.sampling.sample` does.
 
-        return sample(self.points(shape, xyz=xyz), n, balance=balance, seed=seed)
+        Returns the keys of :meth:`points` for the drawn rows, plus ``index`` (their row
+        numbers within the shape). Positions are computed for the drawn rows only.
+        """
+        from .sampling import sample_indices
+
+        s = self.shape(shape)
+        c = self._columns(s, xyz)
+        idx = sample_indices(c["label"], n, balance=balance, seed=seed)
+        out = self._arrays(s, c, idx, xyz)
+        out["index"] = idx
+        return out
 
     # -- integrity ------------------------------------------------------------------------
 

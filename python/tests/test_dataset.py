@@ -213,3 +213,10 @@ def test_to_source_maps_the_cube_back_onto_the_recorded_box(tmp_path):
         assert np.allclose(src, expected, rtol=0, atol=1e-6 * side), s.shape_id
         signed = pts["label"] != gd.NULL
         assert np.allclose(s.sdf_to_source(pts["sdf"][signed]), pts["sdf"][signed] * side)
+
+
+def test_the_package_under_test_is_the_pip_installed_copy():
+    site = os.environ.get("GEN_DATASET_SITE")
+    if not site:
+        pytest.skip("GEN_DATASET_SITE not set: testing whatever gen_dataset is importable")
+    assert os.path.realpath(gd.__file__).startswith(os.path.realpath(site)), gd.__file__
