@@ -27,6 +27,10 @@ export GEN_DATASET_BIN=$TARGET/release/gen-dataset
 [ -x "$GEN_DATASET_BIN" ] || { echo "test-python: no binary at $GEN_DATASET_BIN" >&2; exit 1; }
 
 mkdir -p "$CACHE"
+if command -v flock >/dev/null; then   # two runs at once share one venv: one sets it up
+    exec 9>"$CACHE/.lock"
+    flock 9
+fi
 if [ "$(cat "$VENV/.gen-dataset-stamp" 2>/dev/null || true)" != "$STAMP_WANT" ]; then
     echo "== creating the venv $VENV (pip install -r $REQ)"
     rm -rf "$VENV"
