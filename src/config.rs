@@ -264,6 +264,20 @@ pub struct Overrides {
     pub progress: ProgressMode,
 }
 
+impl Overrides {
+    /// True when the row-affecting parameters were given (a pipeline file or a flag such
+    /// as `--depth`), so that they must match a plan's; otherwise a planned worker takes
+    /// the plan's parameters.
+    pub fn sets_params(&self) -> bool {
+        self.pipeline.is_some()
+            || self.depth.is_some()
+            || self.margin.is_some()
+            || self.box_.is_some()
+            || self.closest.is_some()
+            || self.xyz
+    }
+}
+
 /// What to read, resolved.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Inputs {

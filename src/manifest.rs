@@ -1,14 +1,19 @@
 //! The dataset-level record: completion markers of ranks and `manifest.json`.
 
 use crate::params::Params;
+use crate::plan::{Plan, PlanError};
 use crate::process::ShapeFailure;
+use crate::rank;
 use crate::read::{self, ReadError};
+use crate::run::RankStats;
 use crate::schema;
+use crate::schema::keys;
+use crate::write::StageTimes;
 use crate::write::hashing::hex;
 use crate::write::{Layout, ShardInfo, write_atomic};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fs;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -70,6 +75,33 @@ pub struct Manifest {
     pub totals: Totals,
     /// Every failure of every rank.
     pub failures: Vec<ShapeFailure>,
+    /// Ranks without a completion marker (only with `--allow-partial`).
+    #[serde(default)]
+    pub missing_ranks: Vec<u32>,
+    /// The ranks' counters merged.
+    #[serde(default)]
+    pub stats: MergedStats,
+}
+
+/// The counters of the completed ranks, merged (`manifest.json` `stats`).
+///
+/// Each rank's `stats/RRRRR.json` covers its last run only: a resumed rank counts the
+/// shapes it skipped in `shapes_skipped`. The dataset's own totals are in
+/// [`Manifest::totals`], counted from the shards.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MergedStats {
+    /// Ranks whose stats were merged.
+    pub ranks: u32,
+    /// Seconds per stage, summed over ranks.
+    pub stage_seconds: StageTimes,
+    /// Seconds spent writing, summed over ranks.
+    pub write_seconds: f64,
+    /// The longest wall-clock time of a rank.
+    pub wall_seconds_max: f64,
+    /// Wall-clock seconds summed over ranks.
+    pub wall_seconds_sum: f64,
+    /// Every rank's stats, by rank.
+    pub per_rank: Vec<RankStats>,
 }
 
 /// Errors of building the manifest.
@@ -89,6 +121,24 @@ pub enum ManifestError {
     /// Ranks are missing.
     #[error("ranks not complete: {0:?} (rerun them, or finalize with --allow-partial)")]
     Incomplete(Vec<u32>),
+    /// The plan cannot be read.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The dataset contradicts itself or its plan.
+    #[error("{path}: {message}")]
+    Inconsistent {
+        /// The dataset directory or the file at fault.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn inconsistent(path: &Path, message: impl Into<String>) -> ManifestError {
+    ManifestError::Inconsistent {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
 }
 
 fn file_err(path: &Path, message: impl ToString) -> ManifestError {
@@ -185,6 +235,36 @@ pub fn failures(layout: &Layout) -> Result<Vec<ShapeFailure>, ManifestError> {
     Ok(out)
 }
 
+/// Reads `failures/RRRRR.jsonl` of one rank (empty when the file does not exist).
+pub fn rank_failures(layout: &Layout, rank: u32) -> Result<Vec<ShapeFailure>, ManifestError> {
+    let p = layout.failures(rank);
+    let text = match fs::read_to_string(&p) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(file_err(&p, e)),
+    };
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        out.push(
+            serde_json::from_str(line).map_err(|e| file_err(&p, format!("line {}: {e}", n + 1)))?,
+        );
+    }
+    Ok(out)
+}
+
+/// Reads `stats/RRRRR.json` of one rank, if it exists.
+pub fn rank_stats(layout: &Layout, rank: u32) -> Result<Option<RankStats>, ManifestError> {
+    let p = layout.stats(rank);
+    match fs::read_to_string(&p) {
+        Ok(t) => Ok(Some(serde_json::from_str(&t).map_err(|e| file_err(&p, e))?)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(file_err(&p, e)),
+    }
+}
+
 /// Writes `manifest.json` for the dataset in `layout`: every committed shard pair of
 /// every completed rank (shards in `known` are not hashed again), totals and failures.
 /// Refuses when a rank of the world has no completion marker, unless `allow_partial`.
@@ -196,14 +276,145 @@ pub fn finalize(
 ) -> Result<PathBuf, ManifestError> {
     let comps = completions(layout)?;
     let world = comps.values().map(|c| c.world).max().unwrap_or(1);
+    write_manifest(layout, params, known, &comps, world, allow_partial, None).map(|(path, _)| path)
+}
+
+/// What [`finalize_dataset`] wrote.
+#[derive(Clone, Debug)]
+pub struct Finalized {
+    /// `manifest.json`.
+    pub path: PathBuf,
+    /// Its content.
+    pub manifest: Manifest,
+}
+
+/// `gen-dataset finalize`: checks a (multi-rank) dataset and writes `manifest.json`.
+///
+/// The world size and parameters come from `OUT/plan.json` when there is one (else from
+/// the completion markers and the shards' metadata). Refused, naming what is wrong:
+/// a rank without a completion marker (unless `allow_partial`), ranks that ran with
+/// another world size or other parameters, a shape in two shards, a shape in a rank's
+/// shards that is not in that rank's share of the plan, or a planned shape of a
+/// completed rank that is neither in a shard nor in the failure list.
+pub fn finalize_dataset(root: &Path, allow_partial: bool) -> Result<Finalized, ManifestError> {
+    let layout = Layout::new(root);
+    if !root.is_dir() {
+        return Err(file_err(root, "no such dataset folder"));
+    }
+    let plan_path = Plan::path(root);
+    let plan = if plan_path.exists() {
+        Some(Plan::read(&plan_path)?)
+    } else {
+        None
+    };
+    let comps = completions(&layout)?;
+    let worlds: std::collections::BTreeSet<u32> = comps.values().map(|c| c.world).collect();
+    if worlds.len() > 1 {
+        return Err(inconsistent(
+            root,
+            format!(
+                "ranks completed with different world sizes {worlds:?}; rerun them with one world size"
+            ),
+        ));
+    }
+    let comp_world = worlds.iter().next().copied();
+    let world = match (plan.as_ref().and_then(|p| p.world), comp_world) {
+        (Some(p), Some(c)) if p != c => {
+            return Err(inconsistent(
+                &plan_path,
+                format!("the plan is for {p} ranks but ranks completed with world size {c}"),
+            ));
+        }
+        (Some(p), _) => p,
+        (None, Some(c)) => c,
+        (None, None) => {
+            if allow_partial {
+                1
+            } else {
+                return Err(ManifestError::Incomplete(vec![0]));
+            }
+        }
+    };
+    let params = match &plan {
+        Some(p) => p.params.clone(),
+        None => params_from_shards(&layout, &comps)?,
+    };
+    let hash = params.hash();
+    for c in comps.values() {
+        if c.params_hash != hash {
+            return Err(inconsistent(
+                &layout.completion(c.rank),
+                format!(
+                    "rank {} ran with parameters {}…, the dataset's are {}…",
+                    c.rank,
+                    c.params_hash.get(..12).unwrap_or(&c.params_hash),
+                    &hash[..12]
+                ),
+            ));
+        }
+    }
+    let (path, manifest) = write_manifest(
+        &layout,
+        &params,
+        &[],
+        &comps,
+        world,
+        allow_partial,
+        plan.as_ref(),
+    )?;
+    Ok(Finalized { path, manifest })
+}
+
+fn params_from_shards(
+    layout: &Layout,
+    comps: &BTreeMap<u32, Completion>,
+) -> Result<Params, ManifestError> {
+    let first = comps
+        .values()
+        .flat_map(|c| c.shards.first())
+        .next()
+        .ok_or_else(|| {
+            inconsistent(
+                &layout.root,
+                "there is no plan.json and no shard to read the parameters from",
+            )
+        })?;
+    let path = layout.root.join(first);
+    let meta = read::file_meta(&path)?;
+    let json = meta
+        .kv
+        .get(keys::PARAMS)
+        .ok_or_else(|| file_err(&path, "has no gen_dataset.params metadata"))?;
+    serde_json::from_str(json).map_err(|e| file_err(&path, format!("gen_dataset.params: {e}")))
+}
+
+/// Shard infos of the completed ranks, totals, coverage checks against the plan, then
+/// `manifest.json`.
+fn write_manifest(
+    layout: &Layout,
+    params: &Params,
+    known: &[ShardInfo],
+    comps: &BTreeMap<u32, Completion>,
+    world: u32,
+    allow_partial: bool,
+    plan: Option<&Plan>,
+) -> Result<(PathBuf, Manifest), ManifestError> {
     let missing: Vec<u32> = (0..world).filter(|r| !comps.contains_key(r)).collect();
     if !missing.is_empty() && !allow_partial {
         return Err(ManifestError::Incomplete(missing));
     }
+    if let Some(c) = comps.values().find(|c| c.rank >= world) {
+        return Err(inconsistent(
+            &layout.completion(c.rank),
+            format!("rank {} is not a rank of a world of {world}", c.rank),
+        ));
+    }
     let known: BTreeMap<&str, &ShardInfo> = known.iter().map(|s| (s.points.as_str(), s)).collect();
     let mut shards = Vec::new();
+    let mut shard_rank = Vec::new();
     for c in comps.values() {
         for p in &c.shards {
+            shard_rank.push(c.rank);
             if let Some(s) = known.get(p.as_str()) {
                 shards.push((*s).clone());
                 continue;
@@ -230,8 +441,49 @@ pub fn finalize(
             totals.null += r.counts[2];
         }
     }
-    let failures = failures(layout)?;
+    let mut failures = Vec::new();
+    let mut failed_rank = Vec::new();
+    for &r in comps.keys() {
+        let f = rank_failures(layout, r)?;
+        failed_rank.extend(std::iter::repeat_n(r, f.len()));
+        failures.extend(f);
+    }
     totals.failed = failures.len() as u64;
+    // Each shape exactly once.
+    let mut seen: HashMap<&str, &str> = HashMap::new();
+    for s in &shards {
+        for id in &s.shape_ids {
+            if let Some(other) = seen.insert(id.as_str(), s.points.as_str()) {
+                return Err(inconsistent(
+                    &layout.root,
+                    format!("shape {id} is in two shards: {other} and {}", s.points),
+                ));
+            }
+        }
+    }
+    if let Some(plan) = plan {
+        check_against_plan(
+            layout,
+            plan,
+            world,
+            &shards,
+            &shard_rank,
+            &failures,
+            &failed_rank,
+            comps,
+        )?;
+    }
+    let mut stats = MergedStats::default();
+    for &r in comps.keys() {
+        if let Some(st) = rank_stats(layout, r)? {
+            stats.ranks += 1;
+            stats.stage_seconds.add(&st.stage_seconds);
+            stats.write_seconds += st.write_seconds;
+            stats.wall_seconds_max = stats.wall_seconds_max.max(st.wall_seconds);
+            stats.wall_seconds_sum += st.wall_seconds;
+            stats.per_rank.push(st);
+        }
+    }
     let m = Manifest {
         schema_version: schema::SCHEMA_VERSION.into(),
         label_semantics: params.label_semantics.clone(),
@@ -243,6 +495,8 @@ pub fn finalize(
         shards,
         totals,
         failures,
+        missing_ranks: missing,
+        stats,
     };
     let path = layout.manifest();
     write_atomic(
@@ -250,5 +504,78 @@ pub fn finalize(
         (serde_json::to_string_pretty(&m).expect("serialises") + "\n").as_bytes(),
     )
     .map_err(|e| file_err(&path, e))?;
-    Ok(path)
+    Ok((path, m))
+}
+
+/// Every shard's shapes belong to its rank's share; every planned shape of a completed
+/// rank is in a shard or in the failure list.
+#[allow(clippy::too_many_arguments)]
+fn check_against_plan(
+    layout: &Layout,
+    plan: &Plan,
+    world: u32,
+    shards: &[ShardInfo],
+    shard_rank: &[u32],
+    failures: &[ShapeFailure],
+    failed_rank: &[u32],
+    comps: &BTreeMap<u32, Completion>,
+) -> Result<(), ManifestError> {
+    let owners = rank::owner_of_all(&plan.costs(), world);
+    let owner: HashMap<&str, u32> = plan
+        .shapes
+        .iter()
+        .zip(&owners)
+        .map(|(s, &r)| (s.id.as_str(), r))
+        .collect();
+    let mut accounted: HashMap<&str, ()> = HashMap::new();
+    for (s, &r) in shards.iter().zip(shard_rank) {
+        for id in &s.shape_ids {
+            match owner.get(id.as_str()) {
+                Some(&o) if o == r => {}
+                Some(&o) => {
+                    return Err(inconsistent(
+                        &layout.root.join(&s.points),
+                        format!("holds shape {id} of rank {o}'s share, but it is rank {r}'s shard"),
+                    ));
+                }
+                None => {
+                    return Err(inconsistent(
+                        &layout.root.join(&s.points),
+                        format!("holds shape {id}, which is not in plan.json"),
+                    ));
+                }
+            }
+            accounted.insert(id.as_str(), ());
+        }
+    }
+    for (f, &r) in failures.iter().zip(failed_rank) {
+        if owner.get(f.shape_id.as_str()) != Some(&r) {
+            return Err(inconsistent(
+                &layout.failures(r),
+                format!(
+                    "lists shape {} which is not in rank {r}'s share",
+                    f.shape_id
+                ),
+            ));
+        }
+        accounted.insert(f.shape_id.as_str(), ());
+    }
+    let lost: Vec<&str> = plan
+        .shapes
+        .iter()
+        .zip(&owners)
+        .filter(|(s, r)| comps.contains_key(r) && !accounted.contains_key(s.id.as_str()))
+        .map(|(s, _)| s.id.as_str())
+        .take(10)
+        .collect();
+    if !lost.is_empty() {
+        return Err(inconsistent(
+            &layout.root,
+            format!(
+                "planned shapes of completed ranks are neither in a shard nor in the failure list: {}; rerun their ranks",
+                lost.join(", ")
+            ),
+        ));
+    }
+    Ok(())
 }

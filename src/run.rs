@@ -10,6 +10,7 @@
 //! skipped, leftovers of an interrupted run (temporary files, points shards without
 //! their shapes file) are removed, and new shards continue the sequence.
 
+use crate::lock::{self, RankLock};
 use crate::manifest;
 use crate::params::Params;
 use crate::process::{self, ShapeFailure, Stage};
@@ -102,6 +103,9 @@ pub enum RunError {
     /// The manifest could not be written.
     #[error(transparent)]
     Manifest(#[from] manifest::ManifestError),
+    /// Another live worker holds this rank, or the lock cannot be taken.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
 }
 
 fn out_err(path: &Path, message: impl Into<String>) -> RunError {
@@ -170,6 +174,8 @@ struct Existing {
     committed: HashSet<String>,
     shards: Vec<ShardInfo>,
     next_seq: u32,
+    /// This worker's lock on the rank, held until the run returns.
+    lock: RankLock,
 }
 
 fn rank_prefix(rank: u32) -> String {
@@ -183,7 +189,8 @@ fn seq_of(name: &str, rank: u32) -> Option<u32> {
         .ok()
 }
 
-const OUR_ENTRIES: [&str; 7] = [
+const OUR_ENTRIES: [&str; 8] = [
+    "locks",
     "points",
     "shapes",
     "failures",
@@ -216,6 +223,8 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
         .create_dirs()
         .map_err(|e| out_err(root, format!("cannot create the output folders: {e}")))?;
     let rank = opts.rank;
+    // One live worker per rank: taken before anything of the rank is removed.
+    let lock = lock::acquire(root, rank, opts.world)?;
     let list = |dir: &str| -> Result<Vec<String>, RunError> {
         let p = root.join(dir);
         let mut v: Vec<String> = fs::read_dir(&p)
@@ -288,6 +297,7 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
             committed: HashSet::new(),
             shards: Vec::new(),
             next_seq: 0,
+            lock,
         });
     }
     // Points shards without their shapes file were never committed.
@@ -310,6 +320,7 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
         committed,
         shards,
         next_seq: shapes_seqs.last().map_or(0, |s| s + 1),
+        lock,
     })
 }
 
@@ -385,6 +396,12 @@ pub fn run(jobs: Vec<ShapeJob>, opts: &RunOptions) -> Result<RunSummary, RunErro
     let abort = Arc::new(AtomicBool::new(false));
     let total = todo.len();
     let progress = Progress::new(opts.progress, total as u64);
+    if let Some((old, why)) = &existing.lock.replaced {
+        progress.println(&format!(
+            "replaced the stale lock of rank {} ({why}; it was taken by pid {} on {})",
+            opts.rank, old.pid, old.host
+        ));
+    }
     if skipped > 0 {
         progress.println(&format!(
             "resuming: {skipped} of {planned} shapes already committed in {}",

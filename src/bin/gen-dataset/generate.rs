@@ -4,20 +4,22 @@ use anyhow::Context;
 use clap::Args;
 use gen_dataset::config::{self, Inputs, Overrides};
 use gen_dataset::label::Closest;
+use gen_dataset::plan::Plan;
 use gen_dataset::progress::{ProgressMode, human_count};
 use gen_dataset::run::{self, RunSummary};
-use gen_dataset::{demo, source};
+use gen_dataset::{demo, rank, source};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Flags of the generate verb.
+/// The flags that say what to read and with which parameters (shared by `plan`).
 #[derive(Args, Debug)]
-pub struct GenerateArgs {
+pub struct SettingsArgs {
     /// Pipeline file (TOML) with the dataset's settings; flags override it.
     #[arg(long, value_name = "FILE")]
     pub pipeline: Option<PathBuf>,
     /// A mesh file (.obj, .gltf, .glb, .ply), a folder (searched recursively) or a glob.
-    /// Repeatable. Without any, the built-in demo set is used.
+    /// Repeatable. Without any, the built-in demo set is used. Not with a plan: planned
+    /// workers read the shape list from OUT/plan.json.
     #[arg(long, short, value_name = "PATH")]
     pub input: Vec<String>,
     /// Dataset directory to write [default: dataset].
@@ -42,6 +44,30 @@ pub struct GenerateArgs {
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
+}
+
+impl SettingsArgs {
+    /// The overrides these flags give (run options at their defaults).
+    pub fn overrides(self) -> Overrides {
+        Overrides {
+            pipeline: self.pipeline,
+            inputs: self.input,
+            output: self.output,
+            depth: self.depth,
+            margin: self.margin,
+            box_: self.box_,
+            closest: self.closest,
+            xyz: self.xyz,
+            ..Overrides::default()
+        }
+    }
+}
+
+/// Flags of the generate verb.
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    #[command(flatten)]
+    pub settings: SettingsArgs,
     /// Worker threads; 0 uses every core [default: 0].
     #[arg(long, short = 'j', value_name = "N")]
     pub threads: Option<usize>,
@@ -62,40 +88,101 @@ pub struct GenerateArgs {
     /// Progress display: a bar on a terminal, log lines otherwise (auto).
     #[arg(long, value_enum, default_value_t = ProgressMode::Auto, value_name = "MODE")]
     pub progress: ProgressMode,
+    /// This worker's rank, 0 to N-1, in a distributed run (needs `gen-dataset plan`
+    /// first). Default: from the environment: Slurm arrays (SLURM_ARRAY_TASK_ID minus
+    /// SLURM_ARRAY_TASK_MIN, or minus GEN_DATASET_ARRAY_BASE), srun (SLURM_PROCID),
+    /// Kubernetes Indexed Jobs (JOB_COMPLETION_INDEX), RANK; else 0.
+    #[arg(long, value_name = "R")]
+    pub rank: Option<u32>,
+    /// Number of ranks N. Default: SLURM_ARRAY_TASK_COUNT, SLURM_NTASKS, WORLD_SIZE, the
+    /// plan's world size (`plan --world`), else 1. Required with JOB_COMPLETION_INDEX.
+    #[arg(long, value_name = "N")]
+    pub world: Option<u32>,
 }
 
 /// Runs the generate verb.
 pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     let overrides = Overrides {
-        pipeline: a.pipeline,
-        inputs: a.input,
-        output: a.output,
-        depth: a.depth,
-        margin: a.margin,
-        box_: a.box_,
-        closest: a.closest,
-        xyz: a.xyz,
         threads: a.threads,
         in_flight: a.in_flight,
         zstd_level: a.zstd_level,
         shard_size: a.shard_size,
         overwrite: a.overwrite,
         progress: a.progress,
+        ..a.settings.overrides()
     };
-    let resolved = config::resolve(&overrides)?;
-    let jobs = match &resolved.inputs {
-        Inputs::Demo => demo::jobs(),
-        Inputs::Files(list) => source::files(list)?,
+    let mut resolved = config::resolve(&overrides)?;
+    let output = resolved.run.output.clone();
+    let plan_path = Plan::path(&output);
+    let plan = if plan_path.is_file() {
+        Some(Plan::read(&plan_path)?)
+    } else {
+        None
     };
-    if resolved.inputs == Inputs::Demo {
+    let env = |k: &str| std::env::var(k).ok();
+    let detected = rank::detect(a.rank, a.world, plan.as_ref().and_then(|p| p.world), env)?;
+    let jobs = if let Some(plan) = plan {
+        if !overrides.inputs.is_empty() {
+            anyhow::bail!(
+                "{} exists: planned workers take their shapes from it; drop --input (or plan into another --output)",
+                plan_path.display()
+            );
+        }
+        if overrides.sets_params() {
+            plan.check_params(&resolved.run.params, &plan_path)?;
+        } else {
+            resolved.run.params = plan.params.clone();
+        }
+        let rw = detected;
+        if rw.world > 1 && !rw.rank_given() {
+            anyhow::bail!(
+                "{} plans {} ranks: say which one this worker is with --rank R (or run it under Slurm, Kubernetes or RANK/WORLD_SIZE)",
+                plan_path.display(),
+                rw.world
+            );
+        }
+        plan.check_world(rw.world, &output)?;
+        let indices = rank::share(&plan.costs(), rw.rank, rw.world);
         eprintln!(
-            "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
-            jobs.len()
+            "gen-dataset: {rw}: {} of the plan's {} shapes",
+            indices.len(),
+            plan.shapes.len()
         );
-    }
+        resolved.run.rank = rw.rank;
+        resolved.run.world = rw.world;
+        plan.jobs(&indices, &plan_path)?
+    } else {
+        if detected.world > 1 {
+            anyhow::bail!(
+                "{}: no plan.json: a distributed run ({detected}) needs a plan that every rank reads; \
+                 run `gen-dataset plan --output {} ...` first",
+                output.display(),
+                output.display()
+            );
+        }
+        let jobs = match &resolved.inputs {
+            Inputs::Demo => demo::jobs(),
+            Inputs::Files(list) => source::files(list)?,
+        };
+        if resolved.inputs == Inputs::Demo {
+            eprintln!(
+                "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
+                jobs.len()
+            );
+        }
+        jobs
+    };
     let summary = run::run(jobs, &resolved.run)
         .with_context(|| format!("run into {}", resolved.run.output.display()))?;
     print_summary(&summary, &resolved.run.output);
+    if resolved.run.world > 1 {
+        println!(
+            "rank {} of {} complete; when every rank is, run `gen-dataset finalize {}`",
+            resolved.run.rank,
+            resolved.run.world,
+            output.display()
+        );
+    }
     Ok(if summary.stats.shapes_failed > 0 {
         ExitCode::from(1)
     } else {

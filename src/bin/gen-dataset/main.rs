@@ -1,6 +1,9 @@
 //! The `gen-dataset` command line: parses flags, calls the library, prints results, sets the exit code.
 
+mod finalize;
 mod generate;
+mod plan;
+mod status;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -32,6 +35,12 @@ struct Cli {
 enum Command {
     /// Label meshes into a dataset (the default when no verb is given).
     Run(generate::GenerateArgs),
+    /// Enumerate the shapes once and write OUT/plan.json for a distributed run.
+    Plan(plan::PlanArgs),
+    /// Show which ranks are done, running or not started, shapes done and failed, points so far.
+    Status(status::StatusArgs),
+    /// Check that every rank is complete and write OUT/manifest.json.
+    Finalize(finalize::FinalizeArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +48,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => generate::generate(cli.generate),
         Some(Command::Run(a)) => generate::generate(a),
+        Some(Command::Plan(a)) => plan::plan(a),
+        Some(Command::Status(a)) => status::status(a),
+        Some(Command::Finalize(a)) => finalize::finalize(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,387 @@
+//! One live worker per rank: the lock file `OUT/locks/RRRRR.lock` with the holder's host and pid, and stale-lock detection.
+//!
+//! A lock is created atomically with its content (written to a temporary file, then
+//! hard-linked to the lock name, which fails if the lock exists). The holder refreshes
+//! the file's modification time every [`HEARTBEAT`] and removes the file when done.
+//! A lock is stale, and is taken over, when:
+//! - its host is this host and its pid is not running (or is a zombie, or is another
+//!   process that reused the pid: the start time differs); or
+//! - its host is another host and its heartbeat is older than [`STALE_AFTER`]
+//!   (the holder's node died or lost the file system).
+
+use serde::{Deserialize, Serialize};
+use std::fs;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+/// How often a holder refreshes its lock.
+pub const HEARTBEAT: Duration = Duration::from_secs(30);
+/// A lock of another host whose heartbeat is older than this is stale.
+pub const STALE_AFTER: Duration = Duration::from_secs(600);
+
+/// What a lock file says about its holder.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Holder {
+    /// Host name of the holder.
+    pub host: String,
+    /// Process id on that host.
+    pub pid: u32,
+    /// Start time of the process in clock ticks since boot (Linux), to tell pid reuse.
+    pub start_ticks: Option<u64>,
+    /// Rank held.
+    pub rank: u32,
+    /// World size of the holder.
+    pub world: u32,
+    /// Unix seconds when the lock was taken.
+    pub since_unix: u64,
+}
+
+/// State of a rank's lock.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LockState {
+    /// No lock file.
+    Free,
+    /// Held by a live worker (or one on another host with a fresh heartbeat).
+    Live(Holder),
+    /// Left by a worker that is gone; the reason says how that was decided.
+    Stale(Holder, String),
+    /// The file exists but cannot be parsed.
+    Unreadable(String),
+}
+
+/// Errors of locking.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    /// Another live worker holds the rank.
+    #[error(
+        "{path}: rank {rank} is already being processed by pid {pid} on host {host} (since unix time {since}); \
+         two workers must not write one rank. If that worker is really gone, remove the lock file"
+    )]
+    Held {
+        /// The lock file.
+        path: PathBuf,
+        /// Rank.
+        rank: u32,
+        /// Holder's pid.
+        pid: u32,
+        /// Holder's host.
+        host: String,
+        /// When it took the lock.
+        since: u64,
+    },
+    /// The lock file could not be created, read or removed.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+}
+
+/// A held rank lock; released (the file removed) when dropped.
+#[derive(Debug)]
+pub struct RankLock {
+    path: PathBuf,
+    holder: Holder,
+    /// A stale lock that was replaced, with the reason.
+    pub replaced: Option<(Holder, String)>,
+    stop: Option<mpsc::Sender<()>>,
+    heartbeat: Option<JoinHandle<()>>,
+}
+
+/// The lock file of `rank` in dataset `root`.
+pub fn lock_path(root: &Path, rank: u32) -> PathBuf {
+    root.join("locks").join(format!("{rank:05}.lock"))
+}
+
+/// This machine's host name.
+pub fn host_name() -> String {
+    fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok().filter(|s| !s.is_empty()))
+        .unwrap_or_else(|| "unknown-host".into())
+}
+
+/// Start time (clock ticks since boot) of a running, non-zombie process; `None` when it is
+/// not running. `Some(None)` when it runs but the start time is unknown.
+fn process_start(pid: u32) -> Option<Option<u64>> {
+    let stat = match fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(s) => s,
+        Err(_) => {
+            // Without /proc (not Linux) liveness cannot be checked: assume alive.
+            return if Path::new("/proc/self/stat").exists() {
+                None
+            } else {
+                Some(None)
+            };
+        }
+    };
+    let after = stat.rsplit_once(')').map(|(_, r)| r)?;
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    if fields.first() == Some(&"Z") || fields.first() == Some(&"X") {
+        return None;
+    }
+    Some(fields.get(19).and_then(|s| s.parse().ok()))
+}
+
+fn now_unix() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+fn io_err(path: &Path, what: &str, e: io::Error) -> LockError {
+    LockError::Io {
+        path: path.to_path_buf(),
+        message: format!("{what}: {e}"),
+    }
+}
+
+/// Reads a lock file and judges it.
+pub fn inspect(path: &Path) -> LockState {
+    let text = match fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return LockState::Free,
+        Err(e) => return LockState::Unreadable(e.to_string()),
+    };
+    let holder: Holder = match serde_json::from_str(&text) {
+        Ok(h) => h,
+        Err(e) => return LockState::Unreadable(e.to_string()),
+    };
+    if holder.host == host_name() {
+        match process_start(holder.pid) {
+            None => {
+                let why = format!("pid {} is not running on {}", holder.pid, holder.host);
+                LockState::Stale(holder, why)
+            }
+            Some(Some(t)) if holder.start_ticks.is_some_and(|s| s != t) => {
+                let why = format!(
+                    "pid {} on {} is another process now (its start time differs)",
+                    holder.pid, holder.host
+                );
+                LockState::Stale(holder, why)
+            }
+            Some(_) => LockState::Live(holder),
+        }
+    } else {
+        let age = fs::metadata(path)
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| SystemTime::now().duration_since(t).ok())
+            .unwrap_or_default();
+        if age > STALE_AFTER {
+            let why = format!(
+                "no heartbeat from host {} for {} s (more than {} s)",
+                holder.host,
+                age.as_secs(),
+                STALE_AFTER.as_secs()
+            );
+            LockState::Stale(holder, why)
+        } else {
+            LockState::Live(holder)
+        }
+    }
+}
+
+/// Takes the lock of `rank` in dataset `root` for this process, replacing a stale one;
+/// refuses when a live worker holds it.
+pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError> {
+    let path = lock_path(root, rank);
+    let dir = path.parent().expect("lock has a folder").to_path_buf();
+    fs::create_dir_all(&dir).map_err(|e| io_err(&dir, "cannot create the locks folder", e))?;
+    let pid = std::process::id();
+    let holder = Holder {
+        host: host_name(),
+        pid,
+        start_ticks: process_start(pid).flatten(),
+        rank,
+        world,
+        since_unix: now_unix(),
+    };
+    let tmp = dir.join(format!(".{rank:05}.lock.{pid}.tmp"));
+    {
+        let mut f = fs::File::create(&tmp).map_err(|e| io_err(&tmp, "cannot create", e))?;
+        f.write_all((serde_json::to_string_pretty(&holder).expect("serialises") + "\n").as_bytes())
+            .and_then(|_| f.sync_all())
+            .map_err(|e| io_err(&tmp, "cannot write", e))?;
+    }
+    let mut replaced = None;
+    let result = (|| {
+        for _ in 0..5 {
+            match fs::hard_link(&tmp, &path) {
+                Ok(()) => return Ok(()),
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
+                Err(e) => return Err(io_err(&path, "cannot create the lock", e)),
+            }
+            let before = fs::read(&path).unwrap_or_default();
+            match inspect(&path) {
+                LockState::Free => continue,
+                LockState::Live(h) => {
+                    return Err(LockError::Held {
+                        path: path.clone(),
+                        rank,
+                        pid: h.pid,
+                        host: h.host,
+                        since: h.since_unix,
+                    });
+                }
+                LockState::Unreadable(why) => {
+                    // A lock being written right now is never unreadable (it is linked
+                    // complete); an unreadable one is a damaged file.
+                    return Err(LockError::Io {
+                        path: path.clone(),
+                        message: format!(
+                            "the lock file is damaged ({why}); remove it if no worker runs rank {rank}"
+                        ),
+                    });
+                }
+                LockState::Stale(h, why) => {
+                    // Remove it only if it is still the file we judged.
+                    if fs::read(&path).unwrap_or_default() != before {
+                        continue;
+                    }
+                    match fs::remove_file(&path) {
+                        Ok(()) => {}
+                        Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                        Err(e) => return Err(io_err(&path, "cannot remove the stale lock", e)),
+                    }
+                    replaced = Some((h, why));
+                }
+            }
+        }
+        Err(LockError::Io {
+            path: path.clone(),
+            message: "the lock keeps changing hands; is another worker starting on this rank?"
+                .into(),
+        })
+    })();
+    let _ = fs::remove_file(&tmp);
+    result?;
+    let (tx, rx) = mpsc::channel::<()>();
+    let beat_path = path.clone();
+    let heartbeat = std::thread::Builder::new()
+        .name("gen-dataset-lock".into())
+        .spawn(move || {
+            while let Err(mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(HEARTBEAT) {
+                if let Ok(f) = fs::File::options().append(true).open(&beat_path) {
+                    let _ = f.set_modified(SystemTime::now());
+                }
+            }
+        })
+        .ok();
+    Ok(RankLock {
+        path,
+        holder,
+        replaced,
+        stop: Some(tx),
+        heartbeat,
+    })
+}
+
+impl RankLock {
+    /// The lock file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// What the lock file says.
+    pub fn holder(&self) -> &Holder {
+        &self.holder
+    }
+}
+
+impl Drop for RankLock {
+    fn drop(&mut self) {
+        drop(self.stop.take());
+        if let Some(h) = self.heartbeat.take() {
+            let _ = h.join();
+        }
+        // Remove the file only while it is still ours.
+        if let Ok(text) = fs::read_to_string(&self.path)
+            && serde_json::from_str::<Holder>(&text).is_ok_and(|h| h == self.holder)
+        {
+            let _ = fs::remove_file(&self.path);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn second_lock_is_refused_and_released_lock_is_free() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = acquire(dir.path(), 3, 4).unwrap();
+        assert!(a.replaced.is_none());
+        assert!(matches!(
+            inspect(&lock_path(dir.path(), 3)),
+            LockState::Live(_)
+        ));
+        let e = acquire(dir.path(), 3, 4).unwrap_err().to_string();
+        assert!(e.contains("rank 3 is already being processed"), "{e}");
+        assert!(e.contains(&format!("pid {}", std::process::id())), "{e}");
+        // Other ranks are independent.
+        let b = acquire(dir.path(), 2, 4).unwrap();
+        drop(a);
+        assert_eq!(inspect(&lock_path(dir.path(), 3)), LockState::Free);
+        drop(b);
+        assert!(acquire(dir.path(), 3, 4).is_ok());
+    }
+
+    #[test]
+    fn dead_and_reused_pids_are_stale() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let path = lock_path(dir.path(), 0);
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        let holder = Holder {
+            host: host_name(),
+            pid: dead,
+            start_ticks: Some(1),
+            rank: 0,
+            world: 1,
+            since_unix: 0,
+        };
+        fs::write(&path, serde_json::to_string(&holder).unwrap()).unwrap();
+        assert!(matches!(inspect(&path), LockState::Stale(..)));
+        // Our own pid with another start time: reused pid, stale.
+        let reused = Holder {
+            pid: std::process::id(),
+            start_ticks: Some(u64::MAX),
+            ..holder.clone()
+        };
+        fs::write(&path, serde_json::to_string(&reused).unwrap()).unwrap();
+        assert!(matches!(inspect(&path), LockState::Stale(..)));
+        let l = acquire(dir.path(), 0, 1).unwrap();
+        let (old, why) = l.replaced.clone().unwrap();
+        assert_eq!(old, reused);
+        assert!(why.contains("another process"), "{why}");
+        // Another host with a fresh heartbeat is live.
+        drop(l);
+        let remote = Holder {
+            host: "some-other-node".into(),
+            ..holder
+        };
+        fs::write(&path, serde_json::to_string(&remote).unwrap()).unwrap();
+        assert!(matches!(inspect(&path), LockState::Live(_)));
+        let old = SystemTime::now() - STALE_AFTER - Duration::from_secs(5);
+        fs::File::options()
+            .append(true)
+            .open(&path)
+            .unwrap()
+            .set_modified(old)
+            .unwrap();
+        assert!(matches!(inspect(&path), LockState::Stale(..)));
+        fs::write(&path, "{not json").unwrap();
+        assert!(acquire(dir.path(), 0, 1).is_err());
+    }
+}
