@@ -154,3 +154,84 @@ pub fn boundary_edges(tris: &[[u32; 3]]) -> Vec<(u32, u32, u32)> {
     v.sort_unstable();
     v
 }
+
+/// What a dataset holds for one shape, independent of where it was written (shard,
+/// row group, rank): its shapes-table numbers and its rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeData {
+    /// depth, scale, offset, points, counts, surface cells from the shapes table.
+    pub record: (u8, f64, [f64; 3], u64, [u64; 3], u64),
+    /// The rows of the points shard.
+    pub labels: gen_dataset::label::Labels,
+}
+
+/// Every shape of the committed shards of dataset `out`, by id; panics if a shape is in
+/// two shards or a row group does not hold the shape its shapes row says.
+pub fn dataset_shapes(out: &Path) -> std::collections::BTreeMap<String, ShapeData> {
+    use gen_dataset::read;
+    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("shapes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "parquet")
+                && !p.file_name().unwrap().to_string_lossy().starts_with('.')
+        })
+        .collect();
+    files.sort();
+    let mut map = std::collections::BTreeMap::new();
+    for f in files {
+        for r in read::read_shapes(&f).unwrap() {
+            let pts = read::read_points(&out.join(&r.points_shard), r.row_group as usize).unwrap();
+            assert_eq!(pts.shape_id, r.shape_id, "{f:?} row group {}", r.row_group);
+            let data = ShapeData {
+                record: (
+                    r.depth,
+                    r.scale,
+                    r.offset,
+                    r.points,
+                    r.counts,
+                    r.surface_cells,
+                ),
+                labels: pts.labels,
+            };
+            assert_eq!(data.labels.len() as u64, r.points);
+            let id = r.shape_id.clone();
+            assert!(
+                map.insert(id.clone(), data).is_none(),
+                "shape {id} is in two shards of {out:?}"
+            );
+        }
+    }
+    map
+}
+
+/// Asserts that two datasets hold the same shapes with the same rows.
+pub fn assert_same_dataset(got: &Path, want: &Path) {
+    let a = dataset_shapes(got);
+    let b = dataset_shapes(want);
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "shape ids of {got:?} and {want:?}"
+    );
+    for (id, x) in &a {
+        let y = &b[id];
+        assert_eq!(x.record, y.record, "shapes row of {id}");
+        let (l, m) = (&x.labels, &y.labels);
+        // sdf is NaN on null rows: compared bit for bit.
+        let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        for (name, same) in [
+            ("i", l.i == m.i),
+            ("j", l.j == m.j),
+            ("k", l.k == m.k),
+            ("level", l.level == m.level),
+            ("label", l.label == m.label),
+            ("sdf", bits(&l.sdf) == bits(&m.sdf)),
+        ] {
+            assert!(
+                same,
+                "column {name} of {id} differs between {got:?} and {want:?}"
+            );
+        }
+    }
+}

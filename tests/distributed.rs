@@ -1,0 +1,521 @@
+//! Distributed runs without a scheduler: plan, ranks from flags and the environment,
+//! finalize, faults (kill -9 after a shard and in the middle of one), two workers on one
+//! rank, refusals (plan parameters, world size, incomplete ranks).
+
+mod common;
+
+use common::{assert_same_dataset, dataset_shapes, fixture};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const DEPTH: &str = "7";
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_gen-dataset"));
+    // The tests' own environment must not leak a rank into the workers.
+    for k in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_COUNT",
+        "SLURM_NTASKS",
+        "SLURM_PROCID",
+        "JOB_COMPLETION_INDEX",
+        "RANK",
+        "WORLD_SIZE",
+        "GEN_DATASET_ARRAY_BASE",
+    ] {
+        c.env_remove(k);
+    }
+    c
+}
+
+fn run(args: &[&str], env: &[(&str, &str)]) -> Output {
+    bin()
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .expect("binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn ok(o: Output) -> Output {
+    assert!(o.status.success(), "{}", text(&o));
+    o
+}
+
+fn inputs() -> String {
+    std::path::absolute(fixture(""))
+        .unwrap()
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// A single-process run of the fixture set at DEPTH, made once per test binary.
+fn reference() -> &'static Path {
+    static REF: OnceLock<PathBuf> = OnceLock::new();
+    REF.get_or_init(|| {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("distributed-reference");
+        let _ = fs::remove_dir_all(&out);
+        let o = out.to_str().unwrap();
+        ok(run(
+            &[
+                "-i",
+                &inputs(),
+                "--depth",
+                DEPTH,
+                "-o",
+                o,
+                "--progress",
+                "quiet",
+            ],
+            &[],
+        ));
+        out
+    })
+}
+
+fn plan(out: &Path, world: Option<u32>) {
+    let w = world.map(|w| w.to_string());
+    let mut args = vec![
+        "plan",
+        "-i",
+        &*Box::leak(inputs().into_boxed_str()),
+        "--depth",
+        DEPTH,
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    if let Some(w) = &w {
+        args.extend(["--world", w.as_str()]);
+    }
+    ok(run(&args, &[]));
+}
+
+fn manifest(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap()
+}
+
+/// Waits until `cond` holds or the child ends; returns whether `cond` held while it ran.
+fn wait_for(child: &mut Child, cond: impl Fn() -> bool) -> bool {
+    let start = Instant::now();
+    loop {
+        if cond() {
+            return child.try_wait().unwrap().is_none();
+        }
+        if child.try_wait().unwrap().is_some() || start.elapsed() > Duration::from_secs(120) {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = fs::read_dir(dir)
+        .map(|rd| {
+            rd.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn ranks_from_the_environment_finalize_to_the_single_process_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, None);
+    let p: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(p["shapes"].as_array().unwrap().len(), 15);
+    assert_eq!(p["params"]["depth"], 7);
+    // A world of 3: rank 0 from a Slurm array based at 5, rank 1 from a Kubernetes index,
+    // rank 2 from RANK / WORLD_SIZE.
+    let r0 = ok(run(
+        &["-o", o, "--progress", "quiet"],
+        &[
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "3"),
+        ],
+    ));
+    assert!(
+        String::from_utf8_lossy(&r0.stderr).contains("rank 0 of 3"),
+        "{}",
+        text(&r0)
+    );
+    // Finalize refuses while ranks are missing.
+    let f = run(&["finalize", o], &[]);
+    assert_eq!(f.status.code(), Some(2), "{}", text(&f));
+    assert!(String::from_utf8_lossy(&f.stderr).contains("ranks not complete: [1, 2]"));
+    let st = ok(run(&["status", o], &[]));
+    let st = String::from_utf8_lossy(&st.stdout).into_owned();
+    assert!(
+        st.contains("3 ranks: 1 done, 0 running, 0 interrupted, 2 not started"),
+        "{st}"
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&ok(run(&["status", o, "--incomplete"], &[])).stdout).trim(),
+        "1-2"
+    );
+    // Kubernetes needs the world size.
+    let k = run(&["-o", o], &[("JOB_COMPLETION_INDEX", "1")]);
+    assert_eq!(k.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&k.stderr).contains("pass --world N"));
+    let r1 = ok(run(
+        &["-o", o, "--world", "3", "--progress", "quiet"],
+        &[("JOB_COMPLETION_INDEX", "1")],
+    ));
+    assert!(
+        String::from_utf8_lossy(&r1.stderr)
+            .contains("rank 1 of 3 (rank from JOB_COMPLETION_INDEX=1")
+    );
+    // A fourth rank of a world of 4 is refused: ranks 0 and 1 completed as one of 3.
+    let bad = run(&["-o", o, "--rank", "3", "--world", "4"], &[]);
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("completed as one of 3 ranks"));
+    let r2 = ok(run(
+        &["run", "-o", o, "--progress", "quiet"],
+        &[("RANK", "2"), ("WORLD_SIZE", "3")],
+    ));
+    assert!(String::from_utf8_lossy(&r2.stderr).contains("rank 2 of 3 (rank from RANK=2"));
+    // No manifest before finalize (world > 1), then the merged one.
+    assert!(!out.join("manifest.json").exists());
+    ok(run(&["finalize", o], &[]));
+    let m = manifest(&out);
+    assert_eq!(m["world"], 3);
+    assert_eq!(m["partial"], false);
+    assert_eq!(m["totals"]["shapes"], 15);
+    assert_eq!(m["stats"]["ranks"], 3);
+    assert_eq!(m["stats"]["per_rank"].as_array().unwrap().len(), 3);
+    let want = manifest(reference());
+    assert_eq!(m["totals"], want["totals"]);
+    assert_same_dataset(&out, reference());
+    let st = ok(run(&["status", o], &[]));
+    let st = String::from_utf8_lossy(&st.stdout).into_owned();
+    assert!(st.contains("3 done") && st.contains("finalized"), "{st}");
+    assert!(
+        st.contains("shapes: 15 done of 15 planned, 0 failed"),
+        "{st}"
+    );
+    // Replanning the same work is a no-op; other work is refused once shards exist.
+    plan(&out, None);
+    let re = run(
+        &[
+            "plan",
+            "-i",
+            &inputs(),
+            "--depth",
+            "6",
+            "-o",
+            o,
+            "--overwrite",
+        ],
+        &[],
+    );
+    assert_eq!(re.status.code(), Some(2), "{}", text(&re));
+    assert!(String::from_utf8_lossy(&re.stderr).contains("already written shards"));
+}
+
+#[test]
+fn a_worker_with_other_parameters_or_an_edited_plan_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    let e = run(&["-o", o, "--rank", "0", "--depth", "6"], &[]);
+    assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        err.contains("plan was made with other parameters")
+            && err.contains("depth: plan 7, worker 6"),
+        "{err}"
+    );
+    let e = run(&["-o", o, "--rank", "0", "--xyz"], &[]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("xyz: plan false, worker true"));
+    // The plan's world size is enforced, and a rank is needed.
+    let e = run(&["-o", o, "--rank", "0", "--world", "3"], &[]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("the plan is for 2 ranks"));
+    let e = run(&["-o", o], &[]);
+    assert!(
+        String::from_utf8_lossy(&e.stderr).contains("--rank R"),
+        "{}",
+        text(&e)
+    );
+    let e = run(&["-o", o, "--rank", "0", "-i", &inputs()], &[]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("drop --input"));
+    // Explicit parameters equal to the plan's are accepted.
+    ok(run(
+        &[
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--depth",
+            DEPTH,
+            "--progress",
+            "quiet",
+        ],
+        &[],
+    ));
+    // An edited plan (parameters changed, hash not) is refused by every verb.
+    let path = out.join("plan.json");
+    let t = fs::read_to_string(&path)
+        .unwrap()
+        .replace("\"depth\":7", "\"depth\":9");
+    fs::write(&path, t).unwrap();
+    for args in [
+        vec!["-o", o, "--rank", "0"],
+        vec!["finalize", o],
+        vec!["status", o],
+    ] {
+        let e = run(&args, &[]);
+        assert_eq!(e.status.code(), Some(2), "{args:?}: {}", text(&e));
+        assert!(
+            String::from_utf8_lossy(&e.stderr).contains("was edited"),
+            "{}",
+            text(&e)
+        );
+    }
+    // Without a plan, a world > 1 is refused.
+    let e = run(
+        &[
+            "-o",
+            dir.path().join("none").to_str().unwrap(),
+            "--rank",
+            "0",
+            "--world",
+            "2",
+        ],
+        &[],
+    );
+    assert!(String::from_utf8_lossy(&e.stderr).contains("no plan.json"));
+}
+
+#[test]
+fn kill_9_after_a_closed_shard_then_rerun_equals_a_clean_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    // Rank 1 on one thread, one shape per shard; killed once its first shard pair is committed.
+    let mut child = bin()
+        .args([
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--threads",
+            "1",
+            "--shard-size",
+            "1",
+            "--progress",
+            "quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let first = out.join("shapes/part-00001-000.parquet");
+    assert!(
+        wait_for(&mut child, || first.exists()),
+        "rank 1 ended before its first shard was committed"
+    );
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the worker was killed");
+    assert!(!out.join("completions/00001").exists());
+    let committed_before = names(&out.join("shapes")).len();
+    assert!(committed_before >= 1);
+    let st = String::from_utf8_lossy(&ok(run(&["status", o], &[])).stdout).into_owned();
+    assert!(st.contains("1 interrupted"), "{st}");
+    // The rerun replaces the stale lock, skips the committed shapes and redoes the rest.
+    let again = ok(run(
+        &[
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--shard-size",
+            "1",
+            "--progress",
+            "log",
+        ],
+        &[],
+    ));
+    let log = text(&again);
+    assert!(log.contains("replaced the stale lock of rank 1"), "{log}");
+    assert!(log.contains("already committed"), "{log}");
+    ok(run(&["-o", o, "--rank", "0", "--progress", "quiet"], &[]));
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+    assert!(
+        names(&out.join("points"))
+            .iter()
+            .all(|n| !n.ends_with(".tmp"))
+    );
+    assert!(names(&out.join("locks")).is_empty(), "locks are released");
+    assert_eq!(manifest(&out)["totals"], manifest(reference())["totals"]);
+}
+
+#[test]
+fn kill_9_while_a_shard_is_half_written_then_rerun_equals_a_clean_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    // One rank, one big shard (about 2 MB): its temporary file reaches the disk in 1 MiB
+    // writes, the footer only at the end.
+    plan(&out, None);
+    let mut child = bin()
+        .args(["-o", o, "--threads", "1", "--progress", "quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let tmp = out.join("points/.part-00000-000.parquet.tmp");
+    let shapes = out.join("shapes");
+    assert!(
+        wait_for(&mut child, || fs::metadata(&tmp).is_ok_and(|m| m.len() > 0)
+            && names(&shapes).is_empty()),
+        "the worker ended before its shard was half written"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        fs::metadata(&tmp).unwrap().len() > 0,
+        "the half-written shard is left behind"
+    );
+    assert!(names(&shapes).is_empty(), "nothing was committed");
+    assert!(!out.join("manifest.json").exists());
+    let again = ok(run(&["-o", o, "--progress", "log"], &[]));
+    assert!(
+        !text(&again).contains("already committed"),
+        "{}",
+        text(&again)
+    );
+    assert!(!tmp.exists(), "the temporary file was discarded");
+    assert!(
+        out.join("manifest.json").exists(),
+        "a world of 1 writes its manifest"
+    );
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+}
+
+#[test]
+fn a_second_worker_on_the_same_rank_is_refused_and_nothing_is_corrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    // A lock held by a live process on this host (this test) refuses the rank outright.
+    fs::create_dir_all(out.join("locks")).unwrap();
+    let lock = out.join("locks/00000.lock");
+    let held = serde_json::json!({
+        "host": gen_dataset::lock::host_name(), "pid": std::process::id(),
+        "start_ticks": null, "rank": 0, "world": 2, "since_unix": 1
+    })
+    .to_string();
+    fs::write(&lock, &held).unwrap();
+    let e = run(&["-o", o, "--rank", "0"], &[]);
+    assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        err.contains("rank 0 is already being processed by pid")
+            && err.contains(&std::process::id().to_string()),
+        "{err}"
+    );
+    assert_eq!(
+        fs::read_to_string(&lock).unwrap(),
+        held,
+        "the holder's lock is untouched"
+    );
+    assert!(names(&out.join("points")).is_empty());
+    fs::remove_file(&lock).unwrap();
+    // Two real workers: the second one started while the first runs is refused.
+    let mut first = bin()
+        .args([
+            "-o",
+            o,
+            "--rank",
+            "0",
+            "--threads",
+            "1",
+            "--progress",
+            "quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(
+        wait_for(&mut first, || lock.exists()),
+        "the first worker ended before it was seen holding the lock"
+    );
+    let second = run(&["-o", o, "--rank", "0", "--threads", "1"], &[]);
+    let still_running = first.try_wait().unwrap().is_none();
+    let first_out = first.wait_with_output().unwrap();
+    assert!(first_out.status.success(), "{}", text(&first_out));
+    assert!(
+        still_running,
+        "the first worker was still running when the second was refused"
+    );
+    assert_eq!(second.status.code(), Some(2), "{}", text(&second));
+    assert!(String::from_utf8_lossy(&second.stderr).contains("already being processed"));
+    ok(run(&["-o", o, "--rank", "1", "--progress", "quiet"], &[]));
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+}
+
+#[test]
+fn finalize_allow_partial_and_detects_a_doubled_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    ok(run(&["-o", o, "--rank", "1", "--progress", "quiet"], &[]));
+    ok(run(&["finalize", o, "--allow-partial"], &[]));
+    let m = manifest(&out);
+    assert_eq!(m["partial"], true);
+    assert_eq!(m["missing_ranks"], serde_json::json!([0]));
+    let shapes_1 = dataset_shapes(&out).len() as u64;
+    assert_eq!(m["totals"]["shapes"], shapes_1);
+    ok(run(&["-o", o, "--rank", "0", "--progress", "quiet"], &[]));
+    ok(run(&["finalize", o], &[]));
+    assert_eq!(manifest(&out)["partial"], false);
+    // A shard pair of rank 0 copied into rank 1's sequence and completion: refused.
+    for d in ["points", "shapes"] {
+        fs::copy(
+            out.join(d).join("part-00000-000.parquet"),
+            out.join(d).join("part-00001-001.parquet"),
+        )
+        .unwrap();
+    }
+    let cpath = out.join("completions/00001");
+    let mut c: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&cpath).unwrap()).unwrap();
+    c["shards"]
+        .as_array_mut()
+        .unwrap()
+        .push("points/part-00001-001.parquet".into());
+    fs::write(&cpath, c.to_string()).unwrap();
+    let e = run(&["finalize", o], &[]);
+    assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+    assert!(
+        String::from_utf8_lossy(&e.stderr).contains("is in two shards"),
+        "{}",
+        text(&e)
+    );
+}
