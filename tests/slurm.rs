@@ -1,0 +1,277 @@
+//! On a real single-node Slurm cluster started by this test (scripts/ci/slurm-up.sh):
+//! plan, a 4-task array through the project's own scripts/slurm/submit.sh and sbatch
+//! script, finalize (afterok), and the dataset equals a single-process run shape by shape;
+//! a second call has nothing to do; an interrupted rank is resubmitted alone.
+//!
+//! Skipped, loudly, only when Slurm is not installed (`sinfo` not found); .ci/run installs it.
+
+mod common;
+
+use common::{assert_same_dataset, dataset_shapes, fixture};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn installed(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The cluster of this test; stopped (by its recorded PIDs) when dropped.
+struct Cluster {
+    dir: PathBuf,
+    conf: PathBuf,
+}
+
+impl Cluster {
+    fn start(dir: &Path) -> Cluster {
+        let (a, b) = (free_port(), free_port());
+        let o = Command::new(repo().join("scripts/ci/slurm-up.sh"))
+            .arg(dir)
+            .env("SLURM_CI_CTLD_PORT", a.to_string())
+            .env("SLURM_CI_SLURMD_PORT", b.to_string())
+            .output()
+            .expect("slurm-up.sh runs");
+        let c = Cluster {
+            dir: dir.to_path_buf(),
+            conf: dir.join("slurm.conf"),
+        };
+        assert!(o.status.success(), "slurm-up.sh failed: {}", text(&o));
+        c
+    }
+
+    fn cmd(&self, program: impl AsRef<std::ffi::OsStr>) -> Command {
+        let mut c = Command::new(program);
+        c.env("SLURM_CONF", &self.conf);
+        for k in [
+            "SLURM_ARRAY_TASK_ID",
+            "RANK",
+            "WORLD_SIZE",
+            "JOB_COMPLETION_INDEX",
+        ] {
+            c.env_remove(k);
+        }
+        c
+    }
+
+    /// Waits until none of `jobs` is queued or running.
+    fn wait(&self, jobs: &[&str]) {
+        let start = Instant::now();
+        loop {
+            let o = self
+                .cmd("squeue")
+                .args(["-h", "-j", &jobs.join(",")])
+                .output()
+                .unwrap();
+            if o.status.success() && o.stdout.iter().all(|b| b.is_ascii_whitespace()) {
+                return;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(300),
+                "jobs {jobs:?} did not end: {}",
+                text(&o)
+            );
+            std::thread::sleep(Duration::from_millis(300));
+        }
+    }
+
+    /// `(array task id or "-", JobState)` of every record of `job`.
+    fn states(&self, job: &str) -> Vec<(String, String)> {
+        let o = self
+            .cmd("scontrol")
+            .args(["-o", "show", "job", job])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| {
+                let field = |k: &str| {
+                    l.split_whitespace()
+                        .find_map(|f| f.strip_prefix(k))
+                        .unwrap_or("-")
+                        .to_string()
+                };
+                (field("ArrayTaskId="), field("JobState="))
+            })
+            .collect()
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        let _ = Command::new(repo().join("scripts/ci/slurm-down.sh"))
+            .arg(&self.dir)
+            .output();
+    }
+}
+
+/// Runs scripts/slurm/submit.sh and returns its `key=value` lines.
+fn submit(c: &Cluster, cwd: &Path, out: &Path, args: &[&str]) -> Vec<(String, String)> {
+    let o = c
+        .cmd(repo().join("scripts/slurm/submit.sh"))
+        .arg(out)
+        .arg("4")
+        .args(args)
+        .env("GEN_DATASET_BIN", env!("CARGO_BIN_EXE_gen-dataset"))
+        .current_dir(cwd)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "submit.sh: {}", text(&o));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| l.split_once('='))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+fn get<'a>(kv: &'a [(String, String)], k: &str) -> &'a str {
+    kv.iter()
+        .find(|(a, _)| a == k)
+        .map(|(_, v)| v.as_str())
+        .unwrap_or_else(|| panic!("submit.sh printed no {k}= line: {kv:?}"))
+}
+
+#[test]
+fn four_task_array_on_a_real_slurm_cluster_equals_a_single_process_run() {
+    if !installed("sinfo") || !installed("slurmctld") || !installed("munged") {
+        eprintln!(
+            "\n*** SKIPPED four_task_array_on_a_real_slurm_cluster: Slurm is not installed \
+             (apt-get install slurmctld slurmd slurm-client munge; .ci/run does it) ***\n"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cluster = Cluster::start(&dir.path().join("slurm"));
+    let input = std::path::absolute(fixture("")).unwrap();
+    let input = input.to_str().unwrap();
+    let bin = env!("CARGO_BIN_EXE_gen-dataset");
+
+    let reference = dir.path().join("reference");
+    let o = Command::new(bin)
+        .args(["-i", input, "--depth", "5", "--progress", "quiet", "-o"])
+        .arg(&reference)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+
+    let out = dir.path().join("dataset");
+    let kv = submit(
+        &cluster,
+        dir.path(),
+        &out,
+        &["--input", input, "--depth", "5"],
+    );
+    let (array, fin) = (get(&kv, "array_job"), get(&kv, "finalize_job"));
+    assert_eq!(get(&kv, "array"), "0-3");
+    cluster.wait(&[array, fin]);
+    let tasks = cluster.states(array);
+    let mut ids: Vec<&str> = tasks.iter().map(|(a, _)| a.as_str()).collect();
+    ids.sort();
+    assert_eq!(ids, ["0", "1", "2", "3"], "{tasks:?}");
+    assert!(tasks.iter().all(|(_, s)| s == "COMPLETED"), "{tasks:?}");
+    assert_eq!(cluster.states(fin)[0].1, "COMPLETED");
+    // One log per task, named with %A_%a, each rank from the environment.
+    let logs = PathBuf::from(format!("{}.logs", out.display()));
+    for r in 0..4 {
+        let log = fs::read_to_string(logs.join(format!("gen-dataset-{array}_{r}.out")))
+            .unwrap_or_else(|e| panic!("log of task {r}: {e}"));
+        assert!(
+            log.contains(&format!("rank {r} of 4 (rank from SLURM_ARRAY_TASK_ID={r}")),
+            "{log}"
+        );
+    }
+    // The finalize job wrote the manifest: 4 ranks, every planned shape exactly once,
+    // the same rows as one process.
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let want: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(reference.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(m["world"], 4);
+    assert_eq!(m["partial"], false);
+    assert_eq!(m["totals"], want["totals"]);
+    let plan: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let planned: Vec<&str> = plan["shapes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_str().unwrap())
+        .collect();
+    let got = dataset_shapes(&out);
+    assert_eq!(got.keys().map(String::as_str).collect::<Vec<_>>(), planned);
+    assert_same_dataset(&out, &reference);
+    let ranks_with_shards: std::collections::BTreeSet<String> = m["shards"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["points"].as_str().unwrap()[12..17].to_string())
+        .collect();
+    assert_eq!(
+        ranks_with_shards.len(),
+        4,
+        "every rank wrote: {ranks_with_shards:?}"
+    );
+
+    // A second call has nothing to do.
+    let kv = submit(
+        &cluster,
+        dir.path(),
+        &out,
+        &["--input", input, "--depth", "5"],
+    );
+    assert_eq!(get(&kv, "nothing_to_do"), "1");
+
+    // Rank 2 loses its completion marker and a shard pair (as if killed): only it is resubmitted.
+    let shard = m["shards"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["shapes"].as_str().unwrap().to_string())
+        .find(|s| s.contains("part-00002-"))
+        .unwrap();
+    fs::remove_file(out.join(&shard)).unwrap();
+    fs::remove_file(out.join("completions/00002")).unwrap();
+    let kv = submit(
+        &cluster,
+        dir.path(),
+        &out,
+        &["--input", input, "--depth", "5"],
+    );
+    assert_eq!(get(&kv, "array"), "2");
+    let (array, fin) = (get(&kv, "array_job"), get(&kv, "finalize_job"));
+    cluster.wait(&[array, fin]);
+    let tasks = cluster.states(array);
+    assert_eq!(tasks, [("2".to_string(), "COMPLETED".to_string())]);
+    assert_eq!(cluster.states(fin)[0].1, "COMPLETED");
+    assert_same_dataset(&out, &reference);
+    let m2: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m2["totals"], want["totals"]);
+    drop(cluster);
+}
