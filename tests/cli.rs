@@ -72,6 +72,8 @@ fn help_explains_every_option() {
         "--shard-size",
         "--overwrite",
         "--progress",
+        "--rank",
+        "--world",
         "Exit codes",
     ] {
         assert!(h.contains(flag), "--help does not mention {flag}:\n{h}");

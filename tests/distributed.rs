@@ -460,10 +460,12 @@ fn a_second_worker_on_the_same_rank_is_refused_and_nothing_is_corrupted() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let first_pid = first.id();
     assert!(
         wait_for(&mut first, || lock.exists()),
         "the first worker ended before it was seen holding the lock"
     );
+    let st = ok(run(&["status", o], &[]));
     let second = run(&["-o", o, "--rank", "0", "--threads", "1"], &[]);
     let still_running = first.try_wait().unwrap().is_none();
     let first_out = first.wait_with_output().unwrap();
@@ -474,6 +476,11 @@ fn a_second_worker_on_the_same_rank_is_refused_and_nothing_is_corrupted() {
     );
     assert_eq!(second.status.code(), Some(2), "{}", text(&second));
     assert!(String::from_utf8_lossy(&second.stderr).contains("already being processed"));
+    let st = String::from_utf8_lossy(&st.stdout).into_owned();
+    assert!(
+        st.contains("1 running") && st.contains(&format!("(pid {} on", first_pid)),
+        "{st}"
+    );
     ok(run(&["-o", o, "--rank", "1", "--progress", "quiet"], &[]));
     ok(run(&["finalize", o], &[]));
     assert_same_dataset(&out, reference());
