@@ -44,7 +44,7 @@ pub struct FrontOptions {
 }
 
 /// One scene (or room) to assemble.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SceneJob {
     /// The scene JSON.
     pub json: PathBuf,
