@@ -1,5 +1,6 @@
 //! Criterion benches of the core stages on the shared spot (5,856 faces):
-//! octree build, labelling, and one whole shape (clean to label) at depths 7 and 8.
+//! octree build, labelling, one whole shape (clean to label, no orientation) at depths 7
+//! and 8, and visibility orientation at its default settings.
 //! Run: `cargo bench --bench core` (numbers go to docs/PERFORMANCE.md).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -7,6 +8,7 @@ use gen_dataset::clean::clean;
 use gen_dataset::label::{Closest, Surface, label};
 use gen_dataset::normalise::{Normalisation, normalise};
 use gen_dataset::octree;
+use gen_dataset::orient::{OrientMode, OrientParams, orient};
 use gen_dataset::params::Params;
 use gen_dataset::process::label_mesh;
 use gen_dataset::pseudonormal::PseudoNormals;
@@ -39,14 +41,22 @@ fn benches(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("label", depth), &depth, |b, _| {
             b.iter(|| label(&tree, &surface, Closest::Local))
         });
+        // The core stages only; orientation is benched on its own below.
         let params = Params {
             depth,
+            orientation: OrientParams {
+                mode: OrientMode::None,
+                ..OrientParams::default()
+            },
             ..Params::default()
         };
         g.bench_with_input(BenchmarkId::new("shape", depth), &depth, |b, _| {
             b.iter(|| label_mesh(&mesh, &params, "spot").unwrap())
         });
     }
+    g.bench_function("orient/default", |b| {
+        b.iter(|| orient(&cleaned, &OrientParams::default()))
+    });
     g.finish();
 }
 
