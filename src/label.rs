@@ -52,6 +52,11 @@ pub struct Labels {
     pub label: Vec<u8>,
     /// Signed distance in normalised units; NaN iff null.
     pub sdf: Vec<f32>,
+    /// Which of the eight finest cells sharing the corner are surface cells: bit
+    /// `c = dx + 2 dy + 4 dz` is set iff the cell with minimum corner
+    /// `(i - dx, j - dy, k - dz)` is one (the corner is that cell's corner `c`).
+    /// Zero iff the corner is null.
+    pub surface: Vec<u8>,
 }
 
 impl Labels {
@@ -81,6 +86,7 @@ impl Labels {
         self.level.extend(other.level);
         self.label.extend(other.label);
         self.sdf.extend(other.sdf);
+        self.surface.extend(other.surface);
     }
 }
 
@@ -192,6 +198,7 @@ pub fn label(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Labels {
         level: Vec::with_capacity(total),
         label: Vec::with_capacity(total),
         sdf: Vec::with_capacity(total),
+        surface: Vec::with_capacity(total),
     };
     for p in planes {
         out.append(p);
@@ -242,6 +249,13 @@ fn plane(
         out.j.push(y);
         out.k.push(z as u16);
         out.level.push(level);
+        let mut mask = 0u8;
+        for &c in &cells {
+            let m = tree.surface[c as usize];
+            let bit = (x - m[0]) | (y - m[1]) << 1 | (z as u16 - m[2]) << 2;
+            mask |= 1 << bit;
+        }
+        out.surface.push(mask);
         if cells.is_empty() {
             out.label.push(crate::label::NULL);
             out.sdf.push(f32::NAN);

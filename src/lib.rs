@@ -5,25 +5,42 @@
 //! Stages, one module each: [`source`] (what to process) → [`load`] → [`clean`] →
 //! [`normalise`] → [`octree`] → [`label`] → [`write`](mod@write), driven by [`run`] through
 //! [`process`] one shape at a time.
+//!
+//! Back from the data: [`check`] validates a dataset, [`marching`] meshes a shape's labels,
+//! [`eval`] measures that mesh against the input ([`rebuild`]), [`preview`], [`render`] and
+//! [`report`] draw pictures and an HTML page.
 
 pub mod bvh;
+pub mod check;
 pub mod clean;
 pub mod config;
+pub mod dataset;
 pub mod demo;
+pub mod eval;
+pub mod export;
 pub mod geometry;
 pub mod label;
+pub mod lattice;
 pub mod load;
 pub mod manifest;
+pub mod marching;
 pub mod mesh;
 pub mod normalise;
 pub mod octree;
 pub mod params;
+pub mod picture;
+pub mod preview;
 pub mod procedural;
 pub mod process;
 pub mod progress;
 pub mod pseudonormal;
 pub mod read;
+pub mod rebuild;
+pub mod reconstruct;
+pub mod render;
+pub mod report;
 pub mod run;
 pub mod schema;
 pub mod source;
+pub mod topology;
 pub mod write;

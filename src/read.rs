@@ -224,6 +224,12 @@ pub fn read_points(path: &Path, row_group: usize) -> Result<ShapePoints, ReadErr
         level: u8s("level")?,
         label: u8s("label")?,
         sdf: f32s("sdf")?,
+        // Absent in schema 1.0.0 shards: left empty.
+        surface: if batch.column_by_name("surface").is_some() {
+            u8s("surface")?
+        } else {
+            Vec::new()
+        },
     };
     if batch.column_by_name("x").is_some() {
         out.xyz = Some([f32s("x")?, f32s("y")?, f32s("z")?]);
@@ -254,6 +260,8 @@ pub struct ShapeRow {
     pub counts: [u64; 3],
     /// Surface cells.
     pub surface_cells: u64,
+    /// SHA-256 of the source bytes.
+    pub source_sha256: String,
 }
 
 /// Reads a shapes shard.
@@ -265,6 +273,7 @@ pub fn read_shapes(path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
     let u = |n: &str| column::<UInt64Array>(&b, n, path);
     let f = |n: &str| column::<Float64Array>(&b, n, path);
     let (ids, src, shard) = (s("shape_id")?, s("source")?, s("points_shard")?);
+    let sha = s("source_sha256")?;
     let rg = column::<UInt32Array>(&b, "row_group", path)?;
     let depth = column::<UInt8Array>(&b, "depth", path)?;
     let (scale, ox, oy, oz) = (f("scale")?, f("offset_x")?, f("offset_y")?, f("offset_z")?);
@@ -287,6 +296,7 @@ pub fn read_shapes(path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
             points: pts.value(r),
             counts: [inn.value(r), out.value(r), nul.value(r)],
             surface_cells: sc.value(r),
+            source_sha256: sha.value(r).to_string(),
         })
         .collect())
 }

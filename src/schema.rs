@@ -8,7 +8,7 @@ use serde::Serialize;
 use std::sync::Arc;
 
 /// Version of the Parquet schemas (points, shapes) and the manifest layout.
-pub const SCHEMA_VERSION: &str = "1.0.0";
+pub const SCHEMA_VERSION: &str = "1.1.0";
 /// Version of the label semantics (rules v1).
 pub const LABEL_SEMANTICS: &str = "1";
 /// Name and version of this generator.
@@ -46,6 +46,7 @@ pub fn points_schema(xyz: bool) -> Arc<Schema> {
         Field::new("level", DataType::UInt8, false),
         Field::new("label", DataType::UInt8, false),
         Field::new("sdf", DataType::Float32, false),
+        Field::new("surface", DataType::UInt8, false),
     ];
     if xyz {
         for c in ["x", "y", "z"] {

@@ -72,6 +72,7 @@ fn every_column_round_trips() {
                 }
             })
             .collect(),
+        surface: (0..n).map(|v| (v * 37 % 256) as u8).collect(),
     };
     let rec = |id: &str| ShapeRecord {
         shape_id: id.into(),
@@ -116,6 +117,7 @@ fn every_column_round_trips() {
         assert_eq!(got.labels.k, want.k);
         assert_eq!(got.labels.level, want.level);
         assert_eq!(got.labels.label, want.label);
+        assert_eq!(got.labels.surface, want.surface);
         for (x, y) in got.labels.sdf.iter().zip(&want.sdf) {
             assert!(x.to_bits() == y.to_bits(), "{x} vs {y}");
         }

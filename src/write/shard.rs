@@ -306,6 +306,7 @@ fn points_batch(
         Arc::new(UInt8Array::from(l.level)),
         Arc::new(UInt8Array::from(l.label)),
         Arc::new(Float32Array::from(l.sdf)),
+        Arc::new(UInt8Array::from(l.surface)),
     ];
     for v in coords {
         cols.push(Arc::new(Float32Array::from(v)));

@@ -1,6 +1,10 @@
 //! The `gen-dataset` command line: parses flags, calls the library, prints results, sets the exit code.
 
+mod check;
+mod eval;
 mod generate;
+mod mesh;
+mod preview;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -32,6 +36,14 @@ struct Cli {
 enum Command {
     /// Label meshes into a dataset (the default when no verb is given).
     Run(generate::GenerateArgs),
+    /// Validate a dataset (files, checksums, counts, label rules); exit 1 on any problem.
+    Check(check::CheckArgs),
+    /// Mesh one shape's labels (marching cubes over its surface cells) into OBJ or PLY.
+    Mesh(mesh::MeshArgs),
+    /// Accuracy of the meshes from the labels against the inputs (Chamfer, F-score, normals).
+    Eval(eval::EvalArgs),
+    /// PNG label slices and shaded renders of shapes, and an HTML report.
+    Preview(preview::PreviewArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +51,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => generate::generate(cli.generate),
         Some(Command::Run(a)) => generate::generate(a),
+        Some(Command::Check(a)) => check::run(a),
+        Some(Command::Mesh(a)) => mesh::run(a),
+        Some(Command::Eval(a)) => eval::run(a),
+        Some(Command::Preview(a)) => preview::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,137 @@
+//! The eval verb: accuracy of the mesh from the labels against the cleaned, normalised input.
+
+use anyhow::Context;
+use clap::Args;
+use gen_dataset::eval::{self, ShapeEval};
+use gen_dataset::marching::Field;
+use gen_dataset::{dataset, read::ShapeRow};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Flags of the eval verb.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// The dataset folder.
+    #[arg(value_name = "OUT")]
+    pub out: PathBuf,
+    /// Shapes to evaluate (repeatable) [default: every shape].
+    #[arg(long, value_name = "ID")]
+    pub shape: Vec<String>,
+    /// Vertex placement of the mesh from the labels (see `mesh --field`).
+    #[arg(long, value_enum, default_value_t = Field::Label)]
+    pub field: Field,
+    /// Points sampled on each mesh.
+    #[arg(long, value_name = "N", default_value_t = eval::DEFAULT_SAMPLES)]
+    pub samples: usize,
+    /// F-score threshold in cube units [default: 1% of the cube's diagonal].
+    #[arg(long, value_name = "T")]
+    pub tau: Option<f64>,
+    /// Results file, .json or .parquet [default: OUT/eval.json].
+    #[arg(long, short, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+/// The rows of the shapes asked for, in dataset order (every shape when none).
+pub fn select(out: &Path, ids: &[String]) -> anyhow::Result<Vec<ShapeRow>> {
+    if ids.is_empty() {
+        return Ok(dataset::shapes(out)?);
+    }
+    ids.iter()
+        .map(|id| Ok(dataset::find_shape(out, id)?))
+        .collect()
+}
+
+/// Runs the eval verb: exit 1 when a shape could not be evaluated.
+pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
+    let rows = select(&a.out, &a.shape)?;
+    let tau = a.tau.unwrap_or(eval::DEFAULT_TAU);
+    let mut results: Vec<ShapeEval> = Vec::new();
+    let mut failed = 0;
+    println!(
+        "{:<28} {:>5} {:>9} {:>11} {:>11} {:>8} {:>7}",
+        "shape", "depth", "faces", "Chamfer-L2", "sampled", "F@tau", "NC"
+    );
+    for row in &rows {
+        match eval::evaluate_shape(&a.out, row, a.field, a.samples, tau) {
+            Ok(e) => {
+                let m = &e.metrics;
+                println!(
+                    "{:<28} {:>5} {:>9} {:>11.3e} {:>11.3e} {:>8.4} {:>7.4}",
+                    e.shape_id,
+                    e.depth,
+                    e.faces,
+                    m.chamfer_l2,
+                    m.chamfer_l2_sampled,
+                    m.fscore,
+                    m.normal_consistency
+                );
+                results.push(e);
+            }
+            Err(err) => {
+                failed += 1;
+                println!("{:<28} error: {err}", row.shape_id);
+            }
+        }
+    }
+    println!("tau = {tau:.5} (cube units); Chamfer-L2 in cube units squared");
+    let path = a.output.unwrap_or_else(|| a.out.join("eval.json"));
+    write_results(&path, &results).with_context(|| format!("writing {}", path.display()))?;
+    println!("results: {}", path.display());
+    Ok(if failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn write_results(path: &Path, results: &[ShapeEval]) -> anyhow::Result<()> {
+    let is_parquet = path.extension().is_some_and(|e| e == "parquet");
+    if !is_parquet {
+        std::fs::write(path, serde_json::to_string_pretty(results)? + "\n")?;
+        return Ok(());
+    }
+    use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt8Array, UInt64Array};
+    use std::sync::Arc;
+    let f = |g: &dyn Fn(&ShapeEval) -> f64| -> ArrayRef {
+        Arc::new(Float64Array::from(
+            results.iter().map(g).collect::<Vec<_>>(),
+        ))
+    };
+    let batch = RecordBatch::try_from_iter(vec![
+        (
+            "shape_id",
+            Arc::new(StringArray::from(
+                results
+                    .iter()
+                    .map(|e| e.shape_id.as_str())
+                    .collect::<Vec<_>>(),
+            )) as ArrayRef,
+        ),
+        (
+            "depth",
+            Arc::new(UInt8Array::from(
+                results.iter().map(|e| e.depth).collect::<Vec<_>>(),
+            )),
+        ),
+        (
+            "faces",
+            Arc::new(UInt64Array::from(
+                results.iter().map(|e| e.faces as u64).collect::<Vec<_>>(),
+            )),
+        ),
+        ("chamfer_l2", f(&|e| e.metrics.chamfer_l2)),
+        ("accuracy_l2", f(&|e| e.metrics.accuracy_l2)),
+        ("completeness_l2", f(&|e| e.metrics.completeness_l2)),
+        ("chamfer_l2_sampled", f(&|e| e.metrics.chamfer_l2_sampled)),
+        ("precision", f(&|e| e.metrics.precision)),
+        ("recall", f(&|e| e.metrics.recall)),
+        ("fscore", f(&|e| e.metrics.fscore)),
+        ("tau", f(&|e| e.metrics.tau)),
+        ("normal_consistency", f(&|e| e.metrics.normal_consistency)),
+    ])?;
+    let file = std::fs::File::create(path)?;
+    let mut w = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None)?;
+    w.write(&batch)?;
+    w.close()?;
+    Ok(())
+}

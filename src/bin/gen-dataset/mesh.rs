@@ -1,0 +1,88 @@
+//! The mesh verb: marching cubes over one shape's surface cells, written as OBJ or PLY.
+
+use anyhow::Context;
+use clap::Args;
+use gen_dataset::marching::Field;
+use gen_dataset::{dataset, export, reconstruct, topology};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Flags of the mesh verb.
+#[derive(Args, Debug)]
+pub struct MeshArgs {
+    /// The dataset folder.
+    #[arg(value_name = "OUT")]
+    pub out: PathBuf,
+    /// The shape to mesh (its shape_id).
+    #[arg(long, value_name = "ID")]
+    pub shape: String,
+    /// Output file, .obj or .ply (binary) [default: SHAPE.obj, `/` replaced by `_`].
+    #[arg(long, short, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Vertex placement on a cube edge: midpoints from the labels (what a classifier
+    /// gives), or the zero of the interpolated signed distances.
+    #[arg(long, value_enum, default_value_t = Field::Label)]
+    pub field: Field,
+    /// Write the mesh in the source's coordinates (scale/offset of the shapes table)
+    /// instead of the normalised cube.
+    #[arg(long)]
+    pub original: bool,
+}
+
+/// A file name for a shape id.
+pub fn safe_name(id: &str) -> String {
+    id.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Runs the mesh verb.
+pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
+    let t0 = Instant::now();
+    let row = dataset::find_shape(&a.out, &a.shape)?;
+    let rec = reconstruct::reconstruct(&a.out, &row, a.field)?;
+    let mesh = if a.original {
+        reconstruct::to_source_frame(&rec.mesh, &row)
+    } else {
+        rec.mesh.clone()
+    };
+    let path = a
+        .output
+        .unwrap_or_else(|| PathBuf::from(format!("{}.obj", safe_name(&a.shape))));
+    let comment = format!(
+        "gen-dataset mesh of shape {} (depth {}, field {:?}, {} frame)",
+        row.shape_id,
+        row.depth,
+        a.field,
+        if a.original { "source" } else { "cube" }
+    );
+    export::write_mesh(&path, &mesh, &comment).with_context(|| "writing the mesh")?;
+    let t = topology::topology(&mesh);
+    println!(
+        "{}: {} vertices, {} faces, {} components, {} boundary loops, Euler characteristic {}{}",
+        path.display(),
+        t.vertices,
+        t.faces,
+        t.components,
+        t.boundary_loops,
+        t.euler,
+        if t.nonmanifold_edges > 0 {
+            format!(", {} non-manifold edges", t.nonmanifold_edges)
+        } else {
+            String::new()
+        }
+    );
+    println!(
+        "marching cubes {:.3} s, total {:.3} s",
+        rec.mesh_seconds,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
