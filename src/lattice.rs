@@ -100,9 +100,12 @@ impl<'a> LatticeIndex<'a> {
         Ok(Self { labels, n, lines })
     }
 
-    /// The rows of line `(j, k)`.
+    /// The rows `start..end` of lattice line `(j, k)` (empty when it has none).
     #[inline]
-    fn line(&self, j: u32, k: u32) -> (usize, usize) {
+    pub fn line(&self, j: u32, k: u32) -> (usize, usize) {
+        if j > self.n || k > self.n {
+            return (0, 0);
+        }
         let l = k as u64 * (self.n as u64 + 1) + j as u64;
         match &self.lines {
             Lines::Dense(start) => (start[l as usize] as usize, start[l as usize + 1] as usize),

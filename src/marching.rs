@@ -17,8 +17,10 @@
 use crate::label::{INSIDE, Labels, NULL};
 use crate::lattice::{LatticeError, LatticeIndex};
 use crate::mesh::Mesh;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU32, Ordering};
 
 /// Where a vertex is put on a cube edge whose corners have opposite labels.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -106,6 +108,8 @@ fn edge_between(p: usize, q: usize) -> usize {
 pub struct CaseTable {
     offsets: [u16; 257],
     tris: Vec<[u8; 3]>,
+    edge_offsets: [u16; 257],
+    edges: Vec<u8>,
 }
 
 impl CaseTable {
@@ -113,6 +117,13 @@ impl CaseTable {
     #[inline]
     pub fn triangles(&self, case: u8) -> &[[u8; 3]] {
         &self.tris[self.offsets[case as usize] as usize..self.offsets[case as usize + 1] as usize]
+    }
+
+    /// The cube edges `case` crosses (each carries one vertex).
+    #[inline]
+    pub fn edges(&self, case: u8) -> &[u8] {
+        &self.edges[self.edge_offsets[case as usize] as usize
+            ..self.edge_offsets[case as usize + 1] as usize]
     }
 
     fn generate() -> Self {
@@ -132,6 +143,8 @@ impl CaseTable {
         }
         let mut offsets = [0u16; 257];
         let mut tris = Vec::new();
+        let mut edge_offsets = [0u16; 257];
+        let mut edges = Vec::new();
         for case in 0..256usize {
             let inside = |c: usize| case >> c & 1 == 1;
             let mut next = [usize::MAX; 12];
@@ -179,8 +192,15 @@ impl CaseTable {
                 }
             }
             offsets[case + 1] = tris.len() as u16;
+            edges.extend((0..12u8).filter(|&e| seen[e as usize]));
+            edge_offsets[case + 1] = edges.len() as u16;
         }
-        Self { offsets, tris }
+        Self {
+            offsets,
+            tris,
+            edge_offsets,
+            edges,
+        }
     }
 }
 
@@ -198,8 +218,19 @@ pub enum Cells<'a> {
     List(&'a [[u16; 3]]),
 }
 
+/// A surface cell that makes faces: its case and the rows of its eight corners.
+struct Cube {
+    case: u8,
+    rows: [u32; 8],
+}
+
 /// Meshes the surface cells of one shape (rows `labels` at depth `depth`), in cube
 /// coordinates. `shape` names the shape in errors.
+///
+/// Runs in four passes: find the cubes that make faces (in parallel over lattice planes,
+/// walking the four lattice lines of each row of cells together), mark the lattice edges
+/// they cross (in parallel), number the marked edges in row order and place their
+/// vertices, then emit the triangles. The output is the same whatever the thread count.
 pub fn extract(
     labels: &Labels,
     depth: u8,
@@ -212,70 +243,8 @@ pub fn extract(
         source,
     })?;
     let n = index.resolution();
-    let h = 1.0 / n as f64;
-    let table = case_table();
     let rows = labels.len();
-    let mut vertex_of = vec![u32::MAX; 3 * rows];
-    let mut mesh = Mesh::default();
-    let mut cube = |r0: usize, mesh: &mut Mesh| -> Result<(), MarchError> {
-        let (i, j, k) = (
-            labels.i[r0] as u32,
-            labels.j[r0] as u32,
-            labels.k[r0] as u32,
-        );
-        let corner_err = |c: usize| {
-            let o = corner_offset(c);
-            MarchError::Corner {
-                shape: shape.to_string(),
-                cell: [i, j, k],
-                corner: [i + o[0], j + o[1], k + o[2]],
-            }
-        };
-        let rs = index.cell_corners(i, j, k).map_err(corner_err)?;
-        let mut case = 0u8;
-        for (c, &r) in rs.iter().enumerate() {
-            let l = labels.label[r];
-            if l == NULL {
-                return Err(corner_err(c));
-            }
-            if l == INSIDE {
-                case |= 1 << c;
-            }
-        }
-        for tri in table.triangles(case) {
-            let mut t = [0u32; 3];
-            for (slot, &e) in t.iter_mut().zip(tri) {
-                let (lo, axis) = EDGES[e as usize];
-                let (lo, axis) = (lo as usize, axis as usize);
-                let hi = lo | (1 << axis);
-                let (rlo, rhi) = (rs[lo], rs[hi]);
-                let key = 3 * rlo + axis;
-                if vertex_of[key] == u32::MAX {
-                    let tpos = match field {
-                        Field::Label => 0.5,
-                        Field::Sdf => {
-                            let (a, b) = (labels.sdf[rlo] as f64, labels.sdf[rhi] as f64);
-                            let t = a / (a - b);
-                            if t.is_finite() {
-                                t.clamp(0.0, 1.0)
-                            } else {
-                                0.5
-                            }
-                        }
-                    };
-                    let o = corner_offset(lo);
-                    let mut p = [(i + o[0]) as f64, (j + o[1]) as f64, (k + o[2]) as f64];
-                    p[axis] += tpos;
-                    vertex_of[key] = mesh.positions.len() as u32;
-                    mesh.positions.push(p.map(|c| (c * h - 0.5) as f32));
-                }
-                *slot = vertex_of[key];
-            }
-            mesh.triangles.push(t);
-        }
-        Ok(())
-    };
-    match cells {
+    let cubes: Vec<Cube> = match cells {
         Cells::Column => {
             if labels.surface.is_empty() && rows > 0 {
                 return Err(MarchError::NoSurface(shape.to_string()));
@@ -287,25 +256,175 @@ pub fn extract(
                     rows,
                 });
             }
-            for r in 0..rows {
-                if labels.surface[r] & 1 != 0 {
-                    cube(r, &mut mesh)?;
-                }
+            let planes: Vec<Result<Vec<Cube>, MarchError>> = (0..n)
+                .into_par_iter()
+                .map(|k| plane_cubes(labels, &index, k, shape))
+                .collect();
+            let mut all = Vec::new();
+            for p in planes {
+                all.extend(p?);
             }
+            all
         }
         Cells::List(list) => {
-            for c in list {
-                let (i, j, k) = (c[0] as u32, c[1] as u32, c[2] as u32);
-                let r = index.find(i, j, k).ok_or_else(|| MarchError::Corner {
-                    shape: shape.to_string(),
-                    cell: [i, j, k],
-                    corner: [i, j, k],
-                })?;
-                cube(r, &mut mesh)?;
+            let found: Vec<Result<Option<Cube>, MarchError>> = list
+                .par_iter()
+                .map(|c| {
+                    let [i, j, k] = c.map(u32::from);
+                    let rs = index
+                        .cell_corners(i, j, k)
+                        .map_err(|corner| corner_error(shape, [i, j, k], corner))?;
+                    cube_of(labels, [i, j, k], rs, shape)
+                })
+                .collect();
+            let mut all = Vec::new();
+            for c in found {
+                all.extend(c?);
             }
+            all
+        }
+    };
+    let table = case_table();
+    // Mark the crossed lattice edges: key = 3 * (row of the lower corner) + axis.
+    let marks: Vec<AtomicU32> = (0..3 * rows).map(|_| AtomicU32::new(0)).collect();
+    cubes.par_iter().for_each(|c| {
+        for &e in table.edges(c.case) {
+            let (lo, axis) = EDGES[e as usize];
+            marks[3 * c.rows[lo as usize] as usize + axis as usize].store(1, Ordering::Relaxed);
+        }
+    });
+    // Number them in key order and place their vertices.
+    let h = 1.0 / n as f64;
+    let mut ids: Vec<u32> = marks.into_iter().map(AtomicU32::into_inner).collect();
+    let mut positions: Vec<[f32; 3]> = Vec::new();
+    for (key, v) in ids.iter_mut().enumerate() {
+        if *v == 0 {
+            *v = u32::MAX;
+            continue;
+        }
+        *v = positions.len() as u32;
+        let (r, axis) = (key / 3, key % 3);
+        let c = [labels.i[r], labels.j[r], labels.k[r]].map(u32::from);
+        let t = match field {
+            Field::Label => 0.5,
+            Field::Sdf => {
+                // The upper corner is the next lattice point along the axis.
+                let mut q = c;
+                q[axis] += 1;
+                let a = labels.sdf[r] as f64;
+                let b = index
+                    .find(q[0], q[1], q[2])
+                    .map_or(f64::NAN, |rq| labels.sdf[rq] as f64);
+                let t = a / (a - b);
+                if t.is_finite() {
+                    t.clamp(0.0, 1.0)
+                } else {
+                    0.5
+                }
+            }
+        };
+        let mut p = c.map(|x| x as f64);
+        p[axis] += t;
+        positions.push(p.map(|x| (x * h - 0.5) as f32));
+    }
+    let total: usize = cubes.iter().map(|c| table.triangles(c.case).len()).sum();
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(total);
+    for c in &cubes {
+        for tri in table.triangles(c.case) {
+            triangles.push(tri.map(|e| {
+                let (lo, axis) = EDGES[e as usize];
+                ids[3 * c.rows[lo as usize] as usize + axis as usize]
+            }));
         }
     }
-    Ok(mesh)
+    Ok(Mesh {
+        positions,
+        triangles,
+    })
+}
+
+fn corner_error(shape: &str, cell: [u32; 3], corner: usize) -> MarchError {
+    let o = corner_offset(corner);
+    MarchError::Corner {
+        shape: shape.to_string(),
+        cell,
+        corner: [cell[0] + o[0], cell[1] + o[1], cell[2] + o[2]],
+    }
+}
+
+/// The cube of cell `cell` with corner rows `rs`, or `None` when it makes no faces.
+fn cube_of(
+    labels: &Labels,
+    cell: [u32; 3],
+    rs: [usize; 8],
+    shape: &str,
+) -> Result<Option<Cube>, MarchError> {
+    let mut case = 0u8;
+    for (c, &r) in rs.iter().enumerate() {
+        match labels.label[r] {
+            NULL => return Err(corner_error(shape, cell, c)),
+            INSIDE => case |= 1 << c,
+            _ => {}
+        }
+    }
+    Ok((case != 0 && case != 255).then(|| Cube {
+        case,
+        rows: rs.map(|r| r as u32),
+    }))
+}
+
+/// The face-making surface cells with minimum corner on plane `k`, from the `surface`
+/// column: each lattice line of the plane is walked together with its three neighbours.
+fn plane_cubes(
+    labels: &Labels,
+    index: &LatticeIndex<'_>,
+    k: u32,
+    shape: &str,
+) -> Result<Vec<Cube>, MarchError> {
+    let n = index.resolution();
+    let mut out = Vec::new();
+    for j in 0..n {
+        let (s0, e0) = index.line(j, k);
+        if !(s0..e0).any(|r| labels.surface[r] & 1 != 0) {
+            continue;
+        }
+        let lines = [
+            index.line(j + 1, k),
+            index.line(j, k + 1),
+            index.line(j + 1, k + 1),
+        ];
+        let mut cursor = lines.map(|l| l.0);
+        for r in s0..e0 {
+            if labels.surface[r] & 1 == 0 {
+                continue;
+            }
+            let i = labels.i[r] as u32;
+            let cell = [i, j, k];
+            let mut rs = [0usize; 8];
+            rs[0] = r;
+            if r + 1 >= e0 || labels.i[r + 1] as u32 != i + 1 {
+                return Err(corner_error(shape, cell, 1));
+            }
+            rs[1] = r + 1;
+            for (l, &(_, end)) in lines.iter().enumerate() {
+                let c = &mut cursor[l];
+                while *c < end && (labels.i[*c] as u32) < i {
+                    *c += 1;
+                }
+                let base = 2 * (l + 1);
+                if *c >= end || labels.i[*c] as u32 != i {
+                    return Err(corner_error(shape, cell, base));
+                }
+                if *c + 1 >= end || labels.i[*c + 1] as u32 != i + 1 {
+                    return Err(corner_error(shape, cell, base + 1));
+                }
+                rs[base] = *c;
+                rs[base + 1] = *c + 1;
+            }
+            out.extend(cube_of(labels, cell, rs, shape)?);
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -178,8 +178,11 @@ pub fn read_points(path: &Path, row_group: usize) -> Result<ShapePoints, ReadErr
         });
     }
     let schema = b.schema().clone();
+    // One batch for the whole row group: no per-batch overhead, no concatenation.
+    let group_rows = b.metadata().row_group(row_group).num_rows().max(1) as usize;
     let reader = b
         .with_row_groups(vec![row_group])
+        .with_batch_size(group_rows)
         .build()
         .map_err(|source| ReadError::Parquet {
             path: path.to_path_buf(),

@@ -34,7 +34,9 @@ pub struct Reconstruction {
     pub points: ShapePoints,
     /// The mesh, in cube coordinates.
     pub mesh: Mesh,
-    /// Seconds spent meshing (marching cubes only, reading excluded).
+    /// Seconds spent reading the rows.
+    pub read_seconds: f64,
+    /// Seconds spent meshing (marching cubes, and rebuilding the octree for schema 1.0.0).
     pub mesh_seconds: f64,
 }
 
@@ -44,8 +46,10 @@ pub fn reconstruct(
     row: &ShapeRow,
     field: Field,
 ) -> Result<Reconstruction, ReconstructError> {
+    let t0 = std::time::Instant::now();
     let params = dataset::params(&root.join(&row.points_shard))?;
     let points = dataset::read_shape_points(root, row)?;
+    let read_seconds = t0.elapsed().as_secs_f64();
     let t0 = std::time::Instant::now();
     let mesh = if points.labels.surface.is_empty() && !points.labels.is_empty() {
         let norm = rebuild::rebuild(row, &params)?;
@@ -72,6 +76,7 @@ pub fn reconstruct(
         params,
         points,
         mesh,
+        read_seconds,
         mesh_seconds,
     })
 }

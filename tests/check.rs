@@ -145,7 +145,10 @@ fn truncated_shard_is_unreadable() {
     // The readable list names the file.
     let o = bin(&["check", out.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("[unreadable] points/part-00000-000.parquet"), "{text}");
+    assert!(
+        text.contains("[unreadable] points/part-00000-000.parquet"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -207,7 +210,12 @@ fn missing_rank_is_found() {
     let (code, kinds, v) = check(&out);
     assert_eq!(code, 1);
     assert_eq!(kinds, vec!["missing_rank".to_string()], "{v:#}");
-    assert!(v["problems"][0]["message"].as_str().unwrap().contains("rank 1 of 2"));
+    assert!(
+        v["problems"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("rank 1 of 2")
+    );
 }
 
 #[test]
@@ -254,7 +262,12 @@ fn null_row_with_finite_sdf_is_found() {
     let (code, kinds, v) = check(&out);
     assert_eq!(code, 1);
     assert_eq!(kinds, vec!["sdf".to_string()], "{v:#}");
-    assert!(v["problems"][0]["message"].as_str().unwrap().contains("null but has sdf 0.25"));
+    assert!(
+        v["problems"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("null but has sdf 0.25")
+    );
 }
 
 #[test]

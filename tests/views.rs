@@ -102,11 +102,18 @@ fn report_links_resolve() {
             links += 1;
         }
     }
-    assert_eq!(links, 2 * 2 * 6, "two shapes, six pictures each, linked and shown");
+    assert_eq!(
+        links,
+        2 * 2 * 6,
+        "two shapes, six pictures each, linked and shown"
+    );
     for id in ["spot_triangulated.obj", "disk.obj"] {
         assert!(html.contains(id), "{id} is in the report");
     }
-    assert!(html.contains("Chamfer-L2"), "accuracy figures are in the report");
+    assert!(
+        html.contains("Chamfer-L2"),
+        "accuracy figures are in the report"
+    );
 }
 
 #[test]
@@ -121,6 +128,7 @@ fn mesh_verb_writes_obj_and_ply_in_both_frames() {
         "spot_triangulated.obj",
         "-o",
         obj.to_str().unwrap(),
+        "--stats",
     ]);
     assert!(o.status.success(), "{o:?}");
     assert!(String::from_utf8_lossy(&o.stdout).contains("Euler characteristic 2"));
@@ -149,7 +157,10 @@ fn mesh_verb_writes_obj_and_ply_in_both_frames() {
     let extent = (0..3).map(|i| d[i] - c[i]).fold(0.0, f64::max);
     let cell = extent / 0.9 / 64.0;
     for i in 0..3 {
-        assert!((a[i] - c[i]).abs() < cell && (b[i] - d[i]).abs() < cell, "axis {i}");
+        assert!(
+            (a[i] - c[i]).abs() < cell && (b[i] - d[i]).abs() < cell,
+            "axis {i}"
+        );
     }
     let o = bin(&["mesh", &out, "--shape", "nope", "-o", obj.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));

@@ -28,6 +28,9 @@ pub struct MeshArgs {
     /// instead of the normalised cube.
     #[arg(long)]
     pub original: bool,
+    /// Also print the mesh's topology (components, boundary loops, Euler characteristic).
+    #[arg(long)]
+    pub stats: bool,
 }
 
 /// A file name for a shape id.
@@ -63,25 +66,27 @@ pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
         a.field,
         if a.original { "source" } else { "cube" }
     );
+    let t1 = Instant::now();
     export::write_mesh(&path, &mesh, &comment).with_context(|| "writing the mesh")?;
-    let t = topology::topology(&mesh);
+    let write_seconds = t1.elapsed().as_secs_f64();
     println!(
-        "{}: {} vertices, {} faces, {} components, {} boundary loops, Euler characteristic {}{}",
+        "{}: {} vertices, {} faces",
         path.display(),
-        t.vertices,
-        t.faces,
-        t.components,
-        t.boundary_loops,
-        t.euler,
-        if t.nonmanifold_edges > 0 {
-            format!(", {} non-manifold edges", t.nonmanifold_edges)
-        } else {
-            String::new()
-        }
+        mesh.positions.len(),
+        mesh.triangles.len()
     );
+    if a.stats {
+        let t = topology::topology(&mesh);
+        println!(
+            "topology: {} components, {} boundary loops, {} non-manifold edges, {} misoriented edges, Euler characteristic {}",
+            t.components, t.boundary_loops, t.nonmanifold_edges, t.misoriented_edges, t.euler
+        );
+    }
     println!(
-        "marching cubes {:.3} s, total {:.3} s",
+        "seconds: read {:.3}, marching cubes {:.3}, write {:.3}, total {:.3}",
+        rec.read_seconds,
         rec.mesh_seconds,
+        write_seconds,
         t0.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
