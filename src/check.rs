@@ -796,13 +796,11 @@ pub fn check_rows(labels: &Labels, d: u8, row: &ShapeRow, file: &str, rep: &mut 
             cells += (mask & 1) as u64;
         }
     }
-    if structural {
-        if let Ok(index) = LatticeIndex::new(labels, d) {
-            if has_surface {
-                check_cells(labels, d, &index, bits, &mut t);
-            } else {
-                check_signed_on_cells(labels, d, &index, &mut t);
-            }
+    if structural && let Ok(index) = LatticeIndex::new(labels, d) {
+        if has_surface {
+            check_cells(labels, d, &index, bits, &mut t);
+        } else {
+            check_signed_on_cells(labels, d, &index, &mut t);
         }
     }
     if counts != row.counts || counts.iter().sum::<u64>() != row.points {

@@ -150,7 +150,7 @@ impl Surface {
             cumulative.push(total);
             normals.push(if len > 0.0 { n / len } else { DVec3::ZERO });
         }
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return None;
         }
         let bvh = ClosestBvh::build(&positions, &triangles);

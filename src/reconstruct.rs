@@ -85,8 +85,8 @@ pub fn reconstruct(
 pub fn to_source_frame(mesh: &Mesh, row: &ShapeRow) -> Mesh {
     let mut out = mesh.clone();
     for p in &mut out.positions {
-        for a in 0..3 {
-            p[a] = ((p[a] as f64 - row.offset[a]) / row.scale) as f32;
+        for (c, o) in p.iter_mut().zip(row.offset) {
+            *c = ((*c as f64 - o) / row.scale) as f32;
         }
     }
     out

@@ -128,7 +128,7 @@ fn clean_dataset_passes_with_and_without_manifest() {
     let (code, kinds, v) = check(&out);
     assert_eq!((code, kinds.len()), (0, 0), "{v:#}");
     assert_eq!(v["manifest"], false);
-    assert!(v["notes"].as_array().unwrap().len() >= 1);
+    assert!(!v["notes"].as_array().unwrap().is_empty());
 }
 
 #[test]
