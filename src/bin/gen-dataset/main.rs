@@ -1,8 +1,12 @@
 //! The `gen-dataset` command line: parses flags, calls the library, prints results, sets the exit code.
 
+mod check;
+mod eval;
 mod finalize;
 mod generate;
+mod mesh;
 mod plan;
+mod preview;
 mod status;
 
 use clap::{Parser, Subcommand};
@@ -41,6 +45,14 @@ enum Command {
     Status(status::StatusArgs),
     /// Check that every rank is complete and write OUT/manifest.json.
     Finalize(finalize::FinalizeArgs),
+    /// Validate a dataset (files, checksums, counts, label rules); exit 1 on any problem.
+    Check(check::CheckArgs),
+    /// Mesh one shape's labels (marching cubes over its surface cells) into OBJ or PLY.
+    Mesh(mesh::MeshArgs),
+    /// Accuracy of the meshes from the labels against the inputs (Chamfer, F-score, normals).
+    Eval(eval::EvalArgs),
+    /// PNG label slices and shaded renders of shapes, and an HTML report.
+    Preview(preview::PreviewArgs),
 }
 
 fn main() -> ExitCode {
@@ -51,6 +63,10 @@ fn main() -> ExitCode {
         Some(Command::Plan(a)) => plan::plan(a),
         Some(Command::Status(a)) => status::status(a),
         Some(Command::Finalize(a)) => finalize::finalize(a),
+        Some(Command::Check(a)) => check::run(a),
+        Some(Command::Mesh(a)) => mesh::run(a),
+        Some(Command::Eval(a)) => eval::run(a),
+        Some(Command::Preview(a)) => preview::run(a),
     };
     match result {
         Ok(code) => code,
