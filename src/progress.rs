@@ -24,15 +24,15 @@ pub struct Progress {
     log_every: Option<Duration>,
     last_log: Instant,
     start: Instant,
-    total: u64,
+    total: Option<u64>,
     done: u64,
     failed: u64,
     points: u64,
 }
 
 impl Progress {
-    /// A reporter for `total` shapes.
-    pub fn new(mode: ProgressMode, total: u64) -> Self {
+    /// A reporter for `total` shapes (`None`: not known in advance).
+    pub fn new(mode: ProgressMode, total: Option<u64>) -> Self {
         let tty = std::io::stderr().is_terminal();
         let bar = match mode {
             ProgressMode::Bar => true,
@@ -40,13 +40,13 @@ impl Progress {
             _ => false,
         };
         let bar = bar.then(|| {
-            let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-            b.set_style(
-                ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} shapes {msg} (eta {eta})",
-                )
-                .expect("valid template"),
-            );
+            let b = ProgressBar::with_draw_target(total, ProgressDrawTarget::stderr());
+            let template = if total.is_some() {
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} shapes {msg} (eta {eta})"
+            } else {
+                "{spinner} [{elapsed_precise}] {pos} shapes {msg}"
+            };
+            b.set_style(ProgressStyle::with_template(template).expect("valid template"));
             b.enable_steady_tick(Duration::from_millis(200));
             b
         });
@@ -78,14 +78,14 @@ impl Progress {
             ));
         }
         if let Some(every) = self.log_every
-            && (self.last_log.elapsed() >= every || self.done == self.total)
+            && (self.last_log.elapsed() >= every || Some(self.done) == self.total)
         {
             self.last_log = Instant::now();
             eprintln!(
                 "[{:>7.1}s] {}/{} shapes, {} points, {} failed",
                 self.start.elapsed().as_secs_f64(),
                 self.done,
-                self.total,
+                self.total.map_or("?".to_string(), |t| t.to_string()),
                 human_count(self.points),
                 self.failed
             );

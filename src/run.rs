@@ -344,18 +344,26 @@ pub fn shard_metadata(params: &Params) -> Vec<(String, String)> {
     ]
 }
 
-/// Runs `jobs` (this rank's share, in order) into `opts.output`.
-pub fn run(jobs: Vec<ShapeJob>, opts: &RunOptions) -> Result<RunSummary, RunError> {
+/// Runs `jobs` (this rank's share, in order) into `opts.output`. The jobs are pulled
+/// lazily, as tokens free up, so a long listing starts processing at once; when the
+/// iterator knows its length the progress bar shows it.
+pub fn run(
+    jobs: impl IntoIterator<Item = ShapeJob>,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
     let start = Instant::now();
     let layout = Layout::new(&opts.output);
     let params_hash = opts.params.hash();
     let existing = prepare(&layout, opts, &params_hash)?;
-    let planned = jobs.len() as u64;
-    let todo: Vec<ShapeJob> = jobs
-        .into_iter()
-        .filter(|j| !existing.committed.contains(&j.id))
-        .collect();
-    let skipped = planned - todo.len() as u64;
+    let jobs = jobs.into_iter();
+    let known_total = match jobs.size_hint() {
+        (lo, Some(hi)) if lo == hi => Some(lo as u64),
+        _ => None,
+    };
+    let planned = std::cell::Cell::new(0u64);
+    let todo = jobs
+        .inspect(|_| planned.set(planned.get() + 1))
+        .filter(|j| !existing.committed.contains(&j.id));
 
     let threads = if opts.threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -394,17 +402,20 @@ pub fn run(jobs: Vec<ShapeJob>, opts: &RunOptions) -> Result<RunSummary, RunErro
         tok_tx.send(()).expect("receiver alive");
     }
     let abort = Arc::new(AtomicBool::new(false));
-    let total = todo.len();
-    let progress = Progress::new(opts.progress, total as u64);
+    let progress = Progress::new(
+        opts.progress,
+        known_total.map(|t| t.saturating_sub(existing.committed.len() as u64)),
+    );
     if let Some((old, why)) = &existing.lock.replaced {
         progress.println(&format!(
             "replaced the stale lock of rank {} ({why}; it was taken by pid {} on {})",
             opts.rank, old.pid, old.host
         ));
     }
-    if skipped > 0 {
+    if !existing.committed.is_empty() {
         progress.println(&format!(
-            "resuming: {skipped} of {planned} shapes already committed in {}",
+            "resuming: {} shapes already committed in {}",
+            existing.committed.len(),
             opts.output.display()
         ));
     }
@@ -459,7 +470,9 @@ pub fn run(jobs: Vec<ShapeJob>, opts: &RunOptions) -> Result<RunSummary, RunErro
         })?;
 
     let params = Arc::new(opts.params.clone());
-    for (idx, job) in todo.into_iter().enumerate() {
+    let mut started = 0u64;
+    for (idx, job) in todo.enumerate() {
+        started += 1;
         if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() {
             break;
         }
@@ -476,6 +489,8 @@ pub fn run(jobs: Vec<ShapeJob>, opts: &RunOptions) -> Result<RunSummary, RunErro
         });
     }
     drop(res_tx);
+    let planned = planned.get();
+    let skipped = planned.saturating_sub(started);
     let result = writer_thread.join().map_err(|_| RunError::Pool {
         threads: 1,
         message: "the writer thread panicked".into(),

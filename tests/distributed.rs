@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{assert_same_dataset, dataset_shapes, fixture};
+use common::{assert_same_dataset, dataset_shapes};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -55,10 +55,7 @@ fn ok(o: Output) -> Output {
 }
 
 fn inputs() -> String {
-    std::path::absolute(fixture(""))
-        .unwrap()
-        .to_string_lossy()
-        .into_owned()
+    common::small_fixture_set()
 }
 
 /// A single-process run of the fixture set at DEPTH, made once per test binary.

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{assert_same_dataset, dataset_shapes, fixture};
+use common::{assert_same_dataset, dataset_shapes};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -167,8 +167,8 @@ fn four_task_array_on_a_real_slurm_cluster_equals_a_single_process_run() {
     }
     let dir = tempfile::tempdir().unwrap();
     let cluster = Cluster::start(&dir.path().join("slurm"));
-    let input = std::path::absolute(fixture("")).unwrap();
-    let input = input.to_str().unwrap();
+    let input = common::small_fixture_set();
+    let input = input.as_str();
     let bin = env!("CARGO_BIN_EXE_gen-dataset");
 
     let reference = dir.path().join("reference");

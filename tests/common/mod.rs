@@ -19,6 +19,13 @@ pub fn fixture(rel: &str) -> PathBuf {
         .join(rel)
 }
 
+/// A glob over the 15 small meshes of tests/fixtures/{classic,garments,gltf,topology}: the
+/// multi-shape input of the distributed tests (the dataset-layout trees are left out).
+pub fn small_fixture_set() -> String {
+    let root = std::path::absolute(fixture("")).expect("absolute path");
+    format!("{}/[cgt]*/**/*", root.to_string_lossy().trim_end_matches('/'))
+}
+
 /// Loads a fixture mesh.
 pub fn load_fixture(rel: &str) -> Mesh {
     load_path(&fixture(rel)).expect("fixture loads").mesh

@@ -162,7 +162,9 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     };
     let env = |k: &str| std::env::var(k).ok();
     let detected = rank::detect(a.rank, a.world, plan.as_ref().and_then(|p| p.world), env)?;
-    let jobs = if let Some(plan) = plan {
+    let listing_error: std::sync::Arc<std::sync::Mutex<Option<gen_dataset::source::SourceError>>> =
+        Default::default();
+    let jobs: Box<dyn Iterator<Item = ShapeJob>> = if let Some(plan) = plan {
         if !overrides.inputs.is_empty() {
             anyhow::bail!(
                 "{} exists: planned workers take their shapes from it; drop --input (or plan into another --output)",
@@ -191,7 +193,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         );
         resolved.run.rank = rw.rank;
         resolved.run.world = rw.world;
-        plan.jobs(&indices, &plan_path)?
+        Box::new(plan.jobs(&indices, &plan_path)?.into_iter())
     } else {
         if detected.world > 1 {
             anyhow::bail!(
@@ -201,17 +203,29 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
                 output.display()
             );
         }
-        let jobs: Vec<ShapeJob> = resolved.inputs.jobs()?.collect::<Result<_, _>>()?;
         if matches!(resolved.inputs, SourceSpec::Demo) {
             eprintln!(
                 "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
-                jobs.len()
+                gen_dataset::demo::jobs().len()
             );
         }
-        jobs
+        // Listed lazily: a large dataset starts processing while it is still being listed.
+        // A listing error stops the listing; what was listed is still written.
+        let listing_error = listing_error.clone();
+        Box::new(resolved.inputs.jobs()?.map_while(move |r| match r {
+            Ok(j) => Some(j),
+            Err(e) => {
+                *listing_error.lock().expect("not poisoned") = Some(e);
+                None
+            }
+        }))
     };
     let summary = run::run(jobs, &resolved.run)
         .with_context(|| format!("run into {}", resolved.run.output.display()))?;
+    if let Some(e) = listing_error.lock().expect("not poisoned").take() {
+        print_summary(&summary, &resolved.run.output);
+        anyhow::bail!("listing the inputs stopped early: {e}");
+    }
     print_summary(&summary, &resolved.run.output);
     if resolved.run.world > 1 {
         println!(
