@@ -176,6 +176,8 @@ def main(argv=None):
                 msg = f"{shape} d{depth}: gen-dataset {rm['wall']:.3f} s"
                 if row["py"]:
                     pm = {k: median(row["py"], k) for k in ("wall", "cpu", "rss_mib")}
+                    pm["wall_no_import"] = statistics.median(
+                        x["wall"] - x["stages"].get("import", 0.0) for x in row["py"])
                     row["py_median"] = pm
                     row["agreement"] = agreement.compare(rs_out, py_out)
                     prev_py = pm["wall"]
@@ -218,9 +220,9 @@ def tables(res):
     """Markdown tables of the medians."""
     L = []
     L.append("| shape | depth | points | runs | gen-dataset wall s | CPU s | peak RSS MiB | Mpts/s "
-             "| py3psdf wall s | CPU s | peak RSS MiB | Mpts/s | wall py/gen | CPU py/gen | RSS gen/py "
-             "| labels equal |")
-    L.append("|" + "---|" * 16)
+             "| py3psdf wall s | w/o import | CPU s | peak RSS MiB | Mpts/s | wall py/gen "
+             "| w/o import py/gen | CPU py/gen | RSS gen/py | labels equal |")
+    L.append("|" + "---|" * 18)
     for r in res["label"]:
         rm = r["rust_median"]
         pts = r["rust"][0]["points"]
@@ -229,12 +231,14 @@ def tables(res):
         if "py_median" in r:
             pm = r["py_median"]
             ag = r["agreement"]
-            cells += [f"{pm['wall']:.2f}", f"{pm['cpu']:.2f}", f"{pm['rss_mib']:.0f}",
-                      f"{pts / pm['wall'] / 1e6:.3f}", f"**{pm['wall'] / rm['wall']:.1f}x**",
+            cells += [f"{pm['wall']:.2f}", f"{pm['wall_no_import']:.2f}", f"{pm['cpu']:.2f}",
+                      f"{pm['rss_mib']:.0f}", f"{pts / pm['wall'] / 1e6:.3f}",
+                      f"**{pm['wall'] / rm['wall']:.1f}x**",
+                      f"{pm['wall_no_import'] / rm['wall']:.1f}x",
                       f"{pm['cpu'] / rm['cpu']:.1f}x", f"{rm['rss_mib'] / pm['rss_mib']:.2f}",
                       f"{100 * ag['label_agreement']:.3f}%"]
         else:
-            cells += ["skipped (budget)"] + [""] * 7
+            cells += ["skipped (budget)"] + [""] * 9
         L.append("| " + " | ".join(cells) + " |")
     L.append("")
     L.append("Stage seconds (medians; gen-dataset from OUT/stats/00000.json, py3psdf from its "
@@ -268,27 +272,45 @@ def tables(res):
 
 
 def plot(res, path):
+    """Left: wall time against depth, both tools; right: the speed-up, whole process and
+    without the interpreter's imports."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5), dpi=110)
     shapes = sorted({r["shape"] for r in res["label"]}, key=list(SHAPES).index)
     colours = dict(zip(SHAPES, ["C0", "C1", "C2", "C3"]))
     for s in shapes:
         rows = [r for r in res["label"] if r["shape"] == s]
+        c = colours[s]
         ax.plot([r["depth"] for r in rows], [r["rust_median"]["wall"] for r in rows], "-o",
-                color=colours[s], label=f"gen-dataset, {s}")
+                color=c, label=f"gen-dataset, {s}")
         py = [r for r in rows if "py_median" in r]
         ax.plot([r["depth"] for r in py], [r["py_median"]["wall"] for r in py], "--s",
-                color=colours[s], label=f"py3psdf (numpy+Open3D), {s}")
+                color=c, label=f"py3psdf, {s}")
+        d = [r["depth"] for r in py]
+        bx.plot(d, [r["py_median"]["wall"] / r["rust_median"]["wall"] for r in py], "-o",
+                color=c, label=f"{s}, whole process")
+        bx.plot(d, [r["py_median"]["wall_no_import"] / r["rust_median"]["wall"] for r in py],
+                ":^", color=c, label=f"{s}, py3psdf without imports")
+    for t, lbl in ((20, "target 20x (depth 8)"), (30, "target 30x (depth 10)")):
+        bx.axhline(t, color="grey", lw=0.8, ls="--")
+        bx.text(bx.get_xlim()[0], t, " " + lbl, fontsize=7, va="bottom", color="grey")
     ax.set_yscale("log")
     ax.set_xlabel("octree depth")
     ax.set_ylabel("wall time per shape, s (median, whole process)")
-    ax.set_title(f"gen-dataset vs Python/Open3D, label rules v1 ({res['machine']['cores']} cores)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("time against depth: gen-dataset (solid) vs py3psdf (dashed)", fontsize=9)
+    bx.set_yscale("log")
+    bx.set_xlabel("octree depth")
+    bx.set_ylabel("speed-up, py3psdf wall / gen-dataset wall")
+    bx.set_title("speed-up of gen-dataset", fontsize=9)
+    for x in (ax, bx):
+        x.grid(True, which="both", alpha=0.3)
+        x.legend(fontsize=6, ncol=2)
+    m = res["machine"]
+    fig.suptitle(f"label rules v1, {m['cores']} cores ({m['cpu']}), {m['date']}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
