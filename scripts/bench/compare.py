@@ -306,7 +306,9 @@ def plot(res, path):
     bx.set_xlabel("octree depth")
     bx.set_ylabel("speed-up, py3psdf wall / gen-dataset wall")
     bx.set_title("speed-up of gen-dataset", fontsize=9)
+    depths = sorted({r["depth"] for r in res["label"]})
     for x in (ax, bx):
+        x.set_xticks(depths)
         x.grid(True, which="both", alpha=0.3)
         x.legend(fontsize=6, ncol=2)
     m = res["machine"]
