@@ -122,7 +122,7 @@ def has_verb(binary, verb):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description="gen-dataset vs py3psdf, side by side")
-    ap.add_argument("--bin", required=True, help="the gen-dataset release binary")
+    ap.add_argument("--bin", help="the gen-dataset release binary (required unless --replot)")
     ap.add_argument("--shapes", default="spot,truck,garment,scene")
     ap.add_argument("--depths", default="6,7,8,9,10")
     ap.add_argument("--runs", default=",".join(f"{d}:{r}" for d, r in DEFAULT_RUNS.items()),
@@ -136,8 +136,21 @@ def main(argv=None):
     ap.add_argument("--mesh-depths", default="6,7,8,9", help="depths of the meshing rows ('' = none)")
     ap.add_argument("--out", default=os.path.join(ROOT, "docs", "bench"))
     ap.add_argument("--plot", default=os.path.join(ROOT, "docs", "compare-time-vs-depth.png"))
+    ap.add_argument("--replot", metavar="JSON",
+                    help="only rewrite compare.md and the plot from an earlier compare.json")
     a = ap.parse_args(argv)
+    if a.replot:
+        with open(a.replot) as f:
+            results = json.load(f)
+        md = tables(results)
+        with open(os.path.join(a.out, "compare.md"), "w") as f:
+            f.write(md)
+        plot(results, a.plot)
+        print(md)
+        return 0
 
+    if not a.bin:
+        ap.error("--bin is required")
     runs_per = {int(k): int(v) for k, v in (x.split(":") for x in a.runs.split(","))}
     depths = [int(d) for d in a.depths.split(",")]
     shapes = a.shapes.split(",")
@@ -297,12 +310,13 @@ def plot(res, path):
                 ":^", color=c, label=f"{s}, py3psdf without imports")
     for t, lbl in ((20, "target 20x (depth 8)"), (30, "target 30x (depth 10)")):
         bx.axhline(t, color="grey", lw=0.8, ls="--")
-        bx.text(bx.get_xlim()[0], t, " " + lbl, fontsize=7, va="bottom", color="grey")
+        bx.text(min(r["depth"] for r in res["label"]), t, " " + lbl, fontsize=7, va="bottom", color="grey")
     ax.set_yscale("log")
     ax.set_xlabel("octree depth")
     ax.set_ylabel("wall time per shape, s (median, whole process)")
     ax.set_title("time against depth: gen-dataset (solid) vs py3psdf (dashed)", fontsize=9)
     bx.set_yscale("log")
+    bx.set_ylim(bottom=1.5)  # room for the legend below the curves
     bx.set_xlabel("octree depth")
     bx.set_ylabel("speed-up, py3psdf wall / gen-dataset wall")
     bx.set_title("speed-up of gen-dataset", fontsize=9)
@@ -310,7 +324,8 @@ def plot(res, path):
     for x in (ax, bx):
         x.set_xticks(depths)
         x.grid(True, which="both", alpha=0.3)
-        x.legend(fontsize=6, ncol=2)
+    ax.legend(fontsize=6, ncol=2)
+    bx.legend(fontsize=6, ncol=2, loc="lower right")
     m = res["machine"]
     fig.suptitle(f"label rules v1, {m['cores']} cores ({m['cpu']}), {m['date']}", fontsize=9)
     fig.tight_layout()
