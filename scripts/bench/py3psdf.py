@@ -54,6 +54,9 @@ def load_mesh(path: str) -> tuple[np.ndarray, np.ndarray]:
 
 def clean(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weld bit-identical vertices, drop degenerate and repeated faces, drop unused vertices."""
+    if len(f) and (f.min() < 0 or f.max() >= len(v)):
+        bad = int(np.nonzero((f < 0) | (f >= len(v)))[0][0])
+        raise ValueError(f"face {bad} refers to a vertex outside 0..{len(v)}")
     if not np.isfinite(v[np.unique(f)]).all():
         raise ValueError("a face uses a vertex with a non-finite coordinate")
     v = v + np.float32(0.0)  # -0.0 and 0.0 weld
