@@ -206,6 +206,47 @@ pub fn label(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Labels {
     out
 }
 
+/// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
+/// within a corner, the order `sort_unstable` on the whole key gives: the keys arrive in
+/// ascending leaf order, so a stable LSD radix sort on the corner part alone suffices.
+/// Passes of 11 bits over the `2 (D + 1)` significant corner bits.
+fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
+    debug_assert!(keys.windows(2).all(|w| (w[0] as u32) <= (w[1] as u32)));
+    if keys.len() < 256 {
+        keys.sort_unstable();
+        return;
+    }
+    let bits = depth as u32 + 1;
+    // Compact corner: y << bits | x, then radix over it.
+    let corner = |k: u64| -> u64 {
+        let c = k >> 32;
+        ((c >> 16) << bits) | (c & 0xffff)
+    };
+    let total_bits = 2 * bits;
+    const DIGIT: u32 = 11;
+    let mut scratch = vec![0u64; keys.len()];
+    let mut shift = 0;
+    while shift < total_bits {
+        let mut count = [0usize; 1 << DIGIT];
+        for &k in keys.iter() {
+            count[((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize] += 1;
+        }
+        let mut sum = 0;
+        for c in count.iter_mut() {
+            let n = *c;
+            *c = sum;
+            sum += n;
+        }
+        for &k in keys.iter() {
+            let d = ((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize;
+            scratch[count[d]] = k;
+            count[d] += 1;
+        }
+        std::mem::swap(keys, &mut scratch);
+        shift += DIGIT;
+    }
+}
+
 fn plane(
     z: u32,
     leaves: &[u32],
@@ -225,7 +266,7 @@ fn plane(
             keys.push(((cy << 16 | cx) << 32) | l as u64);
         }
     }
-    keys.sort_unstable();
+    sort_by_corner(&mut keys, tree.depth);
     let mut out = Labels::default();
     let mut cells: Vec<u32> = Vec::with_capacity(8);
     let mut tris: Vec<u32> = Vec::with_capacity(64);
@@ -280,4 +321,28 @@ fn plane(
         out.sdf.push(signed.sdf as f32);
     }
     out
+}
+
+#[cfg(test)]
+mod sort_tests {
+    #[test]
+    fn radix_matches_a_full_sort() {
+        let mut seed = 7u64;
+        for depth in [3u8, 8, 10, 15] {
+            let max = 1u64 << depth;
+            let mut keys = Vec::new();
+            for leaf in 0..3000u64 {
+                for _ in 0..4 {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    let x = (seed >> 20) % (max + 1);
+                    let y = (seed >> 40) % (max + 1);
+                    keys.push(((y << 16 | x) << 32) | leaf);
+                }
+            }
+            let mut want = keys.clone();
+            want.sort_unstable();
+            super::sort_by_corner(&mut keys, depth);
+            assert_eq!(keys, want, "depth {depth}");
+        }
+    }
 }

@@ -11,7 +11,8 @@ use arrow_array::{
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
+use parquet::schema::types::ColumnPath;
 use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::BufWriter;
@@ -137,14 +138,22 @@ impl RankWriter {
             .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
             .collect();
         kv.push(KeyValue::new(keys::TABLE.to_string(), table.to_string()));
-        WriterProperties::builder()
-            .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(self.opts.zstd_level).expect("level checked in new"),
-            ))
-            .set_max_row_group_row_count(None)
-            .set_max_row_group_bytes(None)
-            .set_key_value_metadata(Some(kv))
-            .build()
+        let mut b = WriterProperties::builder();
+        if table == "points" {
+            // High-cardinality columns: dictionary encoding costs time and falls back to
+            // plain anyway; `sdf` statistics are of no use (NaN for nulls).
+            for c in ["i", "j", "sdf", "x", "y", "z"] {
+                b = b.set_column_dictionary_enabled(ColumnPath::from(c), false);
+            }
+            b = b.set_column_statistics_enabled(ColumnPath::from("sdf"), EnabledStatistics::None);
+        }
+        b.set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(self.opts.zstd_level).expect("level checked in new"),
+        ))
+        .set_max_row_group_row_count(None)
+        .set_max_row_group_bytes(None)
+        .set_key_value_metadata(Some(kv))
+        .build()
     }
 
     fn open_shard(&mut self) -> Result<(), WriteError> {

@@ -23,7 +23,10 @@ pub fn fixture(rel: &str) -> PathBuf {
 /// multi-shape input of the distributed tests (the dataset-layout trees are left out).
 pub fn small_fixture_set() -> String {
     let root = std::path::absolute(fixture("")).expect("absolute path");
-    format!("{}/[cgt]*/**/*", root.to_string_lossy().trim_end_matches('/'))
+    format!(
+        "{}/[cgt]*/**/*",
+        root.to_string_lossy().trim_end_matches('/')
+    )
 }
 
 /// Loads a fixture mesh.
