@@ -100,10 +100,19 @@ impl Progress {
         }
     }
 
-    /// Removes the bar.
+    /// Removes the bar; in log mode prints the final count unless the last line did.
     pub fn finish(&self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
+        }
+        if self.log_every.is_some() && self.done > 0 && Some(self.done) != self.total {
+            eprintln!(
+                "[{:>7.1}s] {} shapes, {} points, {} failed",
+                self.start.elapsed().as_secs_f64(),
+                self.done,
+                human_count(self.points),
+                self.failed
+            );
         }
     }
 }
