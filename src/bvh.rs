@@ -28,13 +28,7 @@ pub struct ClosestBvh {
 impl ClosestBvh {
     /// Builds the BVH of `triangles` over `positions`.
     pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
-        let tris: Vec<Triangle> = triangles
-            .iter()
-            .map(|t| {
-                let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
-                Triangle { v0, v1, v2 }
-            })
-            .collect();
+        let tris = obvhs_triangles(positions, triangles);
         let bvh = if tris.is_empty() {
             Bvh2::default()
         } else {
@@ -128,13 +122,7 @@ pub struct RayBvh {
 impl RayBvh {
     /// Builds the ray BVH of `triangles` over `positions`.
     pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
-        let tris: Vec<Triangle> = triangles
-            .iter()
-            .map(|t| {
-                let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
-                Triangle { v0, v1, v2 }
-            })
-            .collect();
+        let tris = obvhs_triangles(positions, triangles);
         let mut build_time = Duration::ZERO;
         let bvh = if tris.is_empty() {
             obvhs::cwbvh::CwBvh::default()
@@ -167,6 +155,17 @@ impl RayBvh {
             None
         }
     }
+}
+
+/// The mesh's triangles as obvhs primitives (`f32`).
+fn obvhs_triangles(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<Triangle> {
+    triangles
+        .iter()
+        .map(|t| {
+            let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
+            Triangle { v0, v1, v2 }
+        })
+        .collect()
 }
 
 fn box_dist2(p: DVec3, node: &obvhs::bvh2::node::Bvh2Node) -> f64 {

@@ -26,14 +26,7 @@ pub struct Part {
 
 /// The connected parts of a mesh over manifold edges, ordered by their first face.
 pub fn parts(tris: &[[u32; 3]]) -> Vec<Part> {
-    let mut uses: Vec<(u32, u32, u32)> = Vec::with_capacity(tris.len() * 3);
-    for (f, t) in tris.iter().enumerate() {
-        for e in 0..3 {
-            let (a, b) = (t[e], t[(e + 1) % 3]);
-            uses.push((a.min(b), a.max(b), f as u32));
-        }
-    }
-    uses.sort_unstable();
+    let uses = super::propagate::edge_uses(tris);
     let mut parent: Vec<u32> = (0..tris.len() as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {

@@ -8,15 +8,7 @@ use std::collections::VecDeque;
 /// of faces decided this way; faces not reached stay 0 (their winding is kept).
 /// On a non-orientable surface the search still ends: each face is decided once.
 pub fn propagate(tris: &[[u32; 3]], decision: &mut [i8]) -> usize {
-    // Undirected edges with their (face, slot) uses, sorted.
-    let mut uses: Vec<(u32, u32, u32)> = Vec::with_capacity(tris.len() * 3);
-    for (f, t) in tris.iter().enumerate() {
-        for e in 0..3 {
-            let (a, b) = (t[e], t[(e + 1) % 3]);
-            uses.push((a.min(b), a.max(b), f as u32));
-        }
-    }
-    uses.sort_unstable();
+    let uses = edge_uses(tris);
     // Neighbour across each slot of each face (u32::MAX when not manifold).
     let mut across = vec![[u32::MAX; 3]; tris.len()];
     let mut i = 0;
@@ -69,6 +61,20 @@ pub fn propagate(tris: &[[u32; 3]], decision: &mut [i8]) -> usize {
         }
     }
     count
+}
+
+/// Every use of an undirected edge by a face, `(low vertex, high vertex, face)`, sorted, so
+/// the faces sharing an edge are adjacent.
+pub fn edge_uses(tris: &[[u32; 3]]) -> Vec<(u32, u32, u32)> {
+    let mut uses: Vec<(u32, u32, u32)> = Vec::with_capacity(tris.len() * 3);
+    for (f, t) in tris.iter().enumerate() {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            uses.push((a.min(b), a.max(b), f as u32));
+        }
+    }
+    uses.sort_unstable();
+    uses
 }
 
 #[cfg(test)]
