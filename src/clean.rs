@@ -38,13 +38,17 @@ impl CleanStats {
 #[derive(Debug, thiserror::Error)]
 pub enum CleanError {
     /// A face uses a vertex with a NaN or infinite coordinate.
-    #[error("vertex {vertex} has a non-finite coordinate {value:?} (used by face {face})")]
+    #[error(
+        "face {} uses vertex {} (both counted from 1 in load order), whose position {value:?} is not finite",
+        face + 1,
+        vertex + 1
+    )]
     NonFinite {
-        /// Index of the vertex.
+        /// Index of the vertex (0-based).
         vertex: u32,
         /// Its position.
         value: [f32; 3],
-        /// A face that uses it.
+        /// A face that uses it (0-based).
         face: usize,
     },
     /// A face refers to a vertex that does not exist.
@@ -229,7 +233,10 @@ mod tests {
             triangles: vec![[0, 1, 2]],
         };
         let e = clean(&mesh).unwrap_err().to_string();
-        assert!(e.contains("vertex 1") && e.contains("non-finite"), "{e}");
+        assert!(
+            e.contains("face 1 uses vertex 2") && e.contains("not finite"),
+            "{e}"
+        );
         let mesh = Mesh {
             positions: vec![[0.0; 3]],
             triangles: vec![[0, 0, 0]],

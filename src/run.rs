@@ -324,6 +324,26 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
     })
 }
 
+/// Best-effort removal of what a failed write leaves: this rank's temporary files and its
+/// points shards that have no shapes file (never committed).
+fn discard_uncommitted(layout: &Layout, rank: u32) {
+    let root = &layout.root;
+    for dir in ["points", "shapes", "failures", "stats", "completions"] {
+        let Ok(rd) = fs::read_dir(root.join(dir)) else {
+            continue;
+        };
+        for e in rd.filter_map(|e| e.ok()) {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let temp = is_temp_name(&name) && name.contains(&format!("{rank:05}"));
+            let orphan = dir == "points"
+                && seq_of(&name, rank).is_some_and(|seq| !layout.shapes(rank, seq).exists());
+            if temp || orphan {
+                let _ = fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
 /// The key-value metadata written into every shard.
 pub fn shard_metadata(params: &Params) -> Vec<(String, String)> {
     vec![
@@ -479,7 +499,15 @@ pub fn run(jobs: Vec<ShapeJob>, opts: &RunOptions) -> Result<RunSummary, RunErro
     let result = writer_thread.join().map_err(|_| RunError::Pool {
         threads: 1,
         message: "the writer thread panicked".into(),
-    })??;
+    })?;
+    let result = match result {
+        Ok(r) => r,
+        Err(e) => {
+            // Disk full or similar: nothing half-written may stay behind looking whole.
+            discard_uncommitted(&layout, opts.rank);
+            return Err(e.into());
+        }
+    };
 
     // Failures, stats and completion marker, in that order.
     let mut failures_text = String::new();

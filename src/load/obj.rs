@@ -21,6 +21,12 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
     let text = String::from_utf8_lossy(bytes);
     let mut warnings = Vec::new();
     let clean = sanitise(&text, name, &mut warnings)?;
+    if clean.faces == 0 && looks_binary(bytes) {
+        return Err(LoadError::invalid(
+            name,
+            "not a text OBJ file (binary content: NUL bytes or mostly non-text bytes, no faces)",
+        ));
+    }
     if clean.faces == 0 {
         return Err(LoadError::NoTriangles {
             path: name.to_path_buf(),
@@ -88,6 +94,21 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
     })
 }
 
+/// True when `bytes` do not look like text: a NUL byte, or more than a tenth of the first
+/// 64 KiB outside printable ASCII, whitespace and valid UTF-8.
+fn looks_binary(bytes: &[u8]) -> bool {
+    let head = &bytes[..bytes.len().min(1 << 16)];
+    if head.contains(&0) {
+        return true;
+    }
+    let text = String::from_utf8_lossy(head);
+    let odd = text
+        .chars()
+        .filter(|c| *c == char::REPLACEMENT_CHARACTER || (c.is_control() && !c.is_whitespace()))
+        .count();
+    odd * 10 > text.chars().count()
+}
+
 /// The OBJ text reduced to what tobj needs, with counts for messages.
 struct Clean {
     /// `v`, `f` (absolute 1-based position indices only), `o`, `g` and `mtllib` lines.
@@ -112,7 +133,12 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
     let mut short_faces = 0usize;
     let mut points_lines = 0usize;
     let mut ignored_w = 0usize;
+    let mut truncated_face = None;
     let mut refs: Vec<usize> = Vec::new();
+    // Vertices (1-based number, line, text) with a NaN or infinite coordinate, in file order.
+    let mut non_finite: Vec<(usize, usize, String)> = Vec::new();
+    let lines = text.lines().count();
+    let ends_with_newline = text.ends_with('\n');
 
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
@@ -131,6 +157,12 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
                             raw.trim()
                         ),
                     ));
+                }
+                if c[..3]
+                    .iter()
+                    .any(|s| s.parse::<f32>().is_ok_and(|v| !v.is_finite()))
+                {
+                    non_finite.push((vertices + 1, line_no, raw.trim().to_string()));
                 }
                 let _ = write!(out, "v {} {} {}", c[0], c[1], c[2]);
                 // `v x y z w` divides by w; anything else after x y z (colours) is dropped.
@@ -168,6 +200,15 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
                         let r = (idx < 0 && back <= vertices).then(|| vertices - back + 1);
                         (r, vertices)
                     };
+                    if idx == 0 {
+                        return Err(LoadError::invalid(
+                            name,
+                            format!(
+                                "face {face_no} (line {line_no}): vertex reference 0 is invalid \
+                                 (OBJ indices start at 1; negative ones count back from the last vertex)"
+                            ),
+                        ));
+                    }
                     let Some(r) = resolved else {
                         return Err(LoadError::FaceIndex {
                             path: name.to_path_buf(),
@@ -179,7 +220,22 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
                     };
                     refs.push(r);
                 }
+                if let Some((v, at, t)) = refs.iter().find_map(|r| {
+                    let at = non_finite.binary_search_by_key(r, |x| x.0).ok()?;
+                    non_finite.get(at)
+                }) {
+                    return Err(LoadError::invalid(
+                        name,
+                        format!(
+                            "face {face_no} (line {line_no}) uses vertex {v} (line {at}: '{t}'), \
+                             whose position is not finite (NaN, infinite, or beyond the 32-bit float range)"
+                        ),
+                    ));
+                }
                 if refs.len() < 3 {
+                    if line_no == lines && !ends_with_newline {
+                        truncated_face = Some(line_no);
+                    }
                     short_faces += 1;
                     continue;
                 }
@@ -203,8 +259,13 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
     }
     let file = name.display();
     if short_faces > 0 {
+        let cut = truncated_face.map_or_else(String::new, |l| {
+            format!(
+                " (the last one, line {l}, ends the file without a newline: the file may be truncated)"
+            )
+        });
         warnings.push(format!(
-            "{file}: {short_faces} faces with fewer than three vertices ignored"
+            "{file}: {short_faces} faces with fewer than three vertices ignored{cut}"
         ));
     }
     if points_lines > 0 {

@@ -92,7 +92,8 @@ impl PropertyAccess for Skip {
 
 /// Reads a PLY from `bytes`.
 pub(super) fn load(bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
-    let bad = |m: String| LoadError::invalid(name, m);
+    // ply-rs-bw's messages span several lines ("...\n\tError: ..."): one line per failure row.
+    let bad = |m: String| LoadError::invalid(name, one_line(&m));
     let mut reader = Reader::new(bytes);
     let header = Parser::<Skip>::new()
         .read_header(&mut reader)
@@ -214,4 +215,13 @@ fn face_list_name(def: &ElementDef) -> Option<&'static str> {
             Some(PropertyType::List(..))
         )
     })
+}
+
+/// `m` with its line breaks and tabs folded into `; ` separators.
+fn one_line(m: &str) -> String {
+    m.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }

@@ -249,7 +249,7 @@ pub fn assemble(job: &SceneJob) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), Loa
     let rooms = v["scene"]["room"]
         .as_array()
         .ok_or_else(|| invalid(path, "scene.room is missing or not a list".into()))?;
-    let mut models: HashMap<String, Option<Mesh>> = HashMap::new();
+    let mut models: HashMap<String, Result<Mesh, String>> = HashMap::new();
     let mut out = Mesh::default();
     let mut found_room = job.room.is_none();
     for (ri, room) in rooms.iter().enumerate() {
@@ -306,21 +306,26 @@ pub fn assemble(job: &SceneJob) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), Loa
                     match load::load_path(&file) {
                         Ok(l) => {
                             files.push(file);
-                            Some(l.mesh)
+                            Ok(l.mesh)
                         }
-                        Err(e) => {
-                            warnings.push(format!("furniture {r} (model {jid}): {e}"));
-                            None
-                        }
+                        Err(e) => Err(e.to_string()),
                     }
                 });
-                if entry.is_none() && job.strict {
-                    return Err(invalid(
-                        path,
-                        format!("{at}: furniture model {jid} is missing or unreadable (strict)"),
-                    ));
+                match entry {
+                    Ok(m) => Some(m.clone()),
+                    Err(e) if job.strict => {
+                        return Err(invalid(
+                            path,
+                            format!(
+                                "{at}: furniture {r} (model {jid}) is missing or unreadable (strict): {e}"
+                            ),
+                        ));
+                    }
+                    Err(e) => {
+                        warnings.push(format!("{at}: furniture {r} (model {jid}) skipped: {e}"));
+                        None
+                    }
                 }
-                entry.clone()
             } else {
                 let msg = format!("{at}: ref {r} names neither a furniture uid nor a mesh uid");
                 if job.strict {
@@ -350,7 +355,14 @@ pub fn assemble(job: &SceneJob) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), Loa
     if out.triangles.is_empty() {
         return Err(LoadError::NoTriangles {
             path: path.clone(),
-            detail: "the scene assembles to no triangles".into(),
+            detail: if warnings.is_empty() {
+                "the scene assembles to no triangles".into()
+            } else {
+                format!(
+                    "the scene assembles to no triangles; skipped: {}",
+                    warnings.join("; ")
+                )
+            },
         });
     }
     Ok((out, files, warnings))
