@@ -526,3 +526,130 @@ fn finalize_allow_partial_and_detects_a_doubled_shape() {
         text(&e)
     );
 }
+
+/// Kill -9 at seeded random moments of a multi-shape run, again and again on each resume,
+/// until a run completes: the dataset equals the clean run (several seeds).
+#[test]
+fn kill_9_at_random_points_then_resume_equals_a_clean_run() {
+    let want = reference();
+    // How long a clean run takes here, so the kill points spread over the whole run.
+    let t0 = Instant::now();
+    let probe = tempfile::tempdir().unwrap();
+    plan(&probe.path().join("out"), None);
+    ok(run(
+        &[
+            "-o",
+            probe.path().join("out").to_str().unwrap(),
+            "--shard-size",
+            "200000",
+            "--progress",
+            "quiet",
+        ],
+        &[],
+    ));
+    let clean_ms = t0.elapsed().as_millis().max(50) as u64;
+    let mut total_kills = 0;
+    let seeds = [1u64, 2, 3, 4];
+    for seed in seeds {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let o = out.to_str().unwrap();
+        plan(&out, None);
+        let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut kills = 0;
+        let mut done = false;
+        for _ in 0..6 {
+            let mut child = bin()
+                .args(["-o", o, "--shard-size", "200000", "--progress", "quiet"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            // Early enough in the run that the first attempt is nearly always killed.
+            let after = Duration::from_millis(clean_ms / 20 + next() % (clean_ms / 2));
+            let start = Instant::now();
+            while start.elapsed() < after && child.try_wait().unwrap().is_none() {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            if child.try_wait().unwrap().is_some() {
+                done = true;
+                break;
+            }
+            child.kill().unwrap();
+            child.wait().unwrap();
+            kills += 1;
+        }
+        if !done {
+            ok(run(
+                &["-o", o, "--shard-size", "200000", "--progress", "quiet"],
+                &[],
+            ));
+        }
+        total_kills += kills;
+        assert!(out.join("completions/00000").is_file(), "seed {seed}");
+        assert!(
+            names(&out.join("points"))
+                .iter()
+                .all(|n| !n.ends_with(".tmp")),
+            "seed {seed}"
+        );
+        assert_eq!(
+            dataset_shapes(&out).len(),
+            dataset_shapes(want).len(),
+            "seed {seed}"
+        );
+        assert_same_dataset(&out, want);
+        eprintln!("seed {seed}: killed {kills} times, then resumed to the clean dataset");
+    }
+    assert!(
+        total_kills >= seeds.len(),
+        "only {total_kills} kills over {} seeds",
+        seeds.len()
+    );
+}
+
+/// The whole fixture set gives byte-identical points shards on 1 and 3 threads.
+#[test]
+fn thread_count_does_not_change_the_fixture_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for threads in ["1", "3"] {
+        let out = dir.path().join(format!("t{threads}"));
+        ok(run(
+            &[
+                "-i",
+                &inputs(),
+                "--depth",
+                DEPTH,
+                "--threads",
+                threads,
+                "-o",
+                out.to_str().unwrap(),
+                "--progress",
+                "quiet",
+            ],
+            &[],
+        ));
+        let pts: Vec<Vec<u8>> = names(&out.join("points"))
+            .iter()
+            .map(|n| fs::read(out.join("points").join(n)).unwrap())
+            .collect();
+        assert!(!pts.is_empty());
+        files.push((names(&out.join("points")), pts, out));
+    }
+    assert_eq!(files[0].0, files[1].0, "shard names");
+    for (k, (a, b)) in files[0].1.iter().zip(&files[1].1).enumerate() {
+        assert!(
+            a == b,
+            "points shard {} differs between 1 and 3 threads",
+            files[0].0[k]
+        );
+    }
+    assert_same_dataset(&files[0].2, reference());
+}
