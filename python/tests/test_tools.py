@@ -92,7 +92,9 @@ def test_hugging_face_datasets_loads_the_shards(multi, tmp_path, monkeypatch):
     hf = datasets.load_dataset("parquet", data_files=f"{multi}/points/*.parquet", split="train",
                                cache_dir=str(tmp_path / "hf"))
     assert hf.num_rows == sum(s.points for s in ds)
-    assert list(hf.features) == ["shape_id", "i", "j", "k", "level", "label", "sdf", "x", "y", "z"]
+    # Every column of the points schema, in order (the dataset was written with --xyz).
+    schema = json.loads((REPO / "schemas" / "points.json").read_text())
+    assert list(hf.features) == [c["name"] for c in schema["columns"]]
     labels = np.asarray(hf.with_format("numpy")["label"])
     assert np.bincount(labels, minlength=3).tolist() == totals(ds)
     first = hf[0]
