@@ -70,7 +70,7 @@ fn shapes(out: &Path) -> BTreeMap<String, Shape> {
     let mut map = BTreeMap::new();
     for e in fs::read_dir(out.join("shapes")).unwrap() {
         let p = e.unwrap().path();
-        if !p.extension().is_some_and(|x| x == "parquet") {
+        if p.extension().is_none_or(|x| x != "parquet") {
             continue;
         }
         let rows = read::read_shapes(&p).unwrap();
@@ -471,10 +471,9 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
     // 2. A file-size limit (RLIMIT_FSIZE, SIGXFSZ ignored so writes fail with EFBIG): works
     // for any user.
     let out = dir.path().join("limited");
-    let cmd =
-        format!("trap '' XFSZ; ulimit -f 256; exec \"$0\" \"$@\"; echo exec failed >&2; exit 99");
+    let cmd = "trap '' XFSZ; ulimit -f 256; exec \"$0\" \"$@\"; echo exec failed >&2; exit 99";
     let o = Command::new("sh")
-        .args(["-c", &cmd, env!("CARGO_BIN_EXE_gen-dataset")])
+        .args(["-c", cmd, env!("CARGO_BIN_EXE_gen-dataset")])
         .args(full_disk_args(&out))
         .output()
         .unwrap();
