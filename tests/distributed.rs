@@ -139,7 +139,10 @@ fn ranks_from_the_environment_finalize_to_the_single_process_dataset() {
     plan(&out, None);
     let p: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
-    assert_eq!(p["shapes"].as_array().unwrap().len(), 15);
+    // Every mesh file of the fixture set (the count grew with the layout fixtures).
+    let files = gen_dataset::source::files(&[inputs()]).unwrap();
+    assert!(files.len() >= 15);
+    assert_eq!(p["shapes"].as_array().unwrap().len(), files.len());
     assert_eq!(p["params"]["depth"], 7);
     // A world of 3: rank 0 from a Slurm array based at 5, rank 1 from a Kubernetes index,
     // rank 2 from RANK / WORLD_SIZE.
@@ -197,7 +200,7 @@ fn ranks_from_the_environment_finalize_to_the_single_process_dataset() {
     let m = manifest(&out);
     assert_eq!(m["world"], 3);
     assert_eq!(m["partial"], false);
-    assert_eq!(m["totals"]["shapes"], 15);
+    assert_eq!(m["totals"]["shapes"], files.len());
     assert_eq!(m["stats"]["ranks"], 3);
     assert_eq!(m["stats"]["per_rank"].as_array().unwrap().len(), 3);
     let want = manifest(reference());
@@ -207,7 +210,10 @@ fn ranks_from_the_environment_finalize_to_the_single_process_dataset() {
     let st = String::from_utf8_lossy(&st.stdout).into_owned();
     assert!(st.contains("3 done") && st.contains("finalized"), "{st}");
     assert!(
-        st.contains("shapes: 15 done of 15 planned, 0 failed"),
+        st.contains(&format!(
+            "shapes: {n} done of {n} planned, 0 failed",
+            n = files.len()
+        )),
         "{st}"
     );
     // Replanning the same work is a no-op; other work is refused once shards exist.
