@@ -216,7 +216,7 @@ pub fn mesh_bytes(path: &Path) -> Result<u64, PlanError> {
 }
 
 impl Plan {
-    /// A plan of `jobs` (sorted by id, as [`crate::source::files`] and [`demo::jobs`]
+    /// A plan of `jobs` (sorted by id, as [`crate::source::files()`] and [`demo::jobs`]
     /// return them) with `params`. File paths are made absolute.
     pub fn new(
         jobs: &[ShapeJob],
