@@ -116,10 +116,10 @@ pub fn orient(mesh: &Mesh, params: &OrientParams) -> (Mesh, OrientStats, f64) {
             (b - a).cross(c - a).normalize_or_zero()
         })
         .collect();
-    let votes = views::vote(&pos, &tris, &normals, &bvh, params, &mut stats);
+    let parts = parts::parts(&tris);
+    let votes = views::vote(&pos, &tris, &normals, &bvh, &parts, params, &mut stats);
 
     stats.unseen = votes.iter().filter(|v| v[0] + v[1] == 0).count() as u64;
-    let parts = parts::parts(&tris);
     let look_rays = std::sync::atomic::AtomicU64::new(0);
     let (decision, how) = parts::decide(
         &pos,

@@ -84,12 +84,13 @@ pub fn parts(tris: &[[u32; 3]]) -> Vec<Part> {
     out
 }
 
-/// Per face: whether its part is closed or nearly so (at most 10% boundary edge uses).
-pub fn closed_parts(tris: &[[u32; 3]]) -> Vec<bool> {
-    let mut out = vec![false; tris.len()];
-    for p in parts(tris) {
+/// Per face of a mesh with `faces` faces split into `parts`: whether its part is closed
+/// or nearly so (at most 10% boundary edge uses).
+pub fn closed_parts(parts: &[Part], faces: usize) -> Vec<bool> {
+    let mut out = vec![false; faces];
+    for p in parts {
         let nearly = p.boundary_fraction <= NEARLY_CLOSED;
-        for f in p.faces {
+        for &f in &p.faces {
             out[f as usize] = nearly;
         }
     }

@@ -16,7 +16,7 @@
 //!
 //! Votes are integer counts added atomically, so results do not depend on thread count.
 
-use super::parts::closed_parts;
+use super::parts::{Part, closed_parts};
 use super::{OrientParams, OrientStats};
 use crate::bvh::RayBvh;
 use crate::octree;
@@ -55,6 +55,7 @@ pub fn vote(
     tris: &[[u32; 3]],
     normals: &[DVec3],
     bvh: &RayBvh,
+    parts: &[Part],
     params: &OrientParams,
     stats: &mut OrientStats,
 ) -> Vec<[u32; 2]> {
@@ -101,7 +102,7 @@ pub fn vote(
     stats.rays += disc_rays * dirs.len() as u64;
 
     if params.interior && params.interior_viewpoints > 0 {
-        interior(pos, tris, normals, bvh, params, &counts, stats);
+        interior(pos, tris, normals, bvh, parts, params, &counts, stats);
     }
     counts
         .iter()
@@ -115,11 +116,13 @@ fn basis(d: DVec3) -> (DVec3, DVec3) {
     (u, d.cross(u))
 }
 
+#[allow(clippy::too_many_arguments)] // the mesh, its BVH, parts and the shared vote counters
 fn interior(
     pos: &[DVec3],
     tris: &[[u32; 3]],
     normals: &[DVec3],
     bvh: &RayBvh,
+    parts: &[Part],
     params: &OrientParams,
     counts: &[[AtomicU32; 2]],
     stats: &mut OrientStats,
@@ -149,7 +152,7 @@ fn interior(
     if cells.is_empty() {
         return;
     }
-    let closed = closed_parts(tris);
+    let closed = closed_parts(parts, tris.len());
     let dirs = fibonacci_sphere(params.interior_rays.max(1));
     let hits: Vec<Vec<Hit>> = cells
         .par_iter()
