@@ -145,8 +145,89 @@ impl Surface<'_> {
     }
 }
 
-/// Labels the corners of `tree` against `surface`.
+/// The labelled corners of one shape as consecutive runs, one per lattice plane that has
+/// corners, in `(k, j, i)` order: [`label`] concatenates them; the writer encodes them as
+/// they are, so a shape's rows are never copied into one block.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Planes {
+    runs: Vec<Labels>,
+}
+
+impl Planes {
+    /// Runs in row order (empty ones are dropped).
+    pub fn from_runs(runs: Vec<Labels>) -> Self {
+        Self {
+            runs: runs.into_iter().filter(|r| !r.is_empty()).collect(),
+        }
+    }
+
+    /// The runs, in row order.
+    pub fn runs(&self) -> &[Labels] {
+        &self.runs
+    }
+
+    /// Takes the runs.
+    pub fn into_runs(self) -> Vec<Labels> {
+        self.runs
+    }
+
+    /// Number of corners.
+    pub fn len(&self) -> usize {
+        self.runs.iter().map(Labels::len).sum()
+    }
+
+    /// True when there are no corners.
+    pub fn is_empty(&self) -> bool {
+        self.runs.iter().all(Labels::is_empty)
+    }
+
+    /// Corners per label: `[inside, outside, null]`.
+    pub fn counts(&self) -> [u64; 3] {
+        let mut c = [0u64; 3];
+        for r in &self.runs {
+            let rc = r.counts();
+            for (a, b) in c.iter_mut().zip(rc) {
+                *a += b;
+            }
+        }
+        c
+    }
+
+    /// The rows as one block of columns.
+    pub fn concat(self) -> Labels {
+        let total = self.len();
+        let mut out = Labels {
+            i: Vec::with_capacity(total),
+            j: Vec::with_capacity(total),
+            k: Vec::with_capacity(total),
+            level: Vec::with_capacity(total),
+            label: Vec::with_capacity(total),
+            sdf: Vec::with_capacity(total),
+            surface: Vec::with_capacity(total),
+        };
+        for p in self.runs {
+            out.append(p);
+        }
+        out
+    }
+}
+
+impl From<Labels> for Planes {
+    /// One run holding every row.
+    fn from(l: Labels) -> Self {
+        Self {
+            runs: if l.is_empty() { Vec::new() } else { vec![l] },
+        }
+    }
+}
+
+/// Labels the corners of `tree` against `surface`, as one block of columns.
 pub fn label(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Labels {
+    label_planes(tree, surface, closest).concat()
+}
+
+/// Labels the corners of `tree` against `surface`, one run per lattice plane.
+pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Planes {
     let depth = tree.depth;
     let n = tree.resolution();
     let n_surface = tree.surface.len();
@@ -183,27 +264,15 @@ pub fn label(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Labels {
     }
     drop(fill);
 
-    let planes: Vec<Labels> = (0..=n)
+    let runs: Vec<Labels> = (0..=n)
         .into_par_iter()
         .map(|z| {
             let leaves = &bucket[start[z as usize] as usize..start[z as usize + 1] as usize];
             plane(z, leaves, &leaf, n_surface, tree, surface, closest)
         })
+        .filter(|p| !p.is_empty())
         .collect();
-    let total: usize = planes.iter().map(Labels::len).sum();
-    let mut out = Labels {
-        i: Vec::with_capacity(total),
-        j: Vec::with_capacity(total),
-        k: Vec::with_capacity(total),
-        level: Vec::with_capacity(total),
-        label: Vec::with_capacity(total),
-        sdf: Vec::with_capacity(total),
-        surface: Vec::with_capacity(total),
-    };
-    for p in planes {
-        out.append(p);
-    }
-    out
+    Planes { runs }
 }
 
 /// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
@@ -267,7 +336,21 @@ fn plane(
         }
     }
     sort_by_corner(&mut keys, tree.depth);
-    let mut out = Labels::default();
+    // Exact column sizes: growing seven vectors by doubling copied every row about twice.
+    let corners = if keys.is_empty() {
+        0
+    } else {
+        1 + keys.windows(2).filter(|w| w[0] >> 32 != w[1] >> 32).count()
+    };
+    let mut out = Labels {
+        i: Vec::with_capacity(corners),
+        j: Vec::with_capacity(corners),
+        k: Vec::with_capacity(corners),
+        level: Vec::with_capacity(corners),
+        label: Vec::with_capacity(corners),
+        sdf: Vec::with_capacity(corners),
+        surface: Vec::with_capacity(corners),
+    };
     let mut cells: Vec<u32> = Vec::with_capacity(8);
     let mut tris: Vec<u32> = Vec::with_capacity(64);
     let mut g = 0;

@@ -182,15 +182,16 @@ pub fn load_job(job: &ShapeJob) -> Result<(crate::mesh::Mesh, String, Vec<String
 }
 
 /// A mesh taken through clean, normalise, octree and label, with every intermediate.
-pub struct Labelled {
+pub struct Labelled<L = label::Labels> {
     /// The cleaned mesh in cube coordinates.
     pub normalised: normalise::Normalised,
     /// Its pseudo-normals.
     pub normals: PseudoNormals,
     /// Its octree.
     pub tree: octree::Octree,
-    /// The labelled corners.
-    pub labels: label::Labels,
+    /// The labelled corners: one block ([`label::Labels`]) from [`label_mesh`], per-plane
+    /// runs ([`label::Planes`]) from [`label_mesh_planes`].
+    pub labels: L,
     /// What cleaning did.
     pub clean: clean::CleanStats,
     /// What orientation did.
@@ -205,6 +206,24 @@ pub fn label_mesh(
     params: &Params,
     file: &str,
 ) -> Result<Labelled, ProcessError> {
+    let l = label_mesh_planes(mesh, params, file)?;
+    Ok(Labelled {
+        normalised: l.normalised,
+        normals: l.normals,
+        tree: l.tree,
+        labels: l.labels.concat(),
+        clean: l.clean,
+        orient: l.orient,
+        times: l.times,
+    })
+}
+
+/// [`label_mesh`] with the rows left as per-plane runs, as the writer takes them.
+pub fn label_mesh_planes(
+    mesh: &crate::mesh::Mesh,
+    params: &Params,
+    file: &str,
+) -> Result<Labelled<label::Planes>, ProcessError> {
     let mut times = StageTimes::default();
     let t1 = Instant::now();
     let (mesh, clean_stats) = clean::clean(mesh).map_err(|source| ProcessError::Clean {
@@ -243,7 +262,7 @@ pub fn label_mesh(
         normals: &normals,
         bvh: bvh.as_ref(),
     };
-    let labels = label::label(&tree, &surface, params.closest);
+    let labels = label::label_planes(&tree, &surface, params.closest);
     times.label = t4.elapsed().as_secs_f64();
     Ok(Labelled {
         normalised: norm,
@@ -262,7 +281,7 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
     let t0 = Instant::now();
     let (mesh, source_sha256, warnings) = load_job(job)?;
     let load = t0.elapsed().as_secs_f64();
-    let l = label_mesh(&mesh, params, &file)?;
+    let l = label_mesh_planes(&mesh, params, &file)?;
     let mut times = l.times;
     times.load = load;
     times.total = t0.elapsed().as_secs_f64();

@@ -413,6 +413,7 @@ pub fn run(
             shard_size: opts.shard_size,
             metadata: shard_metadata(&opts.params),
             first_seq: existing.next_seq,
+            threads,
         },
     )?;
 

@@ -1,10 +1,23 @@
 //! The schema files in schemas/ equal the code, and every column survives a Parquet round trip.
 
-use gen_dataset::label::Labels;
+use gen_dataset::label::{Labels, Planes};
 use gen_dataset::read;
 use gen_dataset::schema;
 use gen_dataset::write::{Layout, RankWriter, ShapeOutput, ShapeRecord, WriterOptions};
 use std::path::Path;
+
+/// Rows `r` of `l`.
+fn rows(l: &Labels, r: std::ops::Range<usize>) -> Labels {
+    Labels {
+        i: l.i[r.clone()].to_vec(),
+        j: l.j[r.clone()].to_vec(),
+        k: l.k[r.clone()].to_vec(),
+        level: l.level[r.clone()].to_vec(),
+        label: l.label[r.clone()].to_vec(),
+        sdf: l.sdf[r.clone()].to_vec(),
+        surface: l.surface[r].to_vec(),
+    }
+}
 
 #[test]
 fn schema_files_match_the_code() {
@@ -54,6 +67,7 @@ fn every_column_round_trips() {
             shard_size: 1 << 30,
             metadata: vec![("k".into(), "v".into())],
             first_seq: 0,
+            threads: 2,
         },
     )
     .unwrap();
@@ -89,12 +103,13 @@ fn every_column_round_trips() {
     let b = labels(7, 100);
     w.write_shape(ShapeOutput {
         record: rec("a"),
-        labels: a.clone(),
+        labels: a.clone().into(),
     })
     .unwrap();
     w.write_shape(ShapeOutput {
         record: rec("b"),
-        labels: b.clone(),
+        // Two runs: the writer must join them into one row group, in order.
+        labels: Planes::from_runs(vec![rows(&b, 0..3), Labels::default(), rows(&b, 3..7)]),
     })
     .unwrap();
     let shards = w.finish().unwrap();

@@ -1,7 +1,7 @@
 //! What the writer receives for one shape: its metadata row and its labelled corners.
 
 use crate::clean::CleanStats;
-use crate::label::Labels;
+use crate::label::Planes;
 use crate::normalise::Transform;
 use crate::orient::OrientStats;
 use serde::{Deserialize, Serialize};
@@ -78,6 +78,6 @@ pub struct ShapeRecord {
 pub struct ShapeOutput {
     /// Its shapes-table row.
     pub record: ShapeRecord,
-    /// Its labelled corners.
-    pub labels: Labels,
+    /// Its labelled corners, as per-plane runs.
+    pub labels: Planes,
 }

@@ -9,10 +9,15 @@ use arrow_array::{
     UInt16Array, UInt32Array, UInt64Array, types::Int32Type,
 };
 use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_writer::{
+    ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, compute_leaves,
+};
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::{EnabledStatistics, WriterProperties};
+use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::ColumnPath;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::BufWriter;
@@ -66,6 +71,9 @@ pub struct WriterOptions {
     pub metadata: Vec<(String, String)>,
     /// First shard sequence number to use.
     pub first_seq: u32,
+    /// Threads encoding a shape's columns at once (its own pool; 0 or 1 encodes them on
+    /// the calling thread).
+    pub threads: usize,
 }
 
 /// A closed, renamed shard pair.
@@ -93,7 +101,8 @@ pub struct ShardInfo {
 
 struct Open {
     seq: u32,
-    writer: ArrowWriter<HashingWriter<BufWriter<File>>>,
+    writer: SerializedFileWriter<HashingWriter<BufWriter<File>>>,
+    columns: ArrowRowGroupWriterFactory,
     records: Vec<ShapeRecord>,
     rows: u64,
 }
@@ -105,6 +114,7 @@ pub struct RankWriter {
     open: Option<Open>,
     next_seq: u32,
     closed: Vec<ShardInfo>,
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl RankWriter {
@@ -121,12 +131,24 @@ impl RankWriter {
             source,
         })?;
         let next_seq = opts.first_seq;
+        let pool = if opts.threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(opts.threads)
+                    .thread_name(|i| format!("gen-dataset-encode-{i}"))
+                    .build()
+                    .map_err(|e| WriteError::Option(format!("encoder threads: {e}")))?,
+            )
+        } else {
+            None
+        };
         Ok(Self {
             layout,
             opts,
             open: None,
             next_seq,
             closed: Vec::new(),
+            pool,
         })
     }
 
@@ -165,15 +187,19 @@ impl RankWriter {
             path: tmp.clone(),
             source,
         })?;
-        let writer = ArrowWriter::try_new(
+        // The Arrow writer embeds the Arrow schema; its low-level parts then let each
+        // shape's columns be encoded in parallel.
+        let (writer, columns) = ArrowWriter::try_new(
             HashingWriter::new(BufWriter::with_capacity(1 << 20, file)),
             schema::points_schema(self.opts.xyz),
             Some(self.properties("points")),
         )
+        .and_then(ArrowWriter::into_serialized_writer)
         .map_err(|source| WriteError::Parquet { path: tmp, source })?;
         self.open = Some(Open {
             seq,
             writer,
+            columns,
             records: Vec::new(),
             rows: 0,
         });
@@ -181,22 +207,49 @@ impl RankWriter {
     }
 
     /// Appends one shape as a row group; rotates the shard when it has grown past the
-    /// size bound.
+    /// size bound. The columns are encoded and compressed in parallel, each from the
+    /// shape's per-plane runs, then written in schema order: the bytes do not depend on
+    /// the thread count.
     pub fn write_shape(&mut self, shape: ShapeOutput) -> Result<(), WriteError> {
         if self.open.is_none() {
             self.open_shard()?;
         }
         let ShapeOutput { record, labels } = shape;
-        let batch = points_batch(&record, labels, self.opts.xyz)?;
+        let rows = labels.len() as u64;
+        let columns = points_columns(&record, labels, self.opts.xyz);
         let open = self.open.as_mut().expect("opened above");
         let tmp = temp_path(&self.layout.points(self.opts.rank, open.seq));
         let perr = |source| WriteError::Parquet {
             path: tmp.clone(),
             source,
         };
-        open.writer.write(&batch).map_err(perr)?;
-        open.writer.flush().map_err(perr)?;
-        open.rows += batch.num_rows() as u64;
+        let writers = open
+            .columns
+            .create_column_writers(open.records.len())
+            .map_err(perr)?;
+        let schema = schema::points_schema(self.opts.xyz);
+        let jobs: Vec<_> = writers
+            .into_iter()
+            .zip(columns)
+            .zip(schema.fields().iter().cloned())
+            .collect();
+        let encode = || -> Vec<parquet::errors::Result<ArrowColumnChunk>> {
+            jobs.into_par_iter()
+                .map(|((w, col), field)| encode_column(w, col, &field))
+                .collect()
+        };
+        let chunks = match &self.pool {
+            Some(pool) => pool.install(encode),
+            None => encode(),
+        };
+        let mut group = open.writer.next_row_group().map_err(perr)?;
+        for chunk in chunks {
+            chunk
+                .and_then(|c| c.append_to_row_group(&mut group))
+                .map_err(perr)?;
+        }
+        group.close().map_err(perr)?;
+        open.rows += rows;
         open.records.push(record);
         if open.writer.bytes_written() as u64 >= self.opts.shard_size {
             self.close_shard()?;
@@ -288,42 +341,88 @@ impl RankWriter {
     }
 }
 
-fn points_batch(
-    record: &ShapeRecord,
-    l: crate::label::Labels,
-    xyz: bool,
-) -> Result<RecordBatch, WriteError> {
-    let n = l.len();
-    let ids = DictionaryArray::<Int32Type>::new(
-        arrow_array::Int32Array::from(vec![0i32; n]),
-        Arc::new(StringArray::from(vec![record.shape_id.as_str()])),
-    );
-    let coords: Vec<Vec<f32>> = if xyz {
-        let h = 1.0 / (1u64 << record.depth) as f64;
-        [&l.i, &l.j, &l.k]
+/// One column of a shape, as arrays per run; the coordinate columns are computed from the
+/// lattice column by the thread that encodes them.
+enum Column {
+    Arrays(Vec<ArrayRef>),
+    Position { lattice: Vec<ArrayRef>, h: f64 },
+}
+
+/// The shape's columns in schema order, each as one array per run (moved, not copied).
+fn points_columns(record: &ShapeRecord, planes: crate::label::Planes, xyz: bool) -> Vec<Column> {
+    let runs = planes.into_runs();
+    let longest = runs.iter().map(|r| r.len()).max().unwrap_or(0);
+    // Every row has dictionary key 0: one zero buffer, sliced per run.
+    let zeros = arrow_array::Int32Array::from(vec![0i32; longest]);
+    let values: ArrayRef = Arc::new(StringArray::from(vec![record.shape_id.as_str()]));
+    let mut cols: [Vec<ArrayRef>; 8] = Default::default();
+    for r in runs {
+        let n = r.len();
+        let keys = zeros.slice(0, n);
+        cols[0].push(Arc::new(DictionaryArray::<Int32Type>::new(
+            keys,
+            values.clone(),
+        )));
+        cols[1].push(Arc::new(UInt16Array::from(r.i)));
+        cols[2].push(Arc::new(UInt16Array::from(r.j)));
+        cols[3].push(Arc::new(UInt16Array::from(r.k)));
+        cols[4].push(Arc::new(UInt8Array::from(r.level)));
+        cols[5].push(Arc::new(UInt8Array::from(r.label)));
+        cols[6].push(Arc::new(Float32Array::from(r.sdf)));
+        cols[7].push(Arc::new(UInt8Array::from(r.surface)));
+    }
+    let h = 1.0 / (1u64 << record.depth) as f64;
+    let positions: Vec<Column> = if xyz {
+        cols[1..4]
             .iter()
-            .map(|axis| axis.iter().map(|&c| (c as f64 * h - 0.5) as f32).collect())
+            .map(|lattice| Column::Position {
+                lattice: lattice.clone(),
+                h,
+            })
             .collect()
     } else {
         Vec::new()
     };
-    let mut cols: Vec<ArrayRef> = vec![
-        Arc::new(ids),
-        Arc::new(UInt16Array::from(l.i)),
-        Arc::new(UInt16Array::from(l.j)),
-        Arc::new(UInt16Array::from(l.k)),
-        Arc::new(UInt8Array::from(l.level)),
-        Arc::new(UInt8Array::from(l.label)),
-        Arc::new(Float32Array::from(l.sdf)),
-        Arc::new(UInt8Array::from(l.surface)),
-    ];
-    for v in coords {
-        cols.push(Arc::new(Float32Array::from(v)));
+    cols.into_iter()
+        .map(Column::Arrays)
+        .chain(positions)
+        .collect()
+}
+
+/// Encodes and compresses one column of a shape into a chunk.
+fn encode_column(
+    mut w: ArrowColumnWriter,
+    col: Column,
+    field: &arrow_schema::FieldRef,
+) -> parquet::errors::Result<ArrowColumnChunk> {
+    let mut put = |a: &ArrayRef| -> parquet::errors::Result<()> {
+        for leaf in compute_leaves(field, a)? {
+            w.write(&leaf)?;
+        }
+        Ok(())
+    };
+    match col {
+        Column::Arrays(arrays) => {
+            for a in &arrays {
+                put(a)?;
+            }
+        }
+        Column::Position { lattice, h } => {
+            for a in &lattice {
+                let c = a
+                    .as_any()
+                    .downcast_ref::<UInt16Array>()
+                    .expect("lattice columns are u16");
+                let v: Float32Array = c
+                    .values()
+                    .iter()
+                    .map(|&c| (c as f64 * h - 0.5) as f32)
+                    .collect();
+                put(&(Arc::new(v) as ArrayRef))?;
+            }
+        }
     }
-    RecordBatch::try_new(schema::points_schema(xyz), cols).map_err(|source| WriteError::Arrow {
-        shape: record.shape_id.clone(),
-        source,
-    })
+    w.close()
 }
 
 fn shapes_batch(records: &[ShapeRecord], points_shard: &str) -> Result<RecordBatch, WriteError> {
