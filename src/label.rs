@@ -26,6 +26,10 @@ pub const OUTSIDE: u8 = 1;
 /// Label of a null corner: every leaf touching it is empty.
 pub const NULL: u8 = 2;
 
+/// Up to this many gathered triangle indices, a corner's candidates are deduplicated by
+/// a linear scan rather than a sort.
+const SCAN_DEDUP: usize = 48;
+
 /// Where the closest point of a signed corner is searched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -112,15 +116,16 @@ pub struct Signed {
 }
 
 impl Surface<'_> {
-    /// Signed distance from `p` to the closest point among `candidates` (ascending,
-    /// distinct triangle indices); ties go to the lowest triangle index.
+    /// Signed distance from `p` to the closest point among `candidates` (triangle
+    /// indices in any order, repeats allowed); ties go to the lowest triangle index, so
+    /// the order does not change the answer.
     pub fn signed_among(&self, p: DVec3, candidates: impl Iterator<Item = u32>) -> Option<Signed> {
         let mut best: Option<(f64, u32, DVec3, crate::geometry::Feature)> = None;
         for t in candidates {
             let tri = self.triangles[t as usize];
             let [a, b, c] = tri.map(|v| self.positions[v as usize]);
             let (q, d2, f) = closest_point_on_triangle(p, a, b, c);
-            if best.is_none_or(|(bd, ..)| d2 < bd) {
+            if best.is_none_or(|(bd, bt, ..)| d2 < bd || (d2 == bd && t < bt)) {
                 best = Some((d2, t, q, f));
             }
         }
@@ -388,12 +393,28 @@ fn plane(
         let p = lattice_point(x as u32, y as u32, z, tree.depth);
         let signed = match closest {
             Closest::Local => {
+                // The cells around a corner mostly share their triangles: each is
+                // measured once. Short lists are deduplicated by a scan, long ones sorted.
                 tris.clear();
-                for &c in &cells {
-                    tris.extend_from_slice(tree.cell_triangles(c as usize));
+                let total: usize = cells
+                    .iter()
+                    .map(|&c| tree.cell_triangles(c as usize).len())
+                    .sum();
+                if total <= SCAN_DEDUP {
+                    for &c in &cells {
+                        for &t in tree.cell_triangles(c as usize) {
+                            if !tris.contains(&t) {
+                                tris.push(t);
+                            }
+                        }
+                    }
+                } else {
+                    for &c in &cells {
+                        tris.extend_from_slice(tree.cell_triangles(c as usize));
+                    }
+                    tris.sort_unstable();
+                    tris.dedup();
                 }
-                tris.sort_unstable();
-                tris.dedup();
                 surface.signed_among(p, tris.iter().copied())
             }
             Closest::Global => surface.signed_global(p),
