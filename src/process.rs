@@ -115,40 +115,32 @@ impl ProcessError {
     }
 }
 
-fn hash_files(h: &mut Sha256, files: &[std::path::PathBuf]) {
-    for f in files {
-        if let Ok(bytes) = std::fs::read(f) {
-            h.update(&bytes);
-        }
-    }
-}
-
 /// Loads the geometry of a job: the mesh, the source hash and warnings.
 pub fn load_job(job: &ShapeJob) -> Result<(crate::mesh::Mesh, String, Vec<String>), LoadError> {
     match &job.origin {
         Origin::File(path) => {
-            let loaded = load::load_path(path)?;
             let mut h = Sha256::new();
-            hash_files(&mut h, &loaded.files);
-            let hash = crate::write::hashing::hex(&h.finalize());
-            Ok((loaded.mesh, hash, loaded.warnings))
+            let loaded = load::load_path_hashed(path, &mut h)?;
+            Ok((
+                loaded.mesh,
+                crate::write::hashing::hex(&h.finalize()),
+                loaded.warnings,
+            ))
         }
         Origin::Files(paths) => {
             let mut mesh = crate::mesh::Mesh::default();
             let mut h = Sha256::new();
             let mut warnings = Vec::new();
             for p in paths {
-                let loaded = load::load_path(p)?;
+                let loaded = load::load_path_hashed(p, &mut h)?;
                 mesh.append(&loaded.mesh);
                 warnings.extend(loaded.warnings);
-                hash_files(&mut h, &loaded.files);
             }
             Ok((mesh, crate::write::hashing::hex(&h.finalize()), warnings))
         }
         Origin::Front3d(scene) => {
-            let (mesh, files, warnings) = crate::source::front3d::assemble(scene)?;
             let mut h = Sha256::new();
-            hash_files(&mut h, &files);
+            let (mesh, _files, warnings) = crate::source::front3d::assemble(scene, &mut h)?;
             Ok((mesh, crate::write::hashing::hex(&h.finalize()), warnings))
         }
         Origin::Unusable { path, message } => Err(LoadError::Invalid {

@@ -304,10 +304,24 @@ fn scene_job(models: PathBuf, json: PathBuf, room: Option<String>) -> SceneJob {
 fn front3d_assembly_equals_the_reference() {
     let base = fixture("3dfront_mini");
     let json = base.join("3D-FRONT/ea3c673c-9ad3-5240-a86f-ef02dbac040d.json");
-    let (mesh, files, warnings) =
-        assemble(&scene_job(base.join("3D-FUTURE-model"), json, None)).unwrap();
+    use sha2::Digest;
+    let mut hash = sha2::Sha256::new();
+    let (mesh, files, warnings) = assemble(
+        &scene_job(base.join("3D-FUTURE-model"), json, None),
+        &mut hash,
+    )
+    .unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(files.len(), 5, "the JSON and four models: {files:?}");
+    let mut want = sha2::Sha256::new();
+    for f in &files {
+        want.update(std::fs::read(f).unwrap());
+    }
+    assert_eq!(
+        hash.finalize(),
+        want.finalize(),
+        "the digest covers the listed files, in order"
+    );
     let reference = gen_dataset::load::load_path(&base.join("assembled_reference.obj"))
         .unwrap()
         .mesh;

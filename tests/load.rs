@@ -906,3 +906,22 @@ fn ply_lying_header_is_an_error() {
         LoadError::NoTriangles { .. }
     ));
 }
+
+#[test]
+fn hashed_load_digests_every_file_it_read_in_order() {
+    use sha2::{Digest, Sha256};
+    let gltf = fixture("gltf/avocado/Avocado.gltf");
+    let mut h = Sha256::new();
+    let loaded = gen_dataset::load::load_path_hashed(&gltf, &mut h).unwrap();
+    assert_eq!(
+        loaded.files,
+        vec![gltf.clone(), fixture("gltf/avocado/Avocado.bin")]
+    );
+    let mut want = Sha256::new();
+    for f in &loaded.files {
+        want.update(std::fs::read(f).unwrap());
+    }
+    assert_eq!(h.finalize(), want.finalize());
+    // The same mesh as the plain loader.
+    assert_eq!(load_path(&gltf).unwrap().mesh, loaded.mesh);
+}

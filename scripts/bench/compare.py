@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import glob
 import json
 import os
 import platform
@@ -115,6 +116,14 @@ def has_flag(binary, needle):
     return needle in p.stdout
 
 
+def shape_id_of(out):
+    """The shape id of the one shape in a gen-dataset output folder."""
+    import pyarrow.parquet as pq
+
+    files = sorted(glob.glob(os.path.join(out, "shapes", "*.parquet")))
+    return pq.read_table(files[0], columns=["shape_id"]).column(0)[0].as_py()
+
+
 def has_verb(binary, verb):
     p = subprocess.run([binary, verb, "--help"], capture_output=True, text=True)
     return p.returncode == 0
@@ -201,19 +210,29 @@ def main(argv=None):
                 print(msg, flush=True)
                 results["label"].append(row)
                 if depth in mesh_depths:
-                    mrow = {"shape": shape, "depth": depth, "py": [], "rust": None}
-                    for _ in range(min(nruns, 2)):
-                        out, wall, cpu, rss = timed([python, os.path.join(HERE, "py_mesh.py"), rs_out,
-                                                     os.path.join(work, "mesh.ply"), "--depth", str(depth)])
-                        st = json.loads(out.strip().splitlines()[-1])
-                        mrow["py"].append({"wall": wall, "cpu": cpu, "rss_mib": rss,
-                                           "faces": st["faces"], "stages": st["stage_seconds"]})
-                    if rust_mesh:
-                        _, wall, cpu, rss = timed([a.bin, "mesh", rs_out, "-o", os.path.join(work, "rs.ply")])
-                        mrow["rust"] = {"wall": wall, "cpu": cpu, "rss_mib": rss}
+                    sid = shape_id_of(rs_out)
+                    mrow = {"shape": shape, "depth": depth, "py": [], "rust": []}
+                    for r in range(min(nruns, 3)):
+                        order = ["rust", "py"] if r % 2 == 0 else ["py", "rust"]
+                        for tool in order:
+                            if tool == "py":
+                                out, wall, cpu, rss = timed([python, os.path.join(HERE, "py_mesh.py"), rs_out,
+                                                             os.path.join(work, "mesh.ply"), "--depth", str(depth)])
+                                st = json.loads(out.strip().splitlines()[-1])
+                                mrow["py"].append({"wall": wall, "cpu": cpu, "rss_mib": rss,
+                                                   "faces": st["faces"], "stages": st["stage_seconds"]})
+                            elif rust_mesh:
+                                # --field sdf: vertices at the zero of the interpolated
+                                # distances, as scikit-image places them.
+                                _, wall, cpu, rss = timed([a.bin, "mesh", rs_out, "--shape", sid, "--field", "sdf",
+                                                           "-o", os.path.join(work, "rs.ply")])
+                                mrow["rust"].append({"wall": wall, "cpu": cpu, "rss_mib": rss})
                     results["mesh"].append(mrow)
-                    print(f"{shape} d{depth}: scikit-image marching cubes "
-                          f"{median(mrow['py'], 'wall'):.2f} s", flush=True)
+                    msg = (f"{shape} d{depth}: scikit-image marching cubes "
+                           f"{median(mrow['py'], 'wall'):.2f} s")
+                    if mrow["rust"]:
+                        msg += f", gen-dataset mesh {median(mrow['rust'], 'wall'):.3f} s"
+                    print(msg, flush=True)
                 shutil.rmtree(rs_out, ignore_errors=True)
                 shutil.rmtree(py_out, ignore_errors=True)
     finally:
@@ -271,16 +290,31 @@ def tables(res):
             L.append(f"| {r['shape']} | {r['depth']} | {name} | " + " | ".join(vals) + " |")
     if res["mesh"]:
         L.append("")
-        L.append("| shape | depth | scikit-image dense MC wall s | CPU s | peak RSS MiB | faces "
-                 "| grid s | marching_cubes s | gen-dataset mesh |")
-        L.append("|" + "---|" * 9)
+        L.append("Meshing one labelled shape (medians; whole processes: read the shape's rows, "
+                 "mesh, write binary PLY). scikit-image: dense grid + `marching_cubes`; "
+                 "gen-dataset: `gen-dataset mesh --field sdf` over the surface cells.")
+        L.append("")
+        L.append("| shape | depth | runs | scikit-image wall s | CPU s | peak RSS MiB | faces "
+                 "| grid s | marching_cubes s | gen-dataset mesh wall s | CPU s | peak RSS MiB "
+                 "| wall skimage/gen | RSS gen/skimage |")
+        L.append("|" + "---|" * 14)
         for m in res["mesh"]:
             st = m["py"]
-            rs = f"{m['rust']['wall']:.3f} s" if m["rust"] else "pending (no `mesh` verb)"
-            L.append(f"| {m['shape']} | {m['depth']} | {median(st, 'wall'):.2f} | {median(st, 'cpu'):.2f} "
-                     f"| {median(st, 'rss_mib'):.0f} | {st[0]['faces']:,} "
-                     f"| {statistics.median(x['stages']['grid'] for x in st):.3f} "
-                     f"| {statistics.median(x['stages']['marching_cubes'] for x in st):.3f} | {rs} |")
+            rs = m["rust"] or []
+            if isinstance(rs, dict):  # older compare.json: one run
+                rs = [rs]
+            cells = [f"{m['shape']}", f"{m['depth']}", f"{len(st)}",
+                     f"{median(st, 'wall'):.2f}", f"{median(st, 'cpu'):.2f}",
+                     f"{median(st, 'rss_mib'):.0f}", f"{st[0]['faces']:,}",
+                     f"{statistics.median(x['stages']['grid'] for x in st):.3f}",
+                     f"{statistics.median(x['stages']['marching_cubes'] for x in st):.3f}"]
+            if rs:
+                rw, rr = median(rs, "wall"), median(rs, "rss_mib")
+                cells += [f"{rw:.3f}", f"{median(rs, 'cpu'):.2f}", f"{rr:.0f}",
+                          f"**{median(st, 'wall') / rw:.1f}x**", f"{rr / median(st, 'rss_mib'):.2f}"]
+            else:
+                cells += ["(no `mesh` verb)", "", "", "", ""]
+            L.append("| " + " | ".join(cells) + " |")
     return "\n".join(L) + "\n"
 
 

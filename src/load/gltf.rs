@@ -8,6 +8,7 @@
 //! merely require `KHR_texture_transform`), and `Glb::from_slice` underflows on a header
 //! length below 12. All indices are looked up with `get`, so malformed documents give errors.
 
+use sha2::{Digest, Sha256};
 use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -47,11 +48,13 @@ const MAX_ZERO_ELEMENTS: u64 = 1 << 26;
 /// Reads a glTF document from `bytes` (JSON or GLB, told apart by the magic). `glb` says the
 /// caller expects GLB (by extension), so other content is reported as bad magic. `dir` is where
 /// external buffers live (`None` for in-memory input: external buffers are an error).
+/// `hash`, when given, is fed the bytes of each external buffer file as it is read.
 pub(super) fn load(
     bytes: &[u8],
     name: &Path,
     dir: Option<&Path>,
     glb: bool,
+    hash: Option<&mut Sha256>,
 ) -> Result<Loaded, LoadError> {
     let (json_bytes, bin) = if bytes.starts_with(b"glTF") {
         let (j, b) = split_glb(bytes, name)?;
@@ -114,6 +117,7 @@ pub(super) fn load(
         bin,
         buffers: vec![None; root.buffers.len()],
         files: Vec::new(),
+        hash,
         warnings,
         skipped_modes: 0,
         cache: HashMap::new(),
@@ -302,6 +306,8 @@ struct Reader<'a> {
     buffers: Vec<Option<Cow<'a, [u8]>>>,
     /// External files read, in order.
     files: Vec<PathBuf>,
+    /// Fed the bytes of every external file read, in the order of `files`.
+    hash: Option<&'a mut Sha256>,
     warnings: Vec<String>,
     skipped_modes: usize,
     /// Local-space geometry per mesh index, so instanced meshes are decoded once.
@@ -691,6 +697,9 @@ impl<'a> Reader<'a> {
         let file = dir.join(rel.as_ref());
         match std::fs::read(&file) {
             Ok(data) => {
+                if let Some(h) = self.hash.as_deref_mut() {
+                    h.update(&data);
+                }
                 self.files.push(file);
                 Ok(Cow::Owned(data))
             }

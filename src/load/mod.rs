@@ -9,6 +9,7 @@ mod gltf;
 mod obj;
 mod ply;
 
+use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 use crate::mesh::Mesh;
@@ -177,6 +178,17 @@ impl LoadError {
 /// External glTF buffers are resolved relative to the `.gltf` file; a `.mtl` referenced by an
 /// OBJ is read only to report whether it is usable (materials are never needed).
 pub fn load_path(path: &Path) -> Result<Loaded, LoadError> {
+    load_path_impl(path, None)
+}
+
+/// [`load_path`] that also feeds `hash` the bytes of every file it reads, in the order of
+/// [`Loaded::files`], as they are read: the digest describes exactly the bytes that were
+/// parsed, without reading any file twice.
+pub fn load_path_hashed(path: &Path, hash: &mut Sha256) -> Result<Loaded, LoadError> {
+    load_path_impl(path, Some(hash))
+}
+
+fn load_path_impl(path: &Path, mut hash: Option<&mut Sha256>) -> Result<Loaded, LoadError> {
     let format = Format::from_path(path).ok_or_else(|| LoadError::UnknownFormat {
         path: path.to_path_buf(),
     })?;
@@ -184,8 +196,11 @@ pub fn load_path(path: &Path) -> Result<Loaded, LoadError> {
         path: path.to_path_buf(),
         source,
     })?;
+    if let Some(h) = hash.as_deref_mut() {
+        h.update(&bytes);
+    }
     let dir = path.parent().unwrap_or_else(|| Path::new(""));
-    load_impl(format, &bytes, path, Some(dir))
+    load_impl(format, &bytes, path, Some(dir), hash)
 }
 
 /// Loads a mesh held in memory, e.g. one embedded in the binary. `name` is used in messages and
@@ -194,15 +209,17 @@ pub fn load_path(path: &Path) -> Result<Loaded, LoadError> {
 /// Works for OBJ (a `mtllib` gives a warning), GLB, PLY, and `.gltf` whose buffers are all
 /// `data:` URIs; a glTF reference to an external file is [`LoadError::ExternalReference`].
 pub fn load_bytes(format: Format, bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
-    load_impl(format, bytes, name, None)
+    load_impl(format, bytes, name, None, None)
 }
 
-/// Shared body of [`load_path`] and [`load_bytes`]; `dir` is `None` for in-memory input.
+/// Shared body of [`load_path`] and [`load_bytes`]; `dir` is `None` for in-memory input;
+/// `hash`, when given, is fed the external files read after `bytes` (glTF buffers).
 fn load_impl(
     format: Format,
     bytes: &[u8],
     name: &Path,
     dir: Option<&Path>,
+    hash: Option<&mut Sha256>,
 ) -> Result<Loaded, LoadError> {
     if bytes.is_empty() {
         return Err(LoadError::Empty {
@@ -211,7 +228,7 @@ fn load_impl(
     }
     let mut loaded = match format {
         Format::Obj => obj::load(bytes, name, dir)?,
-        Format::Gltf | Format::Glb => gltf::load(bytes, name, dir, format == Format::Glb)?,
+        Format::Gltf | Format::Glb => gltf::load(bytes, name, dir, format == Format::Glb, hash)?,
         Format::Ply => ply::load(bytes, name)?,
     };
     loaded.files.insert(0, name.to_path_buf());

@@ -15,6 +15,7 @@ use crate::load::{self, LoadError};
 use crate::mesh::Mesh;
 use glam::{DQuat, DVec3};
 use serde_json::Value;
+use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -122,11 +123,14 @@ pub fn front3d(root: &Path, opts: &FrontOptions) -> Result<Jobs, SourceError> {
     Ok(Box::new(iter))
 }
 
-fn read_json(path: &Path) -> Result<Value, LoadError> {
+fn read_json(path: &Path, hash: Option<&mut Sha256>) -> Result<Value, LoadError> {
     let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
         path: path.to_path_buf(),
         source,
     })?;
+    if let Some(h) = hash {
+        h.update(&bytes);
+    }
     serde_json::from_slice(&bytes).map_err(|e| LoadError::Invalid {
         path: path.to_path_buf(),
         message: format!("not valid scene JSON: {e}"),
@@ -135,7 +139,7 @@ fn read_json(path: &Path) -> Result<Value, LoadError> {
 
 /// The rooms of a scene: `(instanceid, type)`, in file order.
 pub fn rooms(json: &Path) -> Result<Vec<(String, String)>, LoadError> {
-    let v = read_json(json)?;
+    let v = read_json(json, None)?;
     Ok(v["scene"]["room"]
         .as_array()
         .map(|rs| {
@@ -175,10 +179,15 @@ fn vec3(v: &Value, default: [f64; 3]) -> Option<[f64; 3]> {
     }
 }
 
-/// Assembles a scene (or one room): the mesh, the files read, and warnings.
-pub fn assemble(job: &SceneJob) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), LoadError> {
+/// Assembles a scene (or one room): the mesh, the files read, and warnings. `hash` is fed
+/// the bytes of every file in the returned list, in its order, as they are read (a model
+/// that fails to load leaves it unchanged).
+pub fn assemble(
+    job: &SceneJob,
+    hash: &mut Sha256,
+) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), LoadError> {
     let path = &job.json;
-    let v = read_json(path)?;
+    let v = read_json(path, Some(hash))?;
     let mut warnings = Vec::new();
     let mut files = vec![path.clone()];
     // Architecture meshes by uid.
@@ -303,8 +312,10 @@ pub fn assemble(job: &SceneJob) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), Loa
             } else if let Some(jid) = furniture.get(r) {
                 let entry = models.entry(jid.to_string()).or_insert_with(|| {
                     let file = job.models.join(jid).join("raw_model.obj");
-                    match load::load_path(&file) {
+                    let mut h = hash.clone();
+                    match load::load_path_hashed(&file, &mut h) {
                         Ok(l) => {
+                            *hash = h;
                             files.push(file);
                             Ok(l.mesh)
                         }
