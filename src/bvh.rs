@@ -19,10 +19,9 @@ use std::time::Duration;
 /// Widening of the `f32` node boxes in the distance bound, in cube units.
 pub const BOX_SLACK: f64 = 1e-6;
 
-/// A BVH over the triangles of one mesh.
+/// A BVH over the triangles of one mesh, for closest-point queries (rays: [`RayBvh`]).
 pub struct ClosestBvh {
     bvh: Bvh2,
-    tris: Vec<Triangle>,
 }
 
 impl ClosestBvh {
@@ -32,12 +31,10 @@ impl ClosestBvh {
         let bvh = if tris.is_empty() {
             Bvh2::default()
         } else {
-            {
-                let mut build_time = Duration::ZERO;
-                build_bvh2_from_tris(&tris, BvhBuildParams::fast_build(), &mut build_time)
-            }
+            let mut build_time = Duration::ZERO;
+            build_bvh2_from_tris(&tris, BvhBuildParams::fast_build(), &mut build_time)
         };
-        Self { bvh, tris }
+        Self { bvh }
     }
 
     /// The closest point of the mesh to `p`: triangle, point, squared distance and the
@@ -90,26 +87,6 @@ impl ClosestBvh {
             }
         }
         best.map(|(d2, t, q, f)| (t, q, d2, f))
-    }
-
-    /// The first triangle hit by the ray `origin + t * dir`, `t` in `(tmin, tmax)`:
-    /// the triangle index and `t`.
-    pub fn ray_hit(&self, origin: DVec3, dir: DVec3, tmin: f32, tmax: f32) -> Option<(u32, f32)> {
-        if self.bvh.nodes.is_empty() {
-            return None;
-        }
-        let ray = Ray::new(origin.as_vec3a(), dir.as_vec3a(), tmin, tmax);
-        let mut hit = RayHit::none();
-        let tris = &self.tris;
-        let prim = &self.bvh.primitive_indices;
-        if self
-            .bvh
-            .ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r))
-        {
-            Some((prim[hit.primitive_id as usize], hit.t))
-        } else {
-            None
-        }
     }
 }
 
@@ -229,12 +206,23 @@ mod tests {
             assert_eq!(d2, bd);
             assert_eq!(t, bt);
         }
-        let hit = bvh.ray_hit(
+        let rays = RayBvh::build(&pos, &tris);
+        let hit = rays.ray_hit(
             DVec3::new(0.01, 0.02, 1.0),
             DVec3::new(0.0, 0.0, -1.0),
             0.0,
             10.0,
         );
-        assert!(hit.is_some());
+        // Straight down onto the grid near its centre: hit at t = 1 - height there.
+        let (t, dist) = hit.expect("the grid is below the origin");
+        let [a, b, c] = tris[t as usize].map(|v| pos[v as usize]);
+        let z = 1.0 - dist as f64;
+        let q = DVec3::new(0.01, 0.02, z);
+        let (_, d2, _) = closest_point_on_triangle(q, a, b, c);
+        assert!(d2 < 1e-10, "the hit point lies on the triangle hit ({d2})");
+        assert!(
+            rays.ray_hit(DVec3::new(0.0, 0.0, 1.0), DVec3::Z, 0.0, 10.0)
+                .is_none()
+        );
     }
 }

@@ -1,6 +1,6 @@
 //! Shaded pictures of a triangle mesh by ray casting with the project's BVH (orthographic views).
 
-use crate::bvh::ClosestBvh;
+use crate::bvh::RayBvh;
 use crate::mesh::Mesh;
 use crate::picture::Picture;
 use glam::DVec3;
@@ -55,7 +55,7 @@ pub const BACK_COLOUR: [f64; 3] = [0.90, 0.62, 0.38];
 pub struct Renderer {
     positions: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
-    bvh: ClosestBvh,
+    bvh: RayBvh,
     centre: DVec3,
     radius: f64,
 }
@@ -70,7 +70,7 @@ impl Renderer {
             .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
             .collect();
         let (lo, hi) = (DVec3::from_array(lo), DVec3::from_array(hi));
-        let bvh = ClosestBvh::build(&positions, &mesh.triangles);
+        let bvh = RayBvh::build(&positions, &mesh.triangles);
         Some(Self {
             positions,
             triangles: mesh.triangles.clone(),

@@ -3,7 +3,7 @@
 mod common;
 
 use arrow_array::{ArrayRef, Float32Array, RecordBatch, UInt8Array, UInt16Array};
-use common::fixture;
+use common::run as bin;
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::file::metadata::KeyValue;
@@ -11,33 +11,11 @@ use parquet::file::properties::WriterProperties;
 use serde_json::Value;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::sync::Arc;
-
-fn bin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gen-dataset"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
 
 /// A small two-shape dataset at depth 5 (finalised, with a manifest).
 fn dataset(dir: &Path) -> PathBuf {
-    let out = dir.join("ds");
-    let o = bin(&[
-        "-i",
-        fixture("classic/spot_triangulated.obj").to_str().unwrap(),
-        "-i",
-        fixture("topology/hemisphere.obj").to_str().unwrap(),
-        "--depth",
-        "5",
-        "-o",
-        out.to_str().unwrap(),
-        "--progress",
-        "quiet",
-    ]);
-    assert!(o.status.success(), "{o:?}");
-    out
+    common::spot_and(dir, "topology/hemisphere.obj", 5)
 }
 
 /// Runs `check --json`; returns the exit code and the problem kinds.

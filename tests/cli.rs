@@ -2,30 +2,14 @@
 
 mod common;
 
-use common::fixture;
+use common::{fixture, text};
 use gen_dataset::read;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gen-dataset"))
-}
+use std::process::Output;
 
 fn run(args: &[&str], cwd: &Path) -> Output {
-    bin()
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "stdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::run_in(cwd, args)
 }
 
 /// Shape ids of every shapes shard of a dataset, in file order.

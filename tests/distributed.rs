@@ -4,33 +4,14 @@
 
 mod common;
 
-use common::{assert_same_dataset, dataset_shapes};
+use common::{assert_same_dataset, bin, dataset_shapes, text};
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 const DEPTH: &str = "7";
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_gen-dataset"));
-    // The tests' own environment must not leak a rank into the workers.
-    for k in [
-        "SLURM_ARRAY_TASK_ID",
-        "SLURM_ARRAY_TASK_MIN",
-        "SLURM_ARRAY_TASK_COUNT",
-        "SLURM_NTASKS",
-        "SLURM_PROCID",
-        "JOB_COMPLETION_INDEX",
-        "RANK",
-        "WORLD_SIZE",
-        "GEN_DATASET_ARRAY_BASE",
-    ] {
-        c.env_remove(k);
-    }
-    c
-}
 
 fn run(args: &[&str], env: &[(&str, &str)]) -> Output {
     bin()
@@ -38,15 +19,6 @@ fn run(args: &[&str], env: &[(&str, &str)]) -> Output {
         .envs(env.iter().copied())
         .output()
         .expect("binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn ok(o: Output) -> Output {

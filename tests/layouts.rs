@@ -2,42 +2,11 @@
 
 mod common;
 
-use common::fixture;
+use common::{assert_ok as ok, fixture, run, shape_rows as shapes};
 use gen_dataset::read;
 use gen_dataset::source::front3d::{SceneJob, assemble};
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gen-dataset"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap()
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-fn shapes(out: &Path) -> Vec<read::ShapeRow> {
-    let mut files: Vec<PathBuf> = fs::read_dir(out.join("shapes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    files.sort();
-    files
-        .iter()
-        .flat_map(|f| read::read_shapes(f).unwrap())
-        .collect()
-}
 
 /// (shape_id, category, dataset, warnings) of every shape.
 fn table(out: &Path) -> Vec<(String, Option<String>, String, Option<String>)> {

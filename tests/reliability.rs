@@ -4,6 +4,7 @@
 
 mod common;
 
+use common::{bin, run_in, text};
 use gen_dataset::read;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -11,30 +12,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gen-dataset"))
-}
-
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "status {:?}\nstdout:\n{}\nstderr:\n{}",
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-/// Runs the binary in the crate root (so messages name `tests/bad/...`).
-fn run_in(cwd: &Path, args: &[&str]) -> Output {
-    bin()
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("binary runs")
 }
 
 /// Failure rows of rank 0: shape id → (stage, error).

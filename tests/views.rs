@@ -2,34 +2,14 @@
 
 mod common;
 
-use common::fixture;
+use common::{fixture, run as bin};
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn bin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gen-dataset"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
 
 fn dataset(dir: &Path) -> String {
-    let out = dir.join("ds");
-    let o = bin(&[
-        "-i",
-        fixture("classic/spot_triangulated.obj").to_str().unwrap(),
-        "-i",
-        fixture("topology/disk.obj").to_str().unwrap(),
-        "--depth",
-        "6",
-        "-o",
-        out.to_str().unwrap(),
-        "--progress",
-        "quiet",
-    ]);
-    assert!(o.status.success(), "{o:?}");
-    out.to_string_lossy().into_owned()
+    common::spot_and(dir, "topology/disk.obj", 6)
+        .to_string_lossy()
+        .into_owned()
 }
 
 fn decode(path: &Path, nonblank: bool) -> (u32, u32) {

@@ -46,14 +46,19 @@ DEFAULT_RUNS = {6: 3, 7: 3, 8: 3, 9: 2, 10: 1}
 
 
 def timed(cmd, env=None):
-    """Runs cmd under /usr/bin/time; returns (stdout, wall s, cpu s, peak RSS MiB)."""
+    """Runs cmd under /usr/bin/time; returns (stdout, wall s, cpu s, peak RSS MiB).
+
+    The wall time is taken here with a monotonic clock (GNU time prints it in 10 ms steps,
+    too coarse for the small runs); CPU and peak RSS come from GNU time."""
     with tempfile.NamedTemporaryFile("r", suffix=".time") as tf:
         full = ["/usr/bin/time", "-f", "%e %U %S %M", "-o", tf.name] + cmd
+        t0 = time.perf_counter()
         p = subprocess.run(full, capture_output=True, text=True, env=env)
+        wall = time.perf_counter() - t0
         if p.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr[-2000:]}")
-        wall, user, sys_, rss = tf.read().split()[-4:]
-    return p.stdout, float(wall), float(user) + float(sys_), int(rss) / 1024.0
+        _, user, sys_, rss = tf.read().split()[-4:]
+    return p.stdout, wall, float(user) + float(sys_), int(rss) / 1024.0
 
 
 def run_rust(binary, mesh, out, depth, threads, extra):
@@ -267,11 +272,35 @@ def tables(res):
                       f"{pm['rss_mib']:.0f}", f"{pts / pm['wall'] / 1e6:.3f}",
                       f"**{pm['wall'] / rm['wall']:.1f}x**",
                       f"{pm['wall_no_import'] / rm['wall']:.1f}x",
-                      f"{pm['cpu'] / rm['cpu']:.1f}x", f"{rm['rss_mib'] / pm['rss_mib']:.2f}",
+                      (f"{pm['cpu'] / rm['cpu']:.1f}x" if rm["cpu"] > 0 else "n/a (< 10 ms)"),
+                      f"{rm['rss_mib'] / pm['rss_mib']:.2f}",
                       f"{100 * ag['label_agreement']:.3f}%"]
         else:
             cells += ["skipped (budget)"] + [""] * 9
         L.append("| " + " | ".join(cells) + " |")
+    L.append("")
+    L.append("Against the targets (wall-time ratios of the medians; CPU ratio in brackets):")
+    L.append("")
+    L.append("| target | measured | met? |")
+    L.append("|---|---|---|")
+    for depth, want in ((8, 20.0), (10, 30.0)):
+        rows = [r for r in res["label"] if r["depth"] == depth and "py_median" in r]
+        if not rows:
+            continue
+        parts, ok = [], True
+        for r in rows:
+            rm, pm = r["rust_median"], r["py_median"]
+            x = pm["wall"] / rm["wall"]
+            cpu = f"{pm['cpu'] / rm['cpu']:.1f}x" if rm["cpu"] > 0 else "n/a"
+            parts.append(f"{r['shape']} {x:.1f}x ({cpu})")
+            ok = ok and x >= want
+        L.append(f"| >= {want:.0f}x faster than py3psdf at depth {depth} | {', '.join(parts)} "
+                 f"| {'**yes**' if ok else '**no**'} |")
+    mem = [r["rust_median"]["rss_mib"] / r["py_median"]["rss_mib"]
+           for r in res["label"] if "py_median" in r]
+    if mem:
+        L.append(f"| <= 1/4 of py3psdf's peak memory | {min(mem):.2f}-{max(mem):.2f} of it "
+                 f"| {'**yes**' if max(mem) <= 0.25 else '**no**'} |")
     L.append("")
     L.append("Stage seconds (medians; gen-dataset from OUT/stats/00000.json, py3psdf from its "
              "own timers; `import` is the interpreter loading trimesh, pyarrow and Open3D):")
@@ -311,7 +340,8 @@ def tables(res):
             if rs:
                 rw, rr = median(rs, "wall"), median(rs, "rss_mib")
                 cells += [f"{rw:.3f}", f"{median(rs, 'cpu'):.2f}", f"{rr:.0f}",
-                          f"**{median(st, 'wall') / rw:.1f}x**", f"{rr / median(st, 'rss_mib'):.2f}"]
+                          f"**{median(st, 'wall') / max(rw, 0.005):.1f}x**",
+                          f"{rr / median(st, 'rss_mib'):.2f}"]
             else:
                 cells += ["(no `mesh` verb)", "", "", "", ""]
             L.append("| " + " | ".join(cells) + " |")

@@ -1,4 +1,5 @@
-//! Helpers shared by the integration tests: fixtures, reference computations.
+//! Helpers shared by the integration tests: fixtures, running the binary, reading its
+//! output, reference computations.
 #![allow(dead_code)]
 
 use gen_dataset::geometry::{Aabb3, closest_point_on_triangle, triangle_overlaps_box};
@@ -11,6 +12,7 @@ use gen_dataset::process::{Labelled, label_mesh};
 use glam::DVec3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 /// Path of a fixture under tests/fixtures.
 pub fn fixture(rel: &str) -> PathBuf {
@@ -27,6 +29,88 @@ pub fn small_fixture_set() -> String {
         "{}/[cgt]*/**/*",
         root.to_string_lossy().trim_end_matches('/')
     )
+}
+
+/// The gen-dataset binary under test, without the rank variables of the test's own
+/// environment (a scheduler's rank must not leak into the workers).
+pub fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_gen-dataset"));
+    for k in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_COUNT",
+        "SLURM_NTASKS",
+        "SLURM_PROCID",
+        "JOB_COMPLETION_INDEX",
+        "RANK",
+        "WORLD_SIZE",
+        "GEN_DATASET_ARRAY_BASE",
+    ] {
+        c.env_remove(k);
+    }
+    c
+}
+
+/// Runs the binary with `args` in `cwd` and waits for it.
+pub fn run_in(cwd: &Path, args: &[&str]) -> Output {
+    bin()
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("binary runs")
+}
+
+/// Runs the binary with `args` in the crate root (messages then name `tests/...` paths).
+pub fn run(args: &[&str]) -> Output {
+    run_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// Exit status, stdout and stderr of a finished run, for assertion messages.
+pub fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Panics with the run's output unless it exited 0.
+pub fn assert_ok(o: &Output) {
+    assert!(o.status.success(), "{}", text(o));
+}
+
+/// Every row of the shapes tables of dataset `out`, in shard order.
+pub fn shape_rows(out: &Path) -> Vec<gen_dataset::read::ShapeRow> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("shapes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .flat_map(|f| gen_dataset::read::read_shapes(f).unwrap())
+        .collect()
+}
+
+/// Labels spot and the fixture `second` at `depth` into `dir/ds`; returns that folder.
+pub fn spot_and(dir: &Path, second: &str, depth: u8) -> PathBuf {
+    let out = dir.join("ds");
+    let depth = depth.to_string();
+    let o = run(&[
+        "-i",
+        fixture("classic/spot_triangulated.obj").to_str().unwrap(),
+        "-i",
+        fixture(second).to_str().unwrap(),
+        "--depth",
+        &depth,
+        "-o",
+        out.to_str().unwrap(),
+        "--progress",
+        "quiet",
+    ]);
+    assert_ok(&o);
+    out
 }
 
 /// Loads a fixture mesh.
