@@ -42,7 +42,7 @@ SHAPES = {
     "garment": "tests/fixtures/garments/makehuman/female_casualsuit01.obj",
     "scene": "scripts/bench/data/3dfront_mini/assembled_reference.obj",
 }
-DEFAULT_RUNS = {6: 3, 7: 3, 8: 3, 9: 2, 10: 1}
+DEFAULT_RUNS = {6: 3, 7: 3, 8: 3, 9: 3, 10: 3}
 
 
 def timed(cmd, env=None):
@@ -303,15 +303,18 @@ def tables(res):
                  f"| {'**yes**' if max(mem) <= 0.25 else '**no**'} |")
     L.append("")
     L.append("Stage seconds (medians; gen-dataset from OUT/stats/00000.json, py3psdf from its "
-             "own timers; `import` is the interpreter loading trimesh, pyarrow and Open3D):")
+             "own timers; `import` is the interpreter loading trimesh, pyarrow and Open3D; "
+             "`orient` is 0 because the comparison runs gen-dataset with `--orient none`, "
+             "py3psdf having no orientation stage):")
     L.append("")
-    L.append("| shape | depth | tool | import | load | clean | normalise | octree | label | write |")
-    L.append("|" + "---|" * 10)
+    L.append("| shape | depth | tool | import | load | clean | orient | normalise | octree | label "
+             "| write |")
+    L.append("|" + "---|" * 11)
     for r in res["label"]:
         for tool, name in (("rust", "gen-dataset"), ("py", "py3psdf")):
             if not r[tool]:
                 continue
-            keys = ["import", "load", "clean", "normalise", "octree", "label", "write"]
+            keys = ["import", "load", "clean", "orient", "normalise", "octree", "label", "write"]
             vals = []
             for k in keys:
                 xs = [x["stages"].get(k) for x in r[tool]]

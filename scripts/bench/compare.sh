@@ -3,7 +3,7 @@
 # researcher would in Python (numpy octree, Open3D RaycastingScene, pyarrow); see
 # docs/PERFORMANCE.md, "Side by side with Python/Open3D".
 #
-#   scripts/bench/compare.sh [compare.py options]   # the benchmark (about 20 minutes on 2 cores)
+#   scripts/bench/compare.sh [compare.py options]   # the benchmark (about 20-25 minutes on 2 cores)
 #   scripts/bench/compare.sh --check                 # agreement tests only (pytest, about a minute)
 #   scripts/bench/compare.sh --shapes spot --depths 6,7,8 --runs 6:3,7:3,8:3   # a quick look
 #
