@@ -283,7 +283,8 @@ pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> P
 /// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
 /// within a corner, the order `sort_unstable` on the whole key gives: the keys arrive in
 /// ascending leaf order, so a stable LSD radix sort on the corner part alone suffices.
-/// Passes of 11 bits over the `2 (D + 1)` significant corner bits.
+/// Passes of 11 bits over the `2 (D + 1)` significant corner bits, their histograms
+/// counted in one read of the keys.
 fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
     debug_assert!(keys.windows(2).all(|w| (w[0] as u32) <= (w[1] as u32)));
     if keys.len() < 256 {
@@ -298,26 +299,30 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
     };
     let total_bits = 2 * bits;
     const DIGIT: u32 = 11;
-    let mut scratch = vec![0u64; keys.len()];
-    let mut shift = 0;
-    while shift < total_bits {
-        let mut count = [0usize; 1 << DIGIT];
-        for &k in keys.iter() {
-            count[((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize] += 1;
+    // Every pass's histogram in one read of the keys (at most three 11-bit digits).
+    let passes = total_bits.div_ceil(DIGIT) as usize;
+    let mut count = [[0u32; 1 << DIGIT]; 3];
+    for &k in keys.iter() {
+        let c = corner(k);
+        for (p, hist) in count.iter_mut().enumerate().take(passes) {
+            hist[((c >> (p as u32 * DIGIT)) & ((1 << DIGIT) - 1)) as usize] += 1;
         }
+    }
+    let mut scratch = vec![0u64; keys.len()];
+    for (p, hist) in count.iter_mut().enumerate().take(passes) {
+        let shift = p as u32 * DIGIT;
         let mut sum = 0;
-        for c in count.iter_mut() {
+        for c in hist.iter_mut() {
             let n = *c;
             *c = sum;
             sum += n;
         }
         for &k in keys.iter() {
             let d = ((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize;
-            scratch[count[d]] = k;
-            count[d] += 1;
+            scratch[hist[d] as usize] = k;
+            hist[d] += 1;
         }
         std::mem::swap(keys, &mut scratch);
-        shift += DIGIT;
     }
 }
 

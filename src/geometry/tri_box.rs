@@ -50,6 +50,16 @@ pub fn triangle_overlaps_box(a: DVec3, b: DVec3, c: DVec3, bx: &Aabb3) -> bool {
     let e1 = v2 - v1;
     let e2 = v0 - v2;
 
+    // Triangle normal: plane against box. Tested before the edge axes because it is the
+    // axis that most often separates a box its bounding box reaches (the answer does not
+    // depend on the order: it is "no axis separates").
+    let n = e0.cross(e1);
+    let r = h.x * n.x.abs() + h.y * n.y.abs() + h.z * n.z.abs();
+    let d = n.dot(v0);
+    if d > r || d < -r {
+        return false;
+    }
+
     // Nine edge cross-product axes: a_ij = unit_i x e_j.
     for e in [e0, e1, e2] {
         // axis x × e = (0, -e.z, e.y)
@@ -66,13 +76,6 @@ pub fn triangle_overlaps_box(a: DVec3, b: DVec3, c: DVec3, bx: &Aabb3) -> bool {
         }
     }
 
-    // Triangle normal: plane against box.
-    let n = e0.cross(e1);
-    let r = h.x * n.x.abs() + h.y * n.y.abs() + h.z * n.z.abs();
-    let d = n.dot(v0);
-    if d > r || d < -r {
-        return false;
-    }
     true
 }
 
