@@ -64,6 +64,19 @@ pub struct Labels {
 }
 
 impl Labels {
+    /// Empty columns with room for `n` corners each.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            i: Vec::with_capacity(n),
+            j: Vec::with_capacity(n),
+            k: Vec::with_capacity(n),
+            level: Vec::with_capacity(n),
+            label: Vec::with_capacity(n),
+            sdf: Vec::with_capacity(n),
+            surface: Vec::with_capacity(n),
+        }
+    }
+
     /// Number of corners.
     pub fn len(&self) -> usize {
         self.label.len()
@@ -155,6 +168,7 @@ impl Surface<'_> {
 /// they are, so a shape's rows are never copied into one block.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Planes {
+    /// Never holds an empty run ([`Planes::from_runs`] drops them).
     runs: Vec<Labels>,
 }
 
@@ -164,11 +178,6 @@ impl Planes {
         Self {
             runs: runs.into_iter().filter(|r| !r.is_empty()).collect(),
         }
-    }
-
-    /// The runs, in row order.
-    pub fn runs(&self) -> &[Labels] {
-        &self.runs
     }
 
     /// Takes the runs.
@@ -183,7 +192,7 @@ impl Planes {
 
     /// True when there are no corners.
     pub fn is_empty(&self) -> bool {
-        self.runs.iter().all(Labels::is_empty)
+        self.runs.is_empty()
     }
 
     /// Corners per label: `[inside, outside, null]`.
@@ -200,16 +209,7 @@ impl Planes {
 
     /// The rows as one block of columns.
     pub fn concat(self) -> Labels {
-        let total = self.len();
-        let mut out = Labels {
-            i: Vec::with_capacity(total),
-            j: Vec::with_capacity(total),
-            k: Vec::with_capacity(total),
-            level: Vec::with_capacity(total),
-            label: Vec::with_capacity(total),
-            sdf: Vec::with_capacity(total),
-            surface: Vec::with_capacity(total),
-        };
+        let mut out = Labels::with_capacity(self.len());
         for p in self.runs {
             out.append(p);
         }
@@ -220,9 +220,7 @@ impl Planes {
 impl From<Labels> for Planes {
     /// One run holding every row.
     fn from(l: Labels) -> Self {
-        Self {
-            runs: if l.is_empty() { Vec::new() } else { vec![l] },
-        }
+        Self::from_runs(vec![l])
     }
 }
 
@@ -275,9 +273,8 @@ pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> P
             let leaves = &bucket[start[z as usize] as usize..start[z as usize + 1] as usize];
             plane(z, leaves, &leaf, n_surface, tree, surface, closest)
         })
-        .filter(|p| !p.is_empty())
         .collect();
-    Planes { runs }
+    Planes::from_runs(runs)
 }
 
 /// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
@@ -352,15 +349,7 @@ fn plane(
     } else {
         1 + keys.windows(2).filter(|w| w[0] >> 32 != w[1] >> 32).count()
     };
-    let mut out = Labels {
-        i: Vec::with_capacity(corners),
-        j: Vec::with_capacity(corners),
-        k: Vec::with_capacity(corners),
-        level: Vec::with_capacity(corners),
-        label: Vec::with_capacity(corners),
-        sdf: Vec::with_capacity(corners),
-        surface: Vec::with_capacity(corners),
-    };
+    let mut out = Labels::with_capacity(corners);
     let mut cells: Vec<u32> = Vec::with_capacity(8);
     let mut tris: Vec<u32> = Vec::with_capacity(64);
     let mut g = 0;

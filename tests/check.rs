@@ -18,6 +18,20 @@ fn dataset(dir: &Path) -> PathBuf {
     common::spot_and(dir, "topology/hemisphere.obj", 5)
 }
 
+/// Runs `check --json`, asserts it found exactly one problem, of `kind` (exit 1), and
+/// returns the report.
+fn only_problem(out: &Path, kind: &str) -> Value {
+    let (code, kinds, v) = check(out);
+    assert_eq!(code, 1);
+    assert_eq!(kinds, vec![kind.to_string()], "{v:#}");
+    v
+}
+
+/// The message of the first problem of a `check --json` report.
+fn first_message(v: &Value) -> &str {
+    v["problems"][0]["message"].as_str().unwrap()
+}
+
 /// Runs `check --json`; returns the exit code and the problem kinds.
 fn check(out: &Path) -> (i32, Vec<String>, Value) {
     let o = bin(&["check", out.to_str().unwrap(), "--json"]);
@@ -135,9 +149,7 @@ fn checksum_mismatch_is_found() {
     let out = dataset(dir.path());
     // Same rows and metadata, written again (other encoding, so other bytes).
     rewrite(&points_file(&out), |_, b| b);
-    let (code, kinds, v) = check(&out);
-    assert_eq!(code, 1);
-    assert_eq!(kinds, vec!["checksum".to_string()], "{v:#}");
+    only_problem(&out, "checksum");
 }
 
 #[test]
@@ -149,9 +161,7 @@ fn wrong_row_count_is_found() {
     let rows = m["shards"][0]["rows"].as_u64().unwrap();
     m["shards"][0]["rows"] = (rows + 1).into();
     fs::write(&mpath, serde_json::to_string(&m).unwrap()).unwrap();
-    let (code, kinds, v) = check(&out);
-    assert_eq!(code, 1);
-    assert_eq!(kinds, vec!["row_count".to_string()], "{v:#}");
+    only_problem(&out, "row_count");
 }
 
 #[test]
@@ -185,15 +195,8 @@ fn missing_rank_is_found() {
     let mut c: Value = serde_json::from_str(&fs::read_to_string(&cpath).unwrap()).unwrap();
     c["world"] = 2.into();
     fs::write(&cpath, serde_json::to_string(&c).unwrap()).unwrap();
-    let (code, kinds, v) = check(&out);
-    assert_eq!(code, 1);
-    assert_eq!(kinds, vec!["missing_rank".to_string()], "{v:#}");
-    assert!(
-        v["problems"][0]["message"]
-            .as_str()
-            .unwrap()
-            .contains("rank 1 of 2")
-    );
+    let v = only_problem(&out, "missing_rank");
+    assert!(first_message(&v).contains("rank 1 of 2"), "{v:#}");
 }
 
 #[test]
@@ -237,15 +240,8 @@ fn null_row_with_finite_sdf_is_found() {
         s[r] = 0.25;
         with_column(b, "sdf", Arc::new(Float32Array::from(s)))
     });
-    let (code, kinds, v) = check(&out);
-    assert_eq!(code, 1);
-    assert_eq!(kinds, vec!["sdf".to_string()], "{v:#}");
-    assert!(
-        v["problems"][0]["message"]
-            .as_str()
-            .unwrap()
-            .contains("null but has sdf 0.25")
-    );
+    let v = only_problem(&out, "sdf");
+    assert!(first_message(&v).contains("null but has sdf 0.25"), "{v:#}");
 }
 
 #[test]
@@ -270,9 +266,7 @@ fn lattice_point_out_of_range_is_found() {
         k[last] = 40;
         with_column(b, "k", Arc::new(UInt16Array::from(k)))
     });
-    let (code, kinds, v) = check(&out);
-    assert_eq!(code, 1);
-    assert_eq!(kinds, vec!["range".to_string()], "{v:#}");
+    only_problem(&out, "range");
 }
 
 #[test]

@@ -155,12 +155,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.replot:
         with open(a.replot) as f:
-            results = json.load(f)
-        md = tables(results)
-        with open(os.path.join(a.out, "compare.md"), "w") as f:
-            f.write(md)
-        plot(results, a.plot)
-        print(md)
+            publish(json.load(f), a.out, a.plot)
         return 0
 
     if not a.bin:
@@ -245,12 +240,17 @@ def main(argv=None):
     info["load_average_end"] = loadavg()
     with open(os.path.join(a.out, "compare.json"), "w") as f:
         json.dump(results, f, indent=1)
-    md = tables(results)
-    with open(os.path.join(a.out, "compare.md"), "w") as f:
-        f.write(md)
-    plot(results, a.plot)
-    print(md)
+    publish(results, a.out, a.plot)
     return 0
+
+
+def publish(results, out, plot_path):
+    """Writes OUT/compare.md and the plot from the results, and prints the tables."""
+    md = tables(results)
+    with open(os.path.join(out, "compare.md"), "w") as f:
+        f.write(md)
+    plot(results, plot_path)
+    print(md)
 
 
 def tables(res):
