@@ -4,20 +4,20 @@
 //! Run: `cargo bench --bench core` (numbers go to docs/PERFORMANCE.md).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use gen_dataset::clean::clean;
-use gen_dataset::label::{Closest, Surface, label};
-use gen_dataset::normalise::{Normalisation, normalise};
-use gen_dataset::octree;
+use gen_dataset::dataset::params::Params;
+use gen_dataset::field::label::{Closest, Surface, label};
+use gen_dataset::field::octree;
+use gen_dataset::geometry::pseudonormal::PseudoNormals;
+use gen_dataset::mesh::clean::clean;
+use gen_dataset::mesh::normalise::{Normalisation, normalise};
 use gen_dataset::orient::{OrientMode, OrientParams, orient};
-use gen_dataset::params::Params;
-use gen_dataset::process::label_mesh;
-use gen_dataset::pseudonormal::PseudoNormals;
+use gen_dataset::run::process::label_mesh;
 use std::path::Path;
 
 fn spot() -> gen_dataset::mesh::Mesh {
     let p =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/classic/spot_triangulated.obj");
-    gen_dataset::load::load_path(&p).unwrap().mesh
+    gen_dataset::mesh::load::load_path(&p).unwrap().mesh
 }
 
 fn benches(c: &mut Criterion) {

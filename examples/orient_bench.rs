@@ -8,8 +8,8 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(args.len() >= 2, "usage: orient_bench MESH [RUNS]");
     let runs: usize = args.get(2).map_or(Ok(5), |r| r.parse())?;
-    let mesh = gen_dataset::load::load_path(std::path::Path::new(&args[1]))?.mesh;
-    let (mesh, _) = gen_dataset::clean::clean(&mesh)?;
+    let mesh = gen_dataset::mesh::load::load_path(std::path::Path::new(&args[1]))?.mesh;
+    let (mesh, _) = gen_dataset::mesh::clean::clean(&mesh)?;
     let mut times = Vec::new();
     let mut rays = 0;
     for _ in 0..runs {

@@ -6,8 +6,8 @@ use std::io::Write;
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(args.len() == 4, "usage: subdivide IN LEVELS OUT.obj");
-    let mesh = gen_dataset::load::load_path(std::path::Path::new(&args[1]))?.mesh;
-    let sub = gen_dataset::procedural::subdivide(&mesh, args[2].parse()?);
+    let mesh = gen_dataset::mesh::load::load_path(std::path::Path::new(&args[1]))?.mesh;
+    let sub = gen_dataset::mesh::procedural::subdivide(&mesh, args[2].parse()?);
     let mut f = std::io::BufWriter::new(std::fs::File::create(&args[3])?);
     for p in &sub.positions {
         writeln!(f, "v {} {} {}", p[0], p[1], p[2])?;

@@ -2,53 +2,30 @@
 //! labels with signed distances at the corners of an adaptive octree), written as
 //! sharded, zstd-compressed Parquet.
 //!
-//! Stages, one module each: [`source`] (what to process) → [`load`] → [`clean`] → [`orient`] →
-//! [`normalise`] → [`octree`] → [`label`] → [`write`](mod@write), driven by [`run`] through
-//! [`process`] one shape at a time.
-//!
-//! Distributed runs: [`plan`] (the shape list every rank agrees on), [`rank`] (who am I,
-//! which shapes are mine), [`lock`] (one live worker per rank), [`status`], and
-//! [`manifest::finalize_dataset`].
-//! Back from the data: [`check`] validates a dataset, [`marching`] meshes a shape's labels,
-//! [`eval`] measures that mesh against the input ([`rebuild`]), [`preview`], [`render`] and
-//! [`report`] draw pictures and an HTML page.
+//! A shape flows source → load → clean → orient → normalise → octree → label → write;
+//! `docs/ARCHITECTURE.md` draws it. The parts, lowest first: a part imports only the parts
+//! above it in this list (`tests/architecture.rs` checks it).
 
-pub mod bvh;
-pub mod check;
-pub mod clean;
-pub mod config;
-pub mod dataset;
-pub mod demo;
-pub mod eval;
-pub mod export;
+// Exact predicates, BVHs, pseudo-normals.
 pub mod geometry;
-pub mod label;
-pub mod lattice;
-pub mod load;
-pub mod lock;
-pub mod manifest;
-pub mod marching;
+
+// The mesh type, loaders, clean, normalise, topology, export, procedural shapes.
 pub mod mesh;
-pub mod normalise;
-pub mod octree;
+
+// The 3PSDF field: octree, labels, the lattice of rows, marching cubes.
+pub mod field;
+
+// Visibility orientation of faces.
 pub mod orient;
-pub mod params;
-pub mod picture;
-pub mod plan;
-pub mod preview;
-pub mod procedural;
-pub mod process;
-pub mod progress;
-pub mod pseudonormal;
-pub mod rank;
-pub mod read;
-pub mod rebuild;
-pub mod reconstruct;
-pub mod render;
-pub mod report;
+
+// A dataset on disk: schema, parameters, shards written and read, manifest, check.
+pub mod dataset;
+
+// Sources, one shape's processing, the rank driver, pipeline files, progress.
 pub mod run;
-pub mod schema;
-pub mod source;
-pub mod status;
-pub mod topology;
-pub mod write;
+
+// Plans, ranks, status and finalize of distributed runs.
+pub mod distributed;
+
+// Back from the data: reconstruct, eval, preview, report.
+pub mod inspect;

@@ -3,7 +3,7 @@
 mod common;
 
 use common::{fixture, text};
-use gen_dataset::read;
+use gen_dataset::dataset::read;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -14,26 +14,14 @@ fn run(args: &[&str], cwd: &Path) -> Output {
 
 /// Shape ids of every shapes shard of a dataset, in file order.
 fn shape_ids(out: &Path) -> Vec<String> {
-    let mut files: Vec<PathBuf> = fs::read_dir(out.join("shapes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
-        .collect();
-    files.sort();
-    files
-        .iter()
-        .flat_map(|f| read::read_shapes(f).unwrap())
+    common::shape_rows(out)
+        .into_iter()
         .map(|r| r.shape_id)
         .collect()
 }
 
 fn points_files(out: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = fs::read_dir(out.join("points"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    v.sort();
-    v
+    common::shard_files(out, "points")
 }
 
 #[test]

@@ -109,7 +109,7 @@ fn ranks_from_the_environment_finalize_to_the_single_process_dataset() {
     let p: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
     // Every mesh file of the fixture set (the count grew with the layout fixtures).
-    let files = gen_dataset::source::files(&[inputs()]).unwrap();
+    let files = gen_dataset::run::source::files(&[inputs()]).unwrap();
     assert!(files.len() >= 15);
     assert_eq!(p["shapes"].as_array().unwrap().len(), files.len());
     assert_eq!(p["params"]["depth"], 7);
@@ -399,7 +399,7 @@ fn a_second_worker_on_the_same_rank_is_refused_and_nothing_is_corrupted() {
     fs::create_dir_all(out.join("locks")).unwrap();
     let lock = out.join("locks/00000.lock");
     let held = serde_json::json!({
-        "host": gen_dataset::lock::host_name(), "pid": std::process::id(),
+        "host": gen_dataset::run::lock::host_name(), "pid": std::process::id(),
         "start_ticks": null, "rank": 0, "world": 2, "since_unix": 1
     })
     .to_string();

@@ -3,12 +3,12 @@
 mod common;
 
 use common::*;
-use gen_dataset::label::{INSIDE, NULL, OUTSIDE};
+use gen_dataset::field::label::{INSIDE, NULL, OUTSIDE};
+use gen_dataset::field::octree::lattice_point;
+use gen_dataset::geometry::pseudonormal::PseudoNormals;
 use gen_dataset::mesh::Mesh;
-use gen_dataset::octree::lattice_point;
-use gen_dataset::procedural;
-use gen_dataset::process::Labelled;
-use gen_dataset::pseudonormal::PseudoNormals;
+use gen_dataset::mesh::procedural;
+use gen_dataset::run::process::Labelled;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::HashSet;
@@ -87,7 +87,7 @@ fn check_open(rel: &str, depth: u8) {
     let pos = &l.normalised.positions;
     let tris = &l.normalised.triangles;
     let h = 1.0 / (1u64 << depth) as f64;
-    let bvh = gen_dataset::bvh::ClosestBvh::build(pos, tris);
+    let bvh = gen_dataset::geometry::bvh::ClosestBvh::build(pos, tris);
     let rim = boundary_edges(tris);
     assert!(!rim.is_empty(), "{rel} has no boundary");
     let mut sides = [0usize; 2];
@@ -152,7 +152,7 @@ fn parallel_planes_are_separated_by_a_null_layer() {
     let z1 = -0.5 + 19.25 * h;
     let mesh = procedural::parallel_planes(0.5, z0, z1, 4);
     // Winding as built (both normals +z): visibility would turn the lower sheet down.
-    let params = gen_dataset::params::Params {
+    let params = gen_dataset::dataset::params::Params {
         depth,
         normalisation: identity(),
         orientation: gen_dataset::orient::OrientParams {
@@ -161,7 +161,7 @@ fn parallel_planes_are_separated_by_a_null_layer() {
         },
         ..Default::default()
     };
-    let l = gen_dataset::process::label_mesh(&mesh, &params, "planes").unwrap();
+    let l = gen_dataset::run::process::label_mesh(&mesh, &params, "planes").unwrap();
     let mut columns = 0;
     for i in 10..=22u16 {
         for j in 10..=22u16 {
@@ -196,7 +196,7 @@ fn octree_surface_cells_equal_brute_force_and_corners_are_unique() {
         for k in 0..32 {
             for j in 0..32 {
                 for i in 0..32 {
-                    let bx = gen_dataset::octree::cell_box([i, j, k], depth, depth);
+                    let bx = gen_dataset::field::octree::cell_box([i, j, k], depth, depth);
                     for (ti, t) in tris.iter().enumerate() {
                         let [a, b, c] = t.map(|v| pos[v as usize]);
                         if gen_dataset::geometry::triangle_overlaps_box(a, b, c, &bx) {
@@ -259,7 +259,7 @@ fn sharp_wedge_needs_pseudo_normals() {
         vertex: vec![DVec3::ZERO; pos.len()],
     };
     let cells = brute_cells(pos, tris, depth);
-    let surface = gen_dataset::label::Surface {
+    let surface = gen_dataset::field::label::Surface {
         positions: pos,
         triangles: tris,
         normals: &face_only,
@@ -310,12 +310,12 @@ fn sharp_wedge_needs_pseudo_normals() {
 fn global_closest_uses_the_whole_mesh() {
     let mesh = load_fixture("classic/spot_triangulated.obj");
     let depth = 6;
-    let params = gen_dataset::params::Params {
+    let params = gen_dataset::dataset::params::Params {
         depth,
-        closest: gen_dataset::label::Closest::Global,
+        closest: gen_dataset::field::label::Closest::Global,
         ..Default::default()
     };
-    let l = gen_dataset::process::label_mesh(&mesh, &params, "spot").unwrap();
+    let l = gen_dataset::run::process::label_mesh(&mesh, &params, "spot").unwrap();
     let local = label_at(&mesh, depth);
     let pos = &l.normalised.positions;
     let tris = &l.normalised.triangles;

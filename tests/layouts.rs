@@ -3,20 +3,15 @@
 mod common;
 
 use common::{assert_ok as ok, fixture, run, shape_rows as shapes};
-use gen_dataset::read;
-use gen_dataset::source::front3d::{SceneJob, assemble};
+use gen_dataset::dataset::read;
+use gen_dataset::run::source::front3d::{SceneJob, assemble};
 use std::fs;
 use std::path::{Path, PathBuf};
 
 /// (shape_id, category, dataset, warnings) of every shape.
 fn table(out: &Path) -> Vec<(String, Option<String>, String, Option<String>)> {
     let mut rows = Vec::new();
-    let mut files: Vec<PathBuf> = fs::read_dir(out.join("shapes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    files.sort();
-    for f in files {
+    for f in common::shard_files(out, "shapes") {
         let b = read::read_all(&f).unwrap().unwrap();
         let s = |n: &str| {
             read::column::<arrow_array::StringArray>(&b, n, &f)
@@ -291,7 +286,7 @@ fn front3d_assembly_equals_the_reference() {
         want.finalize(),
         "the digest covers the listed files, in order"
     );
-    let reference = gen_dataset::load::load_path(&base.join("assembled_reference.obj"))
+    let reference = gen_dataset::mesh::load::load_path(&base.join("assembled_reference.obj"))
         .unwrap()
         .mesh;
     let (a, b) = (mesh.bounds().unwrap(), reference.bounds().unwrap());

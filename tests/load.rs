@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
-use gen_dataset::load::{Format, LoadError, load_bytes, load_path};
 use gen_dataset::mesh::Mesh;
+use gen_dataset::mesh::load::{Format, LoadError, load_bytes, load_path};
 use serde_json::{Value, json};
 
 fn fixture(rel: &str) -> PathBuf {
@@ -330,7 +330,7 @@ fn build_gltf(positions: &[[f32; 3]], indices: Option<&[u32]>, mode: u32, extra:
     serde_json::to_vec(&doc).unwrap()
 }
 
-fn load_gltf(doc: &[u8]) -> Result<gen_dataset::load::Loaded, LoadError> {
+fn load_gltf(doc: &[u8]) -> Result<gen_dataset::mesh::load::Loaded, LoadError> {
     load_bytes(Format::Gltf, doc, Path::new("built.gltf"))
 }
 
@@ -912,7 +912,7 @@ fn hashed_load_digests_every_file_it_read_in_order() {
     use sha2::{Digest, Sha256};
     let gltf = fixture("gltf/avocado/Avocado.gltf");
     let mut h = Sha256::new();
-    let loaded = gen_dataset::load::load_path_hashed(&gltf, &mut h).unwrap();
+    let loaded = gen_dataset::mesh::load::load_path_hashed(&gltf, &mut h).unwrap();
     assert_eq!(
         loaded.files,
         vec![gltf.clone(), fixture("gltf/avocado/Avocado.bin")]

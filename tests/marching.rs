@@ -3,14 +3,14 @@
 mod common;
 
 use common::{identity, label_at, label_with, load_fixture};
-use gen_dataset::eval::{self, Surface};
-use gen_dataset::label::NULL;
-use gen_dataset::lattice::LatticeIndex;
-use gen_dataset::marching::{Cells, Field, extract};
+use gen_dataset::field::label::NULL;
+use gen_dataset::field::lattice::LatticeIndex;
+use gen_dataset::field::marching::{Cells, Field, extract};
+use gen_dataset::inspect::eval::{self, Surface};
 use gen_dataset::mesh::Mesh;
-use gen_dataset::procedural;
-use gen_dataset::process::Labelled;
-use gen_dataset::topology::topology;
+use gen_dataset::mesh::procedural;
+use gen_dataset::mesh::topology::topology;
+use gen_dataset::run::process::Labelled;
 use std::collections::HashSet;
 
 fn mesh_of(l: &Labelled, field: Field) -> Mesh {

@@ -3,10 +3,10 @@
 mod common;
 
 use common::*;
-use gen_dataset::clean::clean;
-use gen_dataset::label::{INSIDE, NULL};
+use gen_dataset::field::label::{INSIDE, NULL};
+use gen_dataset::field::octree::lattice_point;
 use gen_dataset::mesh::Mesh;
-use gen_dataset::octree::lattice_point;
+use gen_dataset::mesh::clean::clean;
 use gen_dataset::orient::{OrientParams, orient};
 use glam::DVec3;
 
@@ -83,7 +83,7 @@ fn garment_with_30_percent_flipped() {
 }
 
 /// Inside test that does not depend on winding: parity of crossings along three rays.
-fn inside_by_parity(p: DVec3, bvh: &gen_dataset::bvh::RayBvh) -> bool {
+fn inside_by_parity(p: DVec3, bvh: &gen_dataset::geometry::bvh::RayBvh) -> bool {
     let dirs = [
         DVec3::new(0.5773, 0.5774, 0.5773),
         DVec3::new(-0.31, 0.84, -0.44),
@@ -115,7 +115,7 @@ fn torus3_in_signs_agree_with_an_inside_test_after_orientation() {
     );
     let pos = &l.normalised.positions;
     let tris = &l.normalised.triangles;
-    let bvh = gen_dataset::bvh::RayBvh::build(pos, tris);
+    let bvh = gen_dataset::geometry::bvh::RayBvh::build(pos, tris);
     let mut checked = 0;
     for r in 0..l.labels.len() {
         if l.labels.label[r] == NULL {
@@ -137,7 +137,7 @@ fn torus3_in_signs_agree_with_an_inside_test_after_orientation() {
 }
 
 fn cube(centre: f32, half: f32, flipped: bool) -> Mesh {
-    let mut m = gen_dataset::procedural::sphere(1.0, 4, 2);
+    let mut m = gen_dataset::mesh::procedural::sphere(1.0, 4, 2);
     m.positions.clear();
     m.triangles.clear();
     for i in 0..8u32 {

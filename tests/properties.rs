@@ -5,14 +5,14 @@
 mod common;
 
 use common::{corner, fixture, mesh_distance};
+use gen_dataset::dataset::params::Params;
+use gen_dataset::field::label::NULL;
+use gen_dataset::field::octree::lattice_point;
 use gen_dataset::geometry::{Aabb3, triangle_overlaps_box};
-use gen_dataset::label::NULL;
-use gen_dataset::load::{Format, load_bytes};
 use gen_dataset::mesh::Mesh;
-use gen_dataset::normalise::Normalisation;
-use gen_dataset::octree::lattice_point;
-use gen_dataset::params::Params;
-use gen_dataset::process::label_mesh;
+use gen_dataset::mesh::load::{Format, load_bytes};
+use gen_dataset::mesh::normalise::Normalisation;
+use gen_dataset::run::process::label_mesh;
 use glam::DVec3;
 use proptest::prelude::*;
 use std::collections::HashSet;

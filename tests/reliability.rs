@@ -5,7 +5,7 @@
 mod common;
 
 use common::{bin, run_in, text};
-use gen_dataset::read;
+use gen_dataset::dataset::read;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs;
@@ -47,11 +47,7 @@ fn shapes(out: &Path) -> BTreeMap<String, Shape> {
     use arrow_array::{Array, StringArray, UInt64Array};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     let mut map = BTreeMap::new();
-    for e in fs::read_dir(out.join("shapes")).unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_none_or(|x| x != "parquet") {
-            continue;
-        }
+    for p in common::shard_files(out, "shapes") {
         let rows = read::read_shapes(&p).unwrap();
         let reader = ParquetRecordBatchReaderBuilder::try_new(fs::File::open(&p).unwrap())
             .unwrap()

@@ -1,9 +1,9 @@
 //! The schema files in schemas/ equal the code, and every column survives a Parquet round trip.
 
-use gen_dataset::label::{Labels, Planes};
-use gen_dataset::read;
-use gen_dataset::schema;
-use gen_dataset::write::{Layout, RankWriter, ShapeOutput, ShapeRecord, WriterOptions};
+use gen_dataset::dataset::read;
+use gen_dataset::dataset::schema;
+use gen_dataset::dataset::write::{Layout, RankWriter, ShapeOutput, ShapeRecord, WriterOptions};
+use gen_dataset::field::label::{Labels, Planes};
 use std::path::Path;
 
 /// Rows `r` of `l`.
@@ -148,7 +148,7 @@ fn every_column_round_trips() {
     assert_eq!(shapes[1].row_group, 1);
     assert_eq!(shapes[1].points_shard, "points/part-00003-000.parquet");
     assert_eq!(shapes[0].counts, [1, 2, 3]);
-    let (sha, bytes) = gen_dataset::manifest::hash_file(&points).unwrap();
+    let (sha, bytes) = gen_dataset::dataset::manifest::hash_file(&points).unwrap();
     assert_eq!(sha, shards[0].points_sha256);
     assert_eq!(bytes, shards[0].points_bytes);
     // The shapes table keeps category and warnings.

@@ -44,7 +44,7 @@ fn preview_writes_decodable_pngs_of_the_stated_size() {
         "96",
     ]);
     assert!(o.status.success(), "{o:?}");
-    for f in gen_dataset::preview::FILES {
+    for f in gen_dataset::inspect::preview::FILES {
         assert_eq!(decode(&pics.join(f), true), (96, 96), "{f}");
     }
     // A missing --shape without --report is a usage error.
@@ -112,7 +112,7 @@ fn mesh_verb_writes_obj_and_ply_in_both_frames() {
     ]);
     assert!(o.status.success(), "{o:?}");
     assert!(String::from_utf8_lossy(&o.stdout).contains("Euler characteristic 2"));
-    let cube = gen_dataset::load::load_path(&obj).unwrap().mesh;
+    let cube = gen_dataset::mesh::load::load_path(&obj).unwrap().mesh;
     let (lo, hi) = cube.bounds().unwrap();
     assert!(lo.iter().chain(&hi).all(|c| c.abs() <= 0.5));
     // --original maps back to the source frame: bounds match the source's within a cell.
@@ -129,8 +129,8 @@ fn mesh_verb_writes_obj_and_ply_in_both_frames() {
         "sdf",
     ]);
     assert!(o.status.success(), "{o:?}");
-    let back = gen_dataset::load::load_path(&ply).unwrap().mesh;
-    let src = gen_dataset::load::load_path(&fixture("classic/spot_triangulated.obj"))
+    let back = gen_dataset::mesh::load::load_path(&ply).unwrap().mesh;
+    let src = gen_dataset::mesh::load::load_path(&fixture("classic/spot_triangulated.obj"))
         .unwrap()
         .mesh;
     let ((a, b), (c, d)) = (back.bounds().unwrap(), src.bounds().unwrap());

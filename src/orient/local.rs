@@ -5,7 +5,7 @@
 //! bounding sphere. Used for open parts that no view ray saw.
 
 use super::views::fibonacci_sphere;
-use crate::bvh::RayBvh;
+use crate::geometry::bvh::RayBvh;
 use glam::DVec3;
 use rayon::prelude::*;
 

@@ -19,7 +19,7 @@ pub mod parts;
 pub mod propagate;
 pub mod views;
 
-use crate::bvh::RayBvh;
+use crate::geometry::bvh::RayBvh;
 use crate::mesh::Mesh;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};

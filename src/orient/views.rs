@@ -18,8 +18,8 @@
 
 use super::parts::{Part, closed_parts};
 use super::{OrientParams, OrientStats};
-use crate::bvh::RayBvh;
-use crate::octree;
+use crate::field::octree;
+use crate::geometry::bvh::RayBvh;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};

@@ -2,13 +2,13 @@
 //! output, reference computations.
 #![allow(dead_code)]
 
+use gen_dataset::dataset::params::Params;
+use gen_dataset::field::octree::{cell_box, lattice_point};
 use gen_dataset::geometry::{Aabb3, closest_point_on_triangle, triangle_overlaps_box};
-use gen_dataset::load::load_path;
 use gen_dataset::mesh::Mesh;
-use gen_dataset::normalise::Normalisation;
-use gen_dataset::octree::{cell_box, lattice_point};
-use gen_dataset::params::Params;
-use gen_dataset::process::{Labelled, label_mesh};
+use gen_dataset::mesh::load::load_path;
+use gen_dataset::mesh::normalise::Normalisation;
+use gen_dataset::run::process::{Labelled, label_mesh};
 use glam::DVec3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -80,16 +80,26 @@ pub fn assert_ok(o: &Output) {
     assert!(o.status.success(), "{}", text(o));
 }
 
-/// Every row of the shapes tables of dataset `out`, in shard order.
-pub fn shape_rows(out: &Path) -> Vec<gen_dataset::read::ShapeRow> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("shapes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
+/// The committed shards of `table` (`points`, `shapes`, ...) of dataset `out`, sorted by
+/// name; temporary files are left out. None when the folder does not exist.
+pub fn shard_files(out: &Path, table: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(out.join(table)) {
+        Ok(rd) => rd.map(|e| e.unwrap().path()).collect(),
+        Err(_) => return Vec::new(),
+    };
+    files.retain(|p| {
+        p.extension().is_some_and(|x| x == "parquet")
+            && !p.file_name().unwrap().to_string_lossy().starts_with('.')
+    });
     files.sort();
     files
+}
+
+/// Every row of the shapes tables of dataset `out`, in shard order.
+pub fn shape_rows(out: &Path) -> Vec<gen_dataset::dataset::read::ShapeRow> {
+    shard_files(out, "shapes")
         .iter()
-        .flat_map(|f| gen_dataset::read::read_shapes(f).unwrap())
+        .flat_map(|f| gen_dataset::dataset::read::read_shapes(f).unwrap())
         .collect()
 }
 
@@ -225,7 +235,7 @@ pub fn mesh_distance(p: DVec3, pos: &[DVec3], tris: &[[u32; 3]]) -> f64 {
 }
 
 /// Lattice coordinates of row `r`.
-pub fn corner(l: &gen_dataset::label::Labels, r: usize) -> [u32; 3] {
+pub fn corner(l: &gen_dataset::field::label::Labels, r: usize) -> [u32; 3] {
     [l.i[r] as u32, l.j[r] as u32, l.k[r] as u32]
 }
 
@@ -256,24 +266,15 @@ pub struct ShapeData {
     /// depth, scale, offset, points, counts, surface cells from the shapes table.
     pub record: (u8, f64, [f64; 3], u64, [u64; 3], u64),
     /// The rows of the points shard.
-    pub labels: gen_dataset::label::Labels,
+    pub labels: gen_dataset::field::label::Labels,
 }
 
 /// Every shape of the committed shards of dataset `out`, by id; panics if a shape is in
 /// two shards or a row group does not hold the shape its shapes row says.
 pub fn dataset_shapes(out: &Path) -> std::collections::BTreeMap<String, ShapeData> {
-    use gen_dataset::read;
-    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("shapes"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "parquet")
-                && !p.file_name().unwrap().to_string_lossy().starts_with('.')
-        })
-        .collect();
-    files.sort();
+    use gen_dataset::dataset::read;
     let mut map = std::collections::BTreeMap::new();
-    for f in files {
+    for f in shard_files(out, "shapes") {
         for r in read::read_shapes(&f).unwrap() {
             let pts = read::read_points(&out.join(&r.points_shard), r.row_group as usize).unwrap();
             assert_eq!(pts.shape_id, r.shape_id, "{f:?} row group {}", r.row_group);

@@ -1,7 +1,7 @@
 //! The check verb: validates a dataset for CI and lists every problem.
 
 use clap::Args;
-use gen_dataset::check;
+use gen_dataset::dataset::check;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

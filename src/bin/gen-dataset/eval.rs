@@ -2,9 +2,9 @@
 
 use anyhow::Context;
 use clap::Args;
-use gen_dataset::eval::{self, ShapeEval};
-use gen_dataset::marching::Field;
-use gen_dataset::{dataset, read::ShapeRow};
+use gen_dataset::dataset::{lookup, read::ShapeRow};
+use gen_dataset::field::marching::Field;
+use gen_dataset::inspect::eval::{self, ShapeEval};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -34,10 +34,10 @@ pub struct EvalArgs {
 /// The rows of the shapes asked for, in dataset order (every shape when none).
 pub fn select(out: &Path, ids: &[String]) -> anyhow::Result<Vec<ShapeRow>> {
     if ids.is_empty() {
-        return Ok(dataset::shapes(out)?);
+        return Ok(lookup::shapes(out)?);
     }
     ids.iter()
-        .map(|id| Ok(dataset::find_shape(out, id)?))
+        .map(|id| Ok(lookup::find_shape(out, id)?))
         .collect()
 }
 

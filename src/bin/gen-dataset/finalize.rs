@@ -1,8 +1,8 @@
 //! The finalize verb: check that every rank is complete and write OUT/manifest.json.
 
 use clap::Args;
-use gen_dataset::manifest;
-use gen_dataset::progress::human_count;
+use gen_dataset::distributed::finalize;
+use gen_dataset::run::progress::human_count;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,7 +20,7 @@ pub struct FinalizeArgs {
 
 /// Runs the finalize verb.
 pub fn finalize(a: FinalizeArgs) -> anyhow::Result<ExitCode> {
-    let f = manifest::finalize_dataset(&a.output, a.allow_partial)?;
+    let f = finalize::finalize_dataset(&a.output, a.allow_partial)?;
     let m = &f.manifest;
     println!(
         "gen-dataset: {} written: {} ranks{}, {} shard pairs, {} shapes, {} failed, {} points",

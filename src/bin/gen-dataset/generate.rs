@@ -2,13 +2,13 @@
 
 use anyhow::Context;
 use clap::Args;
-use gen_dataset::config::{self, Overrides, SourceKind};
-use gen_dataset::label::Closest;
-use gen_dataset::plan::Plan;
-use gen_dataset::progress::{ProgressMode, human_count};
-use gen_dataset::rank;
-use gen_dataset::run::{self, RunSummary};
-use gen_dataset::source::{ShapeJob, SourceSpec};
+use gen_dataset::distributed::plan::Plan;
+use gen_dataset::distributed::rank;
+use gen_dataset::field::label::Closest;
+use gen_dataset::run::config::{self, Overrides, SourceKind};
+use gen_dataset::run::driver::{self, RunSummary};
+use gen_dataset::run::progress::{ProgressMode, human_count};
+use gen_dataset::run::source::{ShapeJob, SourceSpec};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -162,8 +162,9 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     };
     let env = |k: &str| std::env::var(k).ok();
     let detected = rank::detect(a.rank, a.world, plan.as_ref().and_then(|p| p.world), env)?;
-    let listing_error: std::sync::Arc<std::sync::Mutex<Option<gen_dataset::source::SourceError>>> =
-        Default::default();
+    let listing_error: std::sync::Arc<
+        std::sync::Mutex<Option<gen_dataset::run::source::SourceError>>,
+    > = Default::default();
     let jobs: Box<dyn Iterator<Item = ShapeJob>> = if let Some(plan) = plan {
         if !overrides.inputs.is_empty() {
             anyhow::bail!(
@@ -206,7 +207,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         if matches!(resolved.inputs, SourceSpec::Demo) {
             eprintln!(
                 "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
-                gen_dataset::demo::jobs().len()
+                gen_dataset::run::source::demo::jobs().len()
             );
         }
         // Listed lazily: a large dataset starts processing while it is still being listed.
@@ -220,7 +221,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
             }
         }))
     };
-    let summary = run::run(jobs, &resolved.run)
+    let summary = driver::run(jobs, &resolved.run)
         .with_context(|| format!("run into {}", resolved.run.output.display()))?;
     if let Some(e) = listing_error.lock().expect("not poisoned").take() {
         print_summary(&summary, &resolved.run.output);

@@ -2,8 +2,10 @@
 
 use anyhow::Context;
 use clap::Args;
-use gen_dataset::marching::Field;
-use gen_dataset::{dataset, export, reconstruct, topology};
+use gen_dataset::dataset::lookup;
+use gen_dataset::field::marching::Field;
+use gen_dataset::inspect::reconstruct;
+use gen_dataset::mesh::{export, topology};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -49,7 +51,7 @@ pub fn safe_name(id: &str) -> String {
 /// Runs the mesh verb.
 pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
-    let row = dataset::find_shape(&a.out, &a.shape)?;
+    let row = lookup::find_shape(&a.out, &a.shape)?;
     let rec = reconstruct::reconstruct(&a.out, &row, a.field)?;
     let mesh = if a.original {
         reconstruct::to_source_frame(&rec.mesh, &row)

@@ -2,9 +2,9 @@
 
 use crate::generate::SettingsArgs;
 use clap::Args;
-use gen_dataset::config;
-use gen_dataset::plan::Plan;
-use gen_dataset::source::{ShapeJob, SourceSpec};
+use gen_dataset::distributed::plan::Plan;
+use gen_dataset::run::config;
+use gen_dataset::run::source::{ShapeJob, SourceSpec};
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;

@@ -1,8 +1,8 @@
 //! The status verb: ranks done, running and not started, shapes done and failed, points so far.
 
 use clap::Args;
-use gen_dataset::progress::human_count;
-use gen_dataset::status::{self, RankState};
+use gen_dataset::distributed::status::{self, RankState};
+use gen_dataset::run::progress::human_count;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -1,0 +1,929 @@
+//! Validates a written dataset for CI: files against the manifest, metadata, and every row's rules.
+//!
+//! Works on a finalised dataset (with `manifest.json`: file sizes, SHA-256, row counts and
+//! shape lists are compared with it) and on a bare directory of shards (those checks are
+//! skipped and a note says so). Every problem found is listed; row-level problems are
+//! counted per shape and kind with the first example, so a broken shard gives a short list.
+//!
+//! What the rows alone can prove about label rules v1 (see `schemas/README.md`):
+//! labels in {0, 1, 2}; `sdf` NaN iff null; the sign of `sdf` matches the label;
+//! `|sdf| <= sqrt(3)` finest cells; lattice coordinates in `0..=2^D`, strictly ordered by
+//! `(k, j, i)` (so unique); a signed corner has `level = D`. With the `surface` column
+//! (schema 1.1.0) the surface cells are known exactly, and the check proves that a row is
+//! signed iff it is a corner of a surface cell, that every surface cell has all eight
+//! corners with `level = D`, and that every surface bit belongs to such a cell. Without it
+//! (schema 1.0.0) only the weaker necessary condition is checked: every signed corner is a
+//! corner of some finest cell whose eight corners all have rows with `level = D`.
+//! Distances and signs themselves need the source mesh; `gen-dataset eval` measures them.
+
+use crate::dataset::manifest::{self, Completion, Manifest};
+use crate::dataset::read::{self, ShapeRow};
+use crate::dataset::schema::{self, keys};
+use crate::dataset::write::files::{Layout, is_temp_name};
+use crate::field::label::{INSIDE, Labels, NULL, OUTSIDE};
+use crate::field::lattice::LatticeIndex;
+use serde::Serialize;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Schema versions this checker understands.
+pub const SUPPORTED_SCHEMAS: [&str; 2] = ["1.0.0", schema::SCHEMA_VERSION];
+
+/// The kind of a problem (stable names, used in `--json`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// A file cannot be read as Parquet (truncated, corrupt) or as JSON.
+    Unreadable,
+    /// A file the manifest or a completion marker lists does not exist.
+    MissingFile,
+    /// SHA-256 or size differs from the manifest.
+    Checksum,
+    /// A row count differs between manifest, file footer and shapes table.
+    RowCount,
+    /// A committed shard pair the manifest does not list.
+    Unlisted,
+    /// A points shard without its shapes file (an uncommitted pair).
+    Uncommitted,
+    /// A temporary file left by an interrupted run.
+    TempFile,
+    /// Schema or label-semantics version missing or not supported, or a metadata key wrong.
+    Version,
+    /// Parameters differ between shards or from the manifest.
+    Params,
+    /// A shape id appears more than once.
+    DuplicateShape,
+    /// The manifest's list of shapes or totals disagrees with the shards.
+    Manifest,
+    /// A rank of the world has no completion marker.
+    MissingRank,
+    /// A shape failed during generation (from `failures/`).
+    FailedShape,
+    /// The shapes table's counts disagree with the rows.
+    Counts,
+    /// A row group holds another shape than the shapes table says.
+    WrongShape,
+    /// Rows not strictly increasing in `(k, j, i)`: out of order or a lattice point twice.
+    Order,
+    /// A lattice coordinate outside `0..=2^D`.
+    Range,
+    /// A label outside {0, 1, 2}.
+    Label,
+    /// `sdf` NaN for a signed row, finite for a null row, or its sign against the label.
+    Sdf,
+    /// `|sdf|` above `sqrt(3)` finest cells.
+    Distance,
+    /// `level` above `D`, or a signed corner with `level != D`.
+    Level,
+    /// Surface cells inconsistent with the rows (see the module docs).
+    Surface,
+    /// A shape without any signed corner (no surface cell: nothing to learn).
+    NoSignedCorner,
+}
+
+impl fmt::Display for Kind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = serde_json::to_value(self).expect("serialises");
+        f.write_str(s.as_str().unwrap_or("?"))
+    }
+}
+
+/// One problem.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Problem {
+    /// Its kind.
+    pub kind: Kind,
+    /// The file, relative to the dataset root, when one is concerned.
+    pub file: Option<String>,
+    /// The shape, when one is concerned.
+    pub shape: Option<String>,
+    /// What is wrong, for a person.
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[{}] ", self.kind)?;
+        if let Some(file) = &self.file {
+            write!(f, "{file}: ")?;
+        }
+        if let Some(shape) = &self.shape {
+            write!(f, "shape {shape}: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+/// The result of checking a dataset.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Report {
+    /// The dataset folder.
+    pub root: PathBuf,
+    /// Whether a `manifest.json` was found and read.
+    pub manifest: bool,
+    /// Committed shard pairs checked.
+    pub shards: usize,
+    /// Shapes checked.
+    pub shapes: usize,
+    /// Rows checked.
+    pub rows: u64,
+    /// Every problem.
+    pub problems: Vec<Problem>,
+    /// What could not be checked, and why.
+    pub notes: Vec<String>,
+}
+
+impl Report {
+    /// True when no problem was found.
+    pub fn is_clean(&self) -> bool {
+        self.problems.is_empty()
+    }
+
+    /// The distinct kinds of the problems.
+    pub fn kinds(&self) -> BTreeSet<Kind> {
+        self.problems.iter().map(|p| p.kind).collect()
+    }
+
+    fn push(&mut self, kind: Kind, file: Option<&str>, shape: Option<&str>, message: String) {
+        self.problems.push(Problem {
+            kind,
+            file: file.map(str::to_string),
+            shape: shape.map(str::to_string),
+            message,
+        });
+    }
+}
+
+/// Errors that stop a check before it starts.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    /// The folder is not a dataset.
+    #[error("{0}: not a gen-dataset output (no points/ or shapes/ folder)")]
+    NotADataset(PathBuf),
+}
+
+fn list(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// `part-RRRRR-SSS.parquet` → (rank, seq).
+fn shard_id(name: &str) -> Option<(u32, u32)> {
+    let core = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    let (r, s) = core.split_once('-')?;
+    Some((r.parse().ok()?, s.parse().ok()?))
+}
+
+/// Checks the dataset at `root`.
+pub fn check(root: &Path) -> Result<Report, CheckError> {
+    if !root.join("points").is_dir() && !root.join("shapes").is_dir() {
+        return Err(CheckError::NotADataset(root.to_path_buf()));
+    }
+    let mut rep = Report {
+        root: root.to_path_buf(),
+        ..Default::default()
+    };
+    let layout = Layout::new(root);
+
+    // Files on disk.
+    let mut points_files = BTreeSet::new();
+    let mut shapes_files = BTreeSet::new();
+    for (dir, set) in [("points", &mut points_files), ("shapes", &mut shapes_files)] {
+        for name in list(&root.join(dir)) {
+            let rel = format!("{dir}/{name}");
+            if is_temp_name(&name) {
+                rep.push(
+                    Kind::TempFile,
+                    Some(&rel),
+                    None,
+                    "temporary file of an interrupted run (rerun the rank to finish it)".into(),
+                );
+            } else if shard_id(&name).is_some() {
+                set.insert(name);
+            }
+        }
+    }
+    for name in points_files.difference(&shapes_files) {
+        rep.push(
+            Kind::Uncommitted,
+            Some(&format!("points/{name}")),
+            None,
+            format!("has no shapes/{name}: the shard pair was never committed"),
+        );
+    }
+    for name in shapes_files.difference(&points_files) {
+        rep.push(
+            Kind::MissingFile,
+            Some(&format!("points/{name}")),
+            None,
+            format!("is missing but shapes/{name} lists its shapes"),
+        );
+    }
+    let pairs: Vec<String> = points_files.intersection(&shapes_files).cloned().collect();
+
+    // Manifest.
+    let manifest_path = layout.manifest();
+    let manifest: Option<Manifest> = if manifest_path.exists() {
+        match std::fs::read_to_string(&manifest_path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str::<Manifest>(&t).map_err(|e| e.to_string()))
+        {
+            Ok(m) => Some(m),
+            Err(e) => {
+                rep.push(
+                    Kind::Unreadable,
+                    Some("manifest.json"),
+                    None,
+                    format!("cannot be read: {e}"),
+                );
+                None
+            }
+        }
+    } else {
+        rep.notes.push(
+            "no manifest.json (a directory of shards): sizes, checksums and row counts \
+             against the manifest are not verified"
+                .into(),
+        );
+        None
+    };
+    rep.manifest = manifest.is_some();
+    if let Some(m) = &manifest {
+        check_manifest(root, m, &pairs, &mut rep);
+    }
+
+    // Ranks and failures.
+    check_ranks(&layout, manifest.as_ref(), &pairs, &mut rep);
+    match manifest::failures(&layout) {
+        Ok(list) => {
+            for f in list {
+                rep.push(
+                    Kind::FailedShape,
+                    Some(&format!("failures/ (source {})", f.source)),
+                    Some(&f.shape_id),
+                    format!("failed at stage {}: {}", f.stage, f.error),
+                );
+            }
+        }
+        Err(e) => rep.push(Kind::Unreadable, Some("failures/"), None, e.to_string()),
+    }
+
+    // Shards and rows.
+    let mut seen: HashMap<String, String> = HashMap::new();
+    let mut params_hash: Option<(String, String)> = manifest
+        .as_ref()
+        .map(|m| (m.params_hash.clone(), "manifest.json".to_string()));
+    for name in &pairs {
+        check_pair(root, name, &mut seen, &mut params_hash, &mut rep);
+    }
+    Ok(rep)
+}
+
+fn check_manifest(root: &Path, m: &Manifest, pairs: &[String], rep: &mut Report) {
+    if !SUPPORTED_SCHEMAS.contains(&m.schema_version.as_str()) {
+        rep.push(
+            Kind::Version,
+            Some("manifest.json"),
+            None,
+            format!(
+                "schema_version {} is not one this version reads ({SUPPORTED_SCHEMAS:?})",
+                m.schema_version
+            ),
+        );
+    }
+    if m.label_semantics != schema::LABEL_SEMANTICS {
+        rep.push(
+            Kind::Version,
+            Some("manifest.json"),
+            None,
+            format!(
+                "label_semantics {} is not {}",
+                m.label_semantics,
+                schema::LABEL_SEMANTICS
+            ),
+        );
+    }
+    let listed: BTreeSet<String> = m
+        .shards
+        .iter()
+        .map(|s| s.points.trim_start_matches("points/").to_string())
+        .collect();
+    for name in pairs {
+        if !listed.contains(name) {
+            rep.push(
+                Kind::Unlisted,
+                Some(&format!("points/{name}")),
+                None,
+                "is a committed shard pair that manifest.json does not list".into(),
+            );
+        }
+    }
+    let mut totals = [0u64; 5];
+    for s in &m.shards {
+        for (rel, bytes, sha) in [
+            (&s.points, s.points_bytes, &s.points_sha256),
+            (&s.shapes, s.shapes_bytes, &s.shapes_sha256),
+        ] {
+            let path = root.join(rel);
+            if !path.exists() {
+                rep.push(
+                    Kind::MissingFile,
+                    Some(rel),
+                    None,
+                    "is listed in manifest.json but does not exist".into(),
+                );
+                continue;
+            }
+            match manifest::hash_file(&path) {
+                Ok((h, n)) => {
+                    if n != bytes {
+                        rep.push(
+                            Kind::Checksum,
+                            Some(rel),
+                            None,
+                            format!("is {n} bytes, manifest.json says {bytes}"),
+                        );
+                    } else if &h != sha {
+                        rep.push(
+                            Kind::Checksum,
+                            Some(rel),
+                            None,
+                            format!(
+                                "SHA-256 {}… differs from manifest.json's {}…",
+                                &h[..12],
+                                sha.get(..12).unwrap_or(sha)
+                            ),
+                        );
+                    }
+                }
+                Err(e) => rep.push(Kind::Unreadable, Some(rel), None, e.to_string()),
+            }
+        }
+        let ppath = root.join(&s.points);
+        if let Ok(meta) = read::file_meta(&ppath)
+            && meta.rows != s.rows
+        {
+            rep.push(
+                Kind::RowCount,
+                Some(&s.points),
+                None,
+                format!("has {} rows, manifest.json says {}", meta.rows, s.rows),
+            );
+        }
+        if let Ok(rows) = read::read_shapes(&root.join(&s.shapes)) {
+            let ids: Vec<String> = rows.iter().map(|r| r.shape_id.clone()).collect();
+            if ids != s.shape_ids || rows.len() as u64 != s.shapes_count {
+                rep.push(
+                    Kind::Manifest,
+                    Some(&s.shapes),
+                    None,
+                    format!(
+                        "holds {} shapes, manifest.json lists {} ({} ids)",
+                        rows.len(),
+                        s.shapes_count,
+                        s.shape_ids.len()
+                    ),
+                );
+            }
+            totals[0] += rows.len() as u64;
+            for r in rows {
+                totals[1] += r.points;
+                for c in 0..3 {
+                    totals[2 + c] += r.counts[c];
+                }
+            }
+        }
+    }
+    let t = &m.totals;
+    let want = [t.shapes, t.points, t.inside, t.outside, t.null];
+    if want != totals {
+        rep.push(
+            Kind::Manifest,
+            Some("manifest.json"),
+            None,
+            format!(
+                "totals (shapes, points, inside, outside, null) {want:?} differ from the shards' {totals:?}"
+            ),
+        );
+    }
+}
+
+fn check_ranks(layout: &Layout, m: Option<&Manifest>, pairs: &[String], rep: &mut Report) {
+    let dir = layout.root.join("completions");
+    let mut comps: BTreeMap<u32, Completion> = BTreeMap::new();
+    for name in list(&dir) {
+        if is_temp_name(&name) {
+            rep.push(
+                Kind::TempFile,
+                Some(&format!("completions/{name}")),
+                None,
+                "temporary file of an interrupted run".into(),
+            );
+            continue;
+        }
+        let Ok(rank) = name.parse::<u32>() else {
+            continue;
+        };
+        let path = dir.join(&name);
+        match std::fs::read_to_string(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str::<Completion>(&t).map_err(|e| e.to_string()))
+        {
+            Ok(c) => {
+                comps.insert(rank, c);
+            }
+            Err(e) => rep.push(
+                Kind::Unreadable,
+                Some(&format!("completions/{name}")),
+                None,
+                format!("cannot be read: {e}"),
+            ),
+        }
+    }
+    let shard_ranks: BTreeSet<u32> = pairs
+        .iter()
+        .filter_map(|n| shard_id(n))
+        .map(|x| x.0)
+        .collect();
+    let world = comps
+        .values()
+        .map(|c| c.world)
+        .chain(m.map(|m| m.world))
+        .max()
+        .unwrap_or_else(|| shard_ranks.iter().max().map_or(1, |r| r + 1));
+    if comps.is_empty() && m.is_none() {
+        rep.notes
+            .push("no completion markers: the world size is guessed from the shard names".into());
+    }
+    for r in 0..world {
+        if !comps.contains_key(&r) {
+            rep.push(
+                Kind::MissingRank,
+                Some(&format!("completions/{r:05}")),
+                None,
+                format!(
+                    "rank {r} of {world} has not completed{}",
+                    if shard_ranks.contains(&r) {
+                        " (it has shards: an interrupted or running rank)"
+                    } else {
+                        " (no shards: never run)"
+                    }
+                ),
+            );
+        }
+    }
+    for &r in shard_ranks.iter().filter(|&&r| r >= world) {
+        rep.push(
+            Kind::MissingRank,
+            None,
+            None,
+            format!("shards of rank {r} exist but the world has {world} ranks"),
+        );
+    }
+    for c in comps.values() {
+        for p in &c.shards {
+            if !layout.root.join(p).exists() {
+                rep.push(
+                    Kind::MissingFile,
+                    Some(p),
+                    None,
+                    format!("is listed by completions/{:05} but does not exist", c.rank),
+                );
+            }
+        }
+    }
+}
+
+fn check_pair(
+    root: &Path,
+    name: &str,
+    seen: &mut HashMap<String, String>,
+    params_hash: &mut Option<(String, String)>,
+    rep: &mut Report,
+) {
+    let prel = format!("points/{name}");
+    let srel = format!("shapes/{name}");
+    let (ppath, spath) = (root.join(&prel), root.join(&srel));
+    let read_all = || -> Result<_, (&String, String)> {
+        let pmeta = read::file_meta(&ppath).map_err(|e| (&prel, e.to_string()))?;
+        let smeta = read::file_meta(&spath).map_err(|e| (&srel, e.to_string()))?;
+        let rows = read::read_shapes(&spath).map_err(|e| (&srel, e.to_string()))?;
+        Ok((pmeta, smeta, rows))
+    };
+    let (pmeta, smeta, rows) = match read_all() {
+        Ok(x) => x,
+        Err((rel, e)) => {
+            rep.push(Kind::Unreadable, Some(rel), None, e);
+            return;
+        }
+    };
+    rep.shards += 1;
+    let depth = check_metadata(&prel, &pmeta, "points", params_hash, rep);
+    check_metadata(&srel, &smeta, "shapes", params_hash, rep);
+    if pmeta.row_groups.len() != rows.len() {
+        rep.push(
+            Kind::RowCount,
+            Some(&prel),
+            None,
+            format!(
+                "has {} row groups, {srel} lists {} shapes",
+                pmeta.row_groups.len(),
+                rows.len()
+            ),
+        );
+    }
+    let pair = Pair {
+        prel: &prel,
+        srel: &srel,
+        ppath: &ppath,
+        pmeta: &pmeta,
+        depth,
+    };
+    for row in &rows {
+        pair.check_shape(row, seen, rep);
+    }
+}
+
+/// A shard's metadata: table name, schema and label-semantics versions, one parameters
+/// hash across the dataset, and for points shards the depth (returned when valid).
+fn check_metadata(
+    rel: &str,
+    meta: &read::FileMeta,
+    table: &str,
+    params_hash: &mut Option<(String, String)>,
+    rep: &mut Report,
+) -> Option<u8> {
+    let get = |k: &str| meta.kv.get(k).map(String::as_str);
+    if get(keys::TABLE) != Some(table) {
+        rep.push(
+            Kind::Version,
+            Some(rel),
+            None,
+            format!(
+                "metadata {} is {:?}, not {table}",
+                keys::TABLE,
+                get(keys::TABLE)
+            ),
+        );
+    }
+    match get(keys::SCHEMA_VERSION) {
+        Some(v) if SUPPORTED_SCHEMAS.contains(&v) => {}
+        v => rep.push(
+            Kind::Version,
+            Some(rel),
+            None,
+            format!("schema version {v:?} is not one this version reads ({SUPPORTED_SCHEMAS:?})"),
+        ),
+    }
+    if get(keys::LABEL_SEMANTICS) != Some(schema::LABEL_SEMANTICS) {
+        rep.push(
+            Kind::Version,
+            Some(rel),
+            None,
+            format!(
+                "label semantics {:?} is not {}",
+                get(keys::LABEL_SEMANTICS),
+                schema::LABEL_SEMANTICS
+            ),
+        );
+    }
+    match get(keys::PARAMS_HASH) {
+        None => rep.push(Kind::Params, Some(rel), None, "no parameters hash".into()),
+        Some(h) => match params_hash {
+            None => *params_hash = Some((h.to_string(), rel.to_string())),
+            Some((first, from)) if first != h => rep.push(
+                Kind::Params,
+                Some(rel),
+                None,
+                format!(
+                    "parameters hash {}… differs from {from}'s {}…",
+                    h.get(..12).unwrap_or(h),
+                    first.get(..12).unwrap_or(first)
+                ),
+            ),
+            Some(_) => {}
+        },
+    }
+    if table != "points" {
+        return None;
+    }
+    let depth = get(keys::DEPTH).and_then(|d| d.parse().ok());
+    if depth.is_none_or(|d| d == 0 || d > crate::field::octree::MAX_DEPTH) {
+        rep.push(
+            Kind::Version,
+            Some(rel),
+            None,
+            format!("metadata {} is {:?}", keys::DEPTH, get(keys::DEPTH)),
+        );
+        return None;
+    }
+    depth
+}
+
+/// One shard pair being checked.
+struct Pair<'a> {
+    prel: &'a String,
+    srel: &'a String,
+    ppath: &'a Path,
+    pmeta: &'a read::FileMeta,
+    /// The points shard's depth, when its metadata gives a valid one.
+    depth: Option<u8>,
+}
+
+impl Pair<'_> {
+    /// One shapes row: listed once in the dataset, its row group present with the right
+    /// count, depth and shape, and every row of it by the rules.
+    fn check_shape(&self, row: &ShapeRow, seen: &mut HashMap<String, String>, rep: &mut Report) {
+        let (prel, srel) = (self.prel, self.srel);
+        let id = row.shape_id.as_str();
+        let here = format!("{srel} row group {}", row.row_group);
+        if let Some(first) = seen.get(id) {
+            rep.push(
+                Kind::DuplicateShape,
+                Some(srel),
+                Some(id),
+                format!("appears again (first in {first})"),
+            );
+        } else {
+            seen.insert(id.to_string(), here);
+        }
+        rep.shapes += 1;
+        if row.points_shard != *prel {
+            rep.push(
+                Kind::Counts,
+                Some(srel),
+                Some(id),
+                format!("points_shard is {}, expected {prel}", row.points_shard),
+            );
+        }
+        let Some(&n) = self.pmeta.row_groups.get(row.row_group as usize) else {
+            rep.push(
+                Kind::RowCount,
+                Some(prel),
+                Some(id),
+                format!("row group {} does not exist", row.row_group),
+            );
+            return;
+        };
+        if n != row.points {
+            rep.push(
+                Kind::RowCount,
+                Some(prel),
+                Some(id),
+                format!(
+                    "row group {} has {n} rows, the shapes table says {}",
+                    row.row_group, row.points
+                ),
+            );
+        }
+        let Some(d) = self.depth else { return };
+        if row.depth != d {
+            rep.push(
+                Kind::Counts,
+                Some(srel),
+                Some(id),
+                format!("depth {} differs from the shard's {d}", row.depth),
+            );
+        }
+        let pts = match read::read_points(self.ppath, row.row_group as usize) {
+            Ok(p) => p,
+            Err(e) => {
+                rep.push(Kind::Unreadable, Some(prel), Some(id), e.to_string());
+                return;
+            }
+        };
+        if pts.shape_id != row.shape_id && !pts.labels.is_empty() {
+            rep.push(
+                Kind::WrongShape,
+                Some(prel),
+                Some(id),
+                format!("row group {} holds shape {}", row.row_group, pts.shape_id),
+            );
+        }
+        rep.rows += pts.labels.len() as u64;
+        check_rows(&pts.labels, d, row, prel, rep);
+    }
+}
+
+/// Counts of one kind of row problem in one shape, with the first example.
+#[derive(Default)]
+struct Tally(BTreeMap<Kind, (u64, String)>);
+
+impl Tally {
+    fn add(&mut self, kind: Kind, example: impl FnOnce() -> String) {
+        let e = self.0.entry(kind).or_insert_with(|| (0, String::new()));
+        if e.0 == 0 {
+            e.1 = example();
+        }
+        e.0 += 1;
+    }
+}
+
+/// Checks one shape's rows (depth `d`) against label rules v1 and its shapes row.
+pub fn check_rows(labels: &Labels, d: u8, row: &ShapeRow, file: &str, rep: &mut Report) {
+    let n = 1u32 << d;
+    let bound = 3f64.sqrt() / n as f64 * (1.0 + 1e-6);
+    let mut t = Tally::default();
+    let len = labels.len();
+    let has_surface = !labels.surface.is_empty();
+    if has_surface && labels.surface.len() != len {
+        t.add(Kind::Surface, || {
+            format!("{} surface values for {len} rows", labels.surface.len())
+        });
+    }
+    let has_surface = has_surface && labels.surface.len() == len;
+    let mut counts = [0u64; 3];
+    let mut cells = 0u64;
+    let mut bits = 0u64;
+    let mut structural = true;
+    for r in 0..len {
+        let (i, j, k) = (labels.i[r] as u32, labels.j[r] as u32, labels.k[r] as u32);
+        let at = || format!("row {r} at ({i}, {j}, {k})");
+        if i > n || j > n || k > n {
+            t.add(Kind::Range, || format!("{} is outside 0..={n}", at()));
+            structural = false;
+        }
+        if r > 0 {
+            let key = |r: usize| (labels.k[r], labels.j[r], labels.i[r]);
+            if key(r) <= key(r - 1) {
+                t.add(Kind::Order, || {
+                    format!(
+                        "{} does not follow the previous row in (k, j, i) order",
+                        at()
+                    )
+                });
+                structural = false;
+            }
+        }
+        let (level, label, sdf) = (labels.level[r], labels.label[r], labels.sdf[r]);
+        if level > d {
+            t.add(Kind::Level, || {
+                format!("{} has level {level} > depth {d}", at())
+            });
+        }
+        if label > NULL {
+            t.add(Kind::Label, || format!("{} has label {label}", at()));
+            continue;
+        }
+        counts[label as usize] += 1;
+        let mask = if has_surface { labels.surface[r] } else { 0 };
+        if label == NULL {
+            if !sdf.is_nan() {
+                t.add(Kind::Sdf, || format!("{} is null but has sdf {sdf}", at()));
+            }
+            if mask != 0 {
+                t.add(Kind::Surface, || {
+                    format!(
+                        "{} is null but marks surface cells (surface = {mask:#010b})",
+                        at()
+                    )
+                });
+            }
+            continue;
+        }
+        if sdf.is_nan() {
+            t.add(Kind::Sdf, || {
+                format!("{} has label {label} but sdf NaN", at())
+            });
+            continue;
+        }
+        if (label == INSIDE && sdf >= 0.0) || (label == OUTSIDE && sdf < 0.0) {
+            t.add(Kind::Sdf, || {
+                format!("{} has label {label} but sdf {sdf}", at())
+            });
+        }
+        if (sdf as f64).abs() > bound {
+            t.add(Kind::Distance, || {
+                format!(
+                    "{} has |sdf| {} > sqrt(3) finest cells ({bound:.6})",
+                    at(),
+                    sdf.abs()
+                )
+            });
+        }
+        if level != d {
+            t.add(Kind::Level, || {
+                format!("{} is signed but has level {level}, not {d}", at())
+            });
+        }
+        if has_surface {
+            if mask == 0 {
+                t.add(Kind::Surface, || {
+                    format!("{} is signed but is a corner of no surface cell", at())
+                });
+            }
+            bits += mask.count_ones() as u64;
+            cells += (mask & 1) as u64;
+        }
+    }
+    if structural && let Ok(index) = LatticeIndex::new(labels, d) {
+        if has_surface {
+            check_cells(labels, d, &index, bits, &mut t);
+        } else {
+            check_signed_on_cells(labels, d, &index, &mut t);
+        }
+    }
+    if counts != row.counts || counts.iter().sum::<u64>() != row.points {
+        t.add(Kind::Counts, || {
+            format!(
+                "rows per label (inside, outside, null) are {counts:?}, the shapes table says {:?}",
+                row.counts
+            )
+        });
+    }
+    if has_surface && cells != row.surface_cells {
+        t.add(Kind::Counts, || {
+            format!(
+                "{cells} surface cells in the rows, the shapes table says {}",
+                row.surface_cells
+            )
+        });
+    }
+    if counts[0] + counts[1] == 0 {
+        t.add(Kind::NoSignedCorner, || {
+            "has no signed corner: no surface cell at all (is the shape outside the box?)".into()
+        });
+    }
+    for (kind, (count, first)) in t.0 {
+        let message = if count == 1 {
+            first
+        } else {
+            format!("{count} times; first: {first}")
+        };
+        rep.push(kind, Some(file), Some(&row.shape_id), message);
+    }
+}
+
+/// With the `surface` column: every cell marked at its corner 0 has all eight corners,
+/// signed, at level `d`, each marking it; and no other bits are set.
+fn check_cells(labels: &Labels, d: u8, index: &LatticeIndex<'_>, bits: u64, t: &mut Tally) {
+    let mut accounted = 0u64;
+    for r in 0..labels.len() {
+        if labels.surface[r] & 1 == 0 || labels.label[r] == NULL {
+            continue;
+        }
+        let (i, j, k) = (labels.i[r] as u32, labels.j[r] as u32, labels.k[r] as u32);
+        match index.cell_corners(i, j, k) {
+            Err(c) => t.add(Kind::Surface, || {
+                format!("surface cell ({i}, {j}, {k}) has no row at its corner {c}")
+            }),
+            Ok(rows) => {
+                for (c, &q) in rows.iter().enumerate() {
+                    if labels.surface[q] >> c & 1 == 1
+                        && labels.label[q] != NULL
+                        && labels.level[q] == d
+                    {
+                        accounted += 1;
+                    } else {
+                        t.add(Kind::Surface, || {
+                            format!(
+                                "surface cell ({i}, {j}, {k}): its corner {c} (row {q}) is not a signed level-{d} corner marking it"
+                            )
+                        });
+                    }
+                }
+            }
+        }
+    }
+    if accounted != bits {
+        t.add(Kind::Surface, || {
+            format!(
+                "{} surface bits of signed rows belong to no complete surface cell",
+                bits.saturating_sub(accounted)
+            )
+        });
+    }
+}
+
+/// Without the `surface` column: every signed corner is a corner of some finest cell
+/// whose eight corners all have rows with `level = d`.
+fn check_signed_on_cells(labels: &Labels, d: u8, index: &LatticeIndex<'_>, t: &mut Tally) {
+    let complete = |i: u32, j: u32, k: u32| {
+        index
+            .cell_corners(i, j, k)
+            .is_ok_and(|rows| rows.iter().all(|&q| labels.level[q] == d))
+    };
+    for r in 0..labels.len() {
+        if labels.label[r] > OUTSIDE {
+            continue;
+        }
+        let (i, j, k) = (labels.i[r] as u32, labels.j[r] as u32, labels.k[r] as u32);
+        let found = (0..8u32).any(|c| {
+            let (dx, dy, dz) = (c & 1, c >> 1 & 1, c >> 2 & 1);
+            i >= dx && j >= dy && k >= dz && complete(i - dx, j - dy, k - dz)
+        });
+        if !found {
+            t.add(Kind::Surface, || {
+                format!("signed row {r} at ({i}, {j}, {k}) is a corner of no complete finest cell")
+            });
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! Finds a written dataset's shapes and reads one shape back: its row, parameters and points.
+
+use crate::dataset::params::Params;
+use crate::dataset::read::{self, ReadError, ShapePoints, ShapeRow};
+use crate::dataset::schema::keys;
+use crate::dataset::write::files::is_temp_name;
+use std::path::{Path, PathBuf};
+
+/// Errors of opening a dataset or a shape in it.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The folder has no `shapes/` table.
+    #[error("{0}: not a gen-dataset output (no shapes/ folder)")]
+    NotADataset(PathBuf),
+    /// A shard is unreadable.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// No shape with that id.
+    #[error("{root}: no shape {id} (the dataset has {count} shapes)")]
+    NoShape {
+        /// Dataset folder.
+        root: PathBuf,
+        /// The id asked for.
+        id: String,
+        /// Shapes present.
+        count: usize,
+    },
+    /// The points row group holds another shape.
+    #[error("{path}: row group {row_group} holds shape {found}, not {expected}")]
+    WrongShape {
+        /// Points shard.
+        path: PathBuf,
+        /// Row group.
+        row_group: u32,
+        /// Expected id.
+        expected: String,
+        /// Found id.
+        found: String,
+    },
+    /// The parameters in the shard metadata are missing or unreadable.
+    #[error("{path}: metadata key {key}: {message}")]
+    Params {
+        /// The shard.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// The committed shapes files of a dataset (`shapes/*.parquet`, no temporary files), sorted.
+pub fn shapes_files(root: &Path) -> Result<Vec<PathBuf>, DatasetError> {
+    let dir = root.join("shapes");
+    let rd = std::fs::read_dir(&dir).map_err(|_| DatasetError::NotADataset(root.into()))?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            !is_temp_name(&n) && n.ends_with(".parquet")
+        })
+        .map(|e| e.path())
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Every shape row of the dataset, in file order.
+pub fn shapes(root: &Path) -> Result<Vec<ShapeRow>, DatasetError> {
+    let mut out = Vec::new();
+    for f in shapes_files(root)? {
+        out.extend(read::read_shapes(&f)?);
+    }
+    Ok(out)
+}
+
+/// The row of shape `id`.
+pub fn find_shape(root: &Path, id: &str) -> Result<ShapeRow, DatasetError> {
+    let all = shapes(root)?;
+    let count = all.len();
+    all.into_iter()
+        .find(|r| r.shape_id == id)
+        .ok_or_else(|| DatasetError::NoShape {
+            root: root.into(),
+            id: id.into(),
+            count,
+        })
+}
+
+/// The row-affecting parameters a points shard was written with.
+pub fn params(points: &Path) -> Result<Params, DatasetError> {
+    let meta = read::file_meta(points)?;
+    let text = meta
+        .kv
+        .get(keys::PARAMS)
+        .ok_or_else(|| DatasetError::Params {
+            path: points.into(),
+            key: keys::PARAMS,
+            message: "missing".into(),
+        })?;
+    serde_json::from_str(text).map_err(|e| DatasetError::Params {
+        path: points.into(),
+        key: keys::PARAMS,
+        message: e.to_string(),
+    })
+}
+
+/// The points of `row`'s shape, checked to be that shape's.
+pub fn read_shape_points(root: &Path, row: &ShapeRow) -> Result<ShapePoints, DatasetError> {
+    let path = root.join(&row.points_shard);
+    let pts = read::read_points(&path, row.row_group as usize)?;
+    if pts.shape_id != row.shape_id && !pts.labels.is_empty() {
+        return Err(DatasetError::WrongShape {
+            path,
+            row_group: row.row_group,
+            expected: row.shape_id.clone(),
+            found: pts.shape_id,
+        });
+    }
+    Ok(pts)
+}

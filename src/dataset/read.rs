@@ -1,0 +1,305 @@
+//! Reads back what the writer wrote: shard metadata, the shapes table, one shape's points.
+
+use crate::field::label::Labels;
+use arrow_array::{
+    Array, ArrayRef, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array, UInt16Array,
+    UInt32Array, UInt64Array, cast::AsArray, types::Int32Type,
+};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+/// Errors of reading a shard.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file could not be opened.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not valid Parquet (truncated, corrupt).
+    #[error("{path}: not a readable Parquet file: {source}")]
+    Parquet {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: parquet::errors::ParquetError,
+    },
+    /// A column is missing or has another type.
+    #[error("{path}: column {column} is missing or has the wrong type")]
+    Column {
+        /// The file.
+        path: PathBuf,
+        /// The column.
+        column: String,
+    },
+    /// A row group index past the end.
+    #[error("{path}: no row group {row_group} (the file has {count})")]
+    RowGroup {
+        /// The file.
+        path: PathBuf,
+        /// Requested.
+        row_group: usize,
+        /// Present.
+        count: usize,
+    },
+}
+
+fn builder(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, ReadError> {
+    let f = File::open(path).map_err(|source| ReadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    ParquetRecordBatchReaderBuilder::try_new(f).map_err(|source| ReadError::Parquet {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Key-value metadata and row counts of a Parquet file.
+#[derive(Clone, Debug, Default)]
+pub struct FileMeta {
+    /// Key-value metadata.
+    pub kv: BTreeMap<String, String>,
+    /// Total rows.
+    pub rows: u64,
+    /// Rows per row group.
+    pub row_groups: Vec<u64>,
+}
+
+/// Reads the footer of a Parquet file.
+pub fn file_meta(path: &Path) -> Result<FileMeta, ReadError> {
+    let b = builder(path)?;
+    let md = b.metadata();
+    let kv = md
+        .file_metadata()
+        .key_value_metadata()
+        .map(|v| {
+            v.iter()
+                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(FileMeta {
+        kv,
+        rows: md.file_metadata().num_rows() as u64,
+        row_groups: md
+            .row_groups()
+            .iter()
+            .map(|r| r.num_rows() as u64)
+            .collect(),
+    })
+}
+
+/// Reads every row of a Parquet file into one batch (for small tables).
+pub fn read_all(path: &Path) -> Result<Option<RecordBatch>, ReadError> {
+    let b = builder(path)?;
+    let schema = b.schema().clone();
+    let reader = b.build().map_err(|source| ReadError::Parquet {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut batches = Vec::new();
+    for batch in reader {
+        batches.push(batch.map_err(|e| ReadError::Parquet {
+            path: path.to_path_buf(),
+            source: e.into(),
+        })?);
+    }
+    if batches.is_empty() {
+        return Ok(None);
+    }
+    arrow_select_concat(&schema, &batches, path).map(Some)
+}
+
+fn arrow_select_concat(
+    schema: &arrow_schema::SchemaRef,
+    batches: &[RecordBatch],
+    path: &Path,
+) -> Result<RecordBatch, ReadError> {
+    if batches.len() == 1 {
+        return Ok(batches[0].clone());
+    }
+    let mut cols: Vec<ArrayRef> = Vec::new();
+    for c in 0..schema.fields().len() {
+        let parts: Vec<&dyn Array> = batches.iter().map(|b| b.column(c).as_ref()).collect();
+        cols.push(
+            arrow_select::concat::concat(&parts).map_err(|e| ReadError::Parquet {
+                path: path.to_path_buf(),
+                source: e.into(),
+            })?,
+        );
+    }
+    RecordBatch::try_new(schema.clone(), cols).map_err(|e| ReadError::Parquet {
+        path: path.to_path_buf(),
+        source: e.into(),
+    })
+}
+
+/// A typed column of a batch, or a [`ReadError::Column`].
+pub fn column<'a, T: 'static>(
+    batch: &'a RecordBatch,
+    name: &str,
+    path: &Path,
+) -> Result<&'a T, ReadError> {
+    batch
+        .column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
+        .ok_or_else(|| ReadError::Column {
+            path: path.to_path_buf(),
+            column: name.to_string(),
+        })
+}
+
+/// One shape's rows read back from a points shard.
+#[derive(Clone, Debug, Default)]
+pub struct ShapePoints {
+    /// The shape id stored in the rows.
+    pub shape_id: String,
+    /// The labelled corners.
+    pub labels: Labels,
+    /// `x`, `y`, `z` when the shard has them.
+    pub xyz: Option<[Vec<f32>; 3]>,
+}
+
+/// Reads row group `row_group` of a points shard (and nothing else of the file).
+pub fn read_points(path: &Path, row_group: usize) -> Result<ShapePoints, ReadError> {
+    let b = builder(path)?;
+    let count = b.metadata().num_row_groups();
+    if row_group >= count {
+        return Err(ReadError::RowGroup {
+            path: path.to_path_buf(),
+            row_group,
+            count,
+        });
+    }
+    let schema = b.schema().clone();
+    // One batch for the whole row group: no per-batch overhead, no concatenation.
+    let group_rows = b.metadata().row_group(row_group).num_rows().max(1) as usize;
+    let reader = b
+        .with_row_groups(vec![row_group])
+        .with_batch_size(group_rows)
+        .build()
+        .map_err(|source| ReadError::Parquet {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let mut batches = Vec::new();
+    for batch in reader {
+        batches.push(batch.map_err(|e| ReadError::Parquet {
+            path: path.to_path_buf(),
+            source: e.into(),
+        })?);
+    }
+    let mut out = ShapePoints::default();
+    if batches.is_empty() {
+        return Ok(out);
+    }
+    let batch = arrow_select_concat(&schema, &batches, path)?;
+    let ids = batch
+        .column_by_name("shape_id")
+        .and_then(|c| c.as_dictionary_opt::<Int32Type>())
+        .ok_or_else(|| ReadError::Column {
+            path: path.to_path_buf(),
+            column: "shape_id".into(),
+        })?;
+    let values = ids.values().as_string::<i32>();
+    if !ids.is_empty() {
+        out.shape_id = values.value(ids.keys().value(0) as usize).to_string();
+    }
+    let u16s = |n: &str| -> Result<Vec<u16>, ReadError> {
+        Ok(column::<UInt16Array>(&batch, n, path)?.values().to_vec())
+    };
+    let u8s = |n: &str| -> Result<Vec<u8>, ReadError> {
+        Ok(column::<UInt8Array>(&batch, n, path)?.values().to_vec())
+    };
+    let f32s = |n: &str| -> Result<Vec<f32>, ReadError> {
+        Ok(column::<Float32Array>(&batch, n, path)?.values().to_vec())
+    };
+    out.labels = Labels {
+        i: u16s("i")?,
+        j: u16s("j")?,
+        k: u16s("k")?,
+        level: u8s("level")?,
+        label: u8s("label")?,
+        sdf: f32s("sdf")?,
+        // Absent in schema 1.0.0 shards: left empty.
+        surface: if batch.column_by_name("surface").is_some() {
+            u8s("surface")?
+        } else {
+            Vec::new()
+        },
+    };
+    if batch.column_by_name("x").is_some() {
+        out.xyz = Some([f32s("x")?, f32s("y")?, f32s("z")?]);
+    }
+    Ok(out)
+}
+
+/// One row of a shapes table, the columns most readers need.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeRow {
+    /// Shape id.
+    pub shape_id: String,
+    /// Source.
+    pub source: String,
+    /// Points shard, relative to the dataset root.
+    pub points_shard: String,
+    /// Row group in the points shard.
+    pub row_group: u32,
+    /// Depth.
+    pub depth: u8,
+    /// Scale of the transform.
+    pub scale: f64,
+    /// Offset of the transform.
+    pub offset: [f64; 3],
+    /// Rows of the shape.
+    pub points: u64,
+    /// Inside, outside, null counts.
+    pub counts: [u64; 3],
+    /// Surface cells.
+    pub surface_cells: u64,
+    /// SHA-256 of the source bytes.
+    pub source_sha256: String,
+}
+
+/// Reads a shapes shard.
+pub fn read_shapes(path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
+    let Some(b) = read_all(path)? else {
+        return Ok(Vec::new());
+    };
+    let s = |n: &str| column::<StringArray>(&b, n, path);
+    let u = |n: &str| column::<UInt64Array>(&b, n, path);
+    let f = |n: &str| column::<Float64Array>(&b, n, path);
+    let (ids, src, shard) = (s("shape_id")?, s("source")?, s("points_shard")?);
+    let sha = s("source_sha256")?;
+    let rg = column::<UInt32Array>(&b, "row_group", path)?;
+    let depth = column::<UInt8Array>(&b, "depth", path)?;
+    let (scale, ox, oy, oz) = (f("scale")?, f("offset_x")?, f("offset_y")?, f("offset_z")?);
+    let (pts, inn, out, nul, sc) = (
+        u("points")?,
+        u("inside")?,
+        u("outside")?,
+        u("null")?,
+        u("surface_cells")?,
+    );
+    Ok((0..b.num_rows())
+        .map(|r| ShapeRow {
+            shape_id: ids.value(r).to_string(),
+            source: src.value(r).to_string(),
+            points_shard: shard.value(r).to_string(),
+            row_group: rg.value(r),
+            depth: depth.value(r),
+            scale: scale.value(r),
+            offset: [ox.value(r), oy.value(r), oz.value(r)],
+            points: pts.value(r),
+            counts: [inn.value(r), out.value(r), nul.value(r)],
+            surface_cells: sc.value(r),
+            source_sha256: sha.value(r).to_string(),
+        })
+        .collect())
+}

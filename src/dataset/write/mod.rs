@@ -1,0 +1,21 @@
+//! Writes a rank's output: points and shapes shards (Parquet, zstd), failures, stats, completion.
+//!
+//! Layout (`docs` and `schemas/README.md` describe it for users):
+//! ```text
+//! OUT/points/part-RRRRR-SSS.parquet   labelled corners, one row group per shape
+//! OUT/shapes/part-RRRRR-SSS.parquet   one row per shape of the points shard with the same name
+//! OUT/failures/RRRRR.jsonl            shapes that could not be processed
+//! OUT/stats/RRRRR.json                counters and stage timings of the rank
+//! OUT/completions/RRRRR               written last, when everything above is durable
+//! ```
+//! Every file is written under a temporary name (`.NAME.tmp`) and renamed once complete;
+//! a shard pair counts as committed once its shapes file exists (it is renamed last).
+
+pub mod files;
+pub mod hashing;
+pub mod record;
+pub mod shard;
+
+pub use files::{Layout, write_atomic};
+pub use record::{RankStats, ShapeFailure, ShapeOutput, ShapeRecord, Stage, StageTimes};
+pub use shard::{RankWriter, ShardInfo, WriteError, WriterOptions};

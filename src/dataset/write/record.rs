@@ -1,0 +1,174 @@
+//! What the writer receives and keeps for one shape (its metadata row and labelled corners, or
+//! its failure) and the counters of a rank.
+
+use crate::field::label::Planes;
+use crate::mesh::clean::CleanStats;
+use crate::mesh::normalise::Transform;
+use crate::orient::OrientStats;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Seconds spent in each stage of one shape.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Reading and parsing the source.
+    pub load: f64,
+    /// Welding and dropping faces.
+    pub clean: f64,
+    /// Re-orienting faces by visibility.
+    pub orient: f64,
+    /// Mapping into the cube and computing pseudo-normals.
+    pub normalise: f64,
+    /// Building the octree.
+    pub octree: f64,
+    /// Labelling the corners.
+    pub label: f64,
+    /// Load to label, end to end.
+    pub total: f64,
+}
+
+impl StageTimes {
+    /// Adds `other` stage by stage.
+    pub fn add(&mut self, other: &StageTimes) {
+        self.load += other.load;
+        self.clean += other.clean;
+        self.orient += other.orient;
+        self.normalise += other.normalise;
+        self.octree += other.octree;
+        self.label += other.label;
+        self.total += other.total;
+    }
+}
+
+/// The shapes-table row of one shape, before the writer adds where its rows went.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ShapeRecord {
+    /// Shape id, unique in the dataset.
+    pub shape_id: String,
+    /// Where it came from (path, or `demo:NAME`).
+    pub source: String,
+    /// Dataset layout it was read from (`files`, `demo`, ...).
+    pub dataset: String,
+    /// Category, when the layout has one.
+    pub category: Option<String>,
+    /// Octree depth.
+    pub depth: u8,
+    /// Source-to-cube transform.
+    pub transform: Transform,
+    /// Corners per label: inside, outside, null.
+    pub counts: [u64; 3],
+    /// Surface cells of the octree.
+    pub surface_cells: u64,
+    /// Empty leaves of the octree.
+    pub empty_leaves: u64,
+    /// What cleaning did.
+    pub clean: CleanStats,
+    /// What orientation did.
+    pub orient: OrientStats,
+    /// Vertices outside the cube (fixed box only).
+    pub vertices_outside_box: u64,
+    /// Stage timings.
+    pub times: StageTimes,
+    /// SHA-256 of the source bytes (every file read, in order).
+    pub source_sha256: String,
+    /// Warnings (for example a missing material file).
+    pub warnings: Vec<String>,
+}
+
+/// One processed shape.
+#[derive(Clone, Debug)]
+pub struct ShapeOutput {
+    /// Its shapes-table row.
+    pub record: ShapeRecord,
+    /// Its labelled corners, as per-plane runs.
+    pub labels: Planes,
+}
+
+/// The stage a shape failed in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// Reading or parsing the source.
+    Load,
+    /// Cleaning the mesh.
+    Clean,
+    /// Mapping into the cube.
+    Normalise,
+    /// Building the octree.
+    Octree,
+    /// Labelling corners.
+    Label,
+    /// Writing the shape's rows.
+    Write,
+    /// An internal error (a bug): the shape's processing panicked.
+    Internal,
+}
+
+impl fmt::Display for Stage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = match self {
+            Stage::Load => "load",
+            Stage::Clean => "clean",
+            Stage::Normalise => "normalise",
+            Stage::Octree => "octree",
+            Stage::Label => "label",
+            Stage::Write => "write",
+            Stage::Internal => "internal",
+        };
+        f.write_str(s)
+    }
+}
+
+/// A shape that could not be processed: one line of the failure list.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShapeFailure {
+    /// The shape id.
+    pub shape_id: String,
+    /// Its source (file path or `demo:NAME`).
+    pub source: String,
+    /// The stage that failed.
+    pub stage: Stage,
+    /// What went wrong, for a person.
+    pub error: String,
+}
+
+impl fmt::Display for ShapeFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} [{}]: {}", self.shape_id, self.stage, self.error)
+    }
+}
+
+/// Counters and timings of one rank (`stats/RRRRR.json`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RankStats {
+    /// Rank.
+    pub rank: u32,
+    /// World size.
+    pub world: u32,
+    /// Generator name and version.
+    pub generator: String,
+    /// Hash of the parameters.
+    pub params_hash: String,
+    /// Shapes assigned to the rank.
+    pub shapes_planned: u64,
+    /// Shapes written by this run.
+    pub shapes_done: u64,
+    /// Shapes that failed in this run.
+    pub shapes_failed: u64,
+    /// Shapes skipped because an earlier run committed them.
+    pub shapes_skipped: u64,
+    /// Rows written by this run.
+    pub points: u64,
+    /// Rows per label written by this run: inside, outside, null.
+    pub counts: [u64; 3],
+    /// Seconds per stage, summed over the shapes of this run.
+    pub stage_seconds: StageTimes,
+    /// Seconds spent writing, summed.
+    pub write_seconds: f64,
+    /// Wall-clock seconds of the run.
+    pub wall_seconds: f64,
+    /// Rows per wall-clock second.
+    pub points_per_second: f64,
+    /// Worker threads.
+    pub threads: usize,
+}

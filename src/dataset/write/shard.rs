@@ -1,0 +1,505 @@
+//! Rotating points/shapes shard pairs of one rank, with checksums and temporary names.
+
+use super::files::{Layout, temp_path};
+use super::hashing::HashingWriter;
+use super::record::{ShapeOutput, ShapeRecord};
+use crate::dataset::schema::{self, keys};
+use arrow_array::{
+    ArrayRef, DictionaryArray, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array,
+    UInt16Array, UInt32Array, UInt64Array, types::Int32Type,
+};
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_writer::{
+    ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, compute_leaves,
+};
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::types::ColumnPath;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fs::{self, File};
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Errors of the writer.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// A file could not be created, written or renamed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        source: std::io::Error,
+    },
+    /// Parquet encoding failed.
+    #[error("{path}: {source}")]
+    Parquet {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        source: parquet::errors::ParquetError,
+    },
+    /// Building an Arrow batch failed.
+    #[error("building the Arrow batch for {shape}: {source}")]
+    Arrow {
+        /// The shape.
+        shape: String,
+        /// What failed.
+        source: arrow_schema::ArrowError,
+    },
+    /// A bad option.
+    #[error("{0}")]
+    Option(String),
+}
+
+/// Options of the writer.
+#[derive(Clone, Debug)]
+pub struct WriterOptions {
+    /// Rank of this worker.
+    pub rank: u32,
+    /// Add `x`, `y`, `z` float columns.
+    pub xyz: bool,
+    /// zstd level (1..=22).
+    pub zstd_level: i32,
+    /// Start a new shard once a points shard has this many bytes.
+    pub shard_size: u64,
+    /// Key-value metadata written into every file (besides the table name).
+    pub metadata: Vec<(String, String)>,
+    /// First shard sequence number to use.
+    pub first_seq: u32,
+    /// Threads encoding a shape's columns at once (its own pool; 0 or 1 encodes them on
+    /// the calling thread).
+    pub threads: usize,
+}
+
+/// A closed, renamed shard pair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    /// Points file, relative to the dataset root.
+    pub points: String,
+    /// Shapes file, relative to the dataset root.
+    pub shapes: String,
+    /// Rows in the points file.
+    pub rows: u64,
+    /// Shapes (row groups) in the pair.
+    pub shapes_count: u64,
+    /// Bytes of the points file.
+    pub points_bytes: u64,
+    /// SHA-256 of the points file.
+    pub points_sha256: String,
+    /// Bytes of the shapes file.
+    pub shapes_bytes: u64,
+    /// SHA-256 of the shapes file.
+    pub shapes_sha256: String,
+    /// Shape ids in the pair, in row-group order.
+    pub shape_ids: Vec<String>,
+}
+
+struct Open {
+    seq: u32,
+    writer: SerializedFileWriter<HashingWriter<BufWriter<File>>>,
+    columns: ArrowRowGroupWriterFactory,
+    records: Vec<ShapeRecord>,
+    rows: u64,
+}
+
+/// Writes shapes into rotating shard pairs for one rank.
+pub struct RankWriter {
+    layout: Layout,
+    opts: WriterOptions,
+    open: Option<Open>,
+    next_seq: u32,
+    closed: Vec<ShardInfo>,
+    pool: Option<rayon::ThreadPool>,
+}
+
+impl RankWriter {
+    /// A writer into `layout`; creates the folders.
+    pub fn new(layout: Layout, opts: WriterOptions) -> Result<Self, WriteError> {
+        if !(1..=22).contains(&opts.zstd_level) {
+            return Err(WriteError::Option(format!(
+                "zstd level {} is outside 1..=22",
+                opts.zstd_level
+            )));
+        }
+        layout.create_dirs().map_err(|source| WriteError::Io {
+            path: layout.root.clone(),
+            source,
+        })?;
+        let next_seq = opts.first_seq;
+        let pool = if opts.threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(opts.threads)
+                    .thread_name(|i| format!("gen-dataset-encode-{i}"))
+                    .build()
+                    .map_err(|e| WriteError::Option(format!("encoder threads: {e}")))?,
+            )
+        } else {
+            None
+        };
+        Ok(Self {
+            layout,
+            opts,
+            open: None,
+            next_seq,
+            closed: Vec::new(),
+            pool,
+        })
+    }
+
+    fn properties(&self, table: &str) -> WriterProperties {
+        let mut kv: Vec<KeyValue> = self
+            .opts
+            .metadata
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+            .collect();
+        kv.push(KeyValue::new(keys::TABLE.to_string(), table.to_string()));
+        let mut b = WriterProperties::builder();
+        if table == "points" {
+            // High-cardinality columns: dictionary encoding costs time and falls back to
+            // plain anyway; `sdf` statistics are of no use (NaN for nulls).
+            for c in ["i", "j", "sdf", "x", "y", "z"] {
+                b = b.set_column_dictionary_enabled(ColumnPath::from(c), false);
+            }
+            b = b.set_column_statistics_enabled(ColumnPath::from("sdf"), EnabledStatistics::None);
+        }
+        b.set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(self.opts.zstd_level).expect("level checked in new"),
+        ))
+        .set_max_row_group_row_count(None)
+        .set_max_row_group_bytes(None)
+        .set_key_value_metadata(Some(kv))
+        .build()
+    }
+
+    fn open_shard(&mut self) -> Result<(), WriteError> {
+        let seq = self.next_seq;
+        self.next_seq += 1;
+        let path = self.layout.points(self.opts.rank, seq);
+        let tmp = temp_path(&path);
+        let file = File::create(&tmp).map_err(|source| WriteError::Io {
+            path: tmp.clone(),
+            source,
+        })?;
+        // The Arrow writer embeds the Arrow schema; its low-level parts then let each
+        // shape's columns be encoded in parallel.
+        let (writer, columns) = ArrowWriter::try_new(
+            HashingWriter::new(BufWriter::with_capacity(1 << 20, file)),
+            schema::points_schema(self.opts.xyz),
+            Some(self.properties("points")),
+        )
+        .and_then(ArrowWriter::into_serialized_writer)
+        .map_err(|source| WriteError::Parquet { path: tmp, source })?;
+        self.open = Some(Open {
+            seq,
+            writer,
+            columns,
+            records: Vec::new(),
+            rows: 0,
+        });
+        Ok(())
+    }
+
+    /// Appends one shape as a row group; rotates the shard when it has grown past the
+    /// size bound. The columns are encoded and compressed in parallel, each from the
+    /// shape's per-plane runs, then written in schema order: the bytes do not depend on
+    /// the thread count.
+    pub fn write_shape(&mut self, shape: ShapeOutput) -> Result<(), WriteError> {
+        if self.open.is_none() {
+            self.open_shard()?;
+        }
+        let ShapeOutput { record, labels } = shape;
+        let rows = labels.len() as u64;
+        let columns = points_columns(&record, labels, self.opts.xyz);
+        let open = self.open.as_mut().expect("opened above");
+        let tmp = temp_path(&self.layout.points(self.opts.rank, open.seq));
+        let perr = |source| WriteError::Parquet {
+            path: tmp.clone(),
+            source,
+        };
+        let writers = open
+            .columns
+            .create_column_writers(open.records.len())
+            .map_err(perr)?;
+        let schema = schema::points_schema(self.opts.xyz);
+        let jobs: Vec<_> = writers
+            .into_iter()
+            .zip(columns)
+            .zip(schema.fields().iter().cloned())
+            .collect();
+        let encode = || -> Vec<parquet::errors::Result<ArrowColumnChunk>> {
+            jobs.into_par_iter()
+                .map(|((w, col), field)| encode_column(w, col, &field))
+                .collect()
+        };
+        let chunks = match &self.pool {
+            Some(pool) => pool.install(encode),
+            None => encode(),
+        };
+        let mut group = open.writer.next_row_group().map_err(perr)?;
+        for chunk in chunks {
+            chunk
+                .and_then(|c| c.append_to_row_group(&mut group))
+                .map_err(perr)?;
+        }
+        group.close().map_err(perr)?;
+        open.rows += rows;
+        open.records.push(record);
+        if open.writer.bytes_written() as u64 >= self.opts.shard_size {
+            self.close_shard()?;
+        }
+        Ok(())
+    }
+
+    /// Closes the open shard pair: points file, then shapes file, each renamed when
+    /// complete.
+    pub fn close_shard(&mut self) -> Result<(), WriteError> {
+        let Some(open) = self.open.take() else {
+            return Ok(());
+        };
+        let rank = self.opts.rank;
+        let points_path = self.layout.points(rank, open.seq);
+        let points_tmp = temp_path(&points_path);
+        let inner = open
+            .writer
+            .into_inner()
+            .map_err(|source| WriteError::Parquet {
+                path: points_tmp.clone(),
+                source,
+            })?;
+        let (buf, points_sha256, points_bytes) = inner.finish();
+        let file = buf.into_inner().map_err(|e| WriteError::Io {
+            path: points_tmp.clone(),
+            source: e.into_error(),
+        })?;
+        let io = |path: &PathBuf| {
+            let path = path.clone();
+            move |source| WriteError::Io { path, source }
+        };
+        file.sync_all().map_err(io(&points_tmp))?;
+        drop(file);
+        fs::rename(&points_tmp, &points_path).map_err(io(&points_path))?;
+
+        let shard_name = Layout::shard_name(rank, open.seq);
+        let shapes_path = self.layout.shapes(rank, open.seq);
+        let shapes_tmp = temp_path(&shapes_path);
+        let batch = shapes_batch(&open.records, &format!("points/{shard_name}"))?;
+        let file = File::create(&shapes_tmp).map_err(io(&shapes_tmp))?;
+        let mut writer = ArrowWriter::try_new(
+            HashingWriter::new(BufWriter::new(file)),
+            schema::shapes_schema(),
+            Some(self.properties("shapes")),
+        )
+        .map_err(|source| WriteError::Parquet {
+            path: shapes_tmp.clone(),
+            source,
+        })?;
+        let perr = |source| WriteError::Parquet {
+            path: shapes_tmp.clone(),
+            source,
+        };
+        writer.write(&batch).map_err(perr)?;
+        let inner = writer.into_inner().map_err(perr)?;
+        let (buf, shapes_sha256, shapes_bytes) = inner.finish();
+        let file = buf.into_inner().map_err(|e| WriteError::Io {
+            path: shapes_tmp.clone(),
+            source: e.into_error(),
+        })?;
+        file.sync_all().map_err(io(&shapes_tmp))?;
+        drop(file);
+        fs::rename(&shapes_tmp, &shapes_path).map_err(io(&shapes_path))?;
+
+        self.closed.push(ShardInfo {
+            points: format!("points/{shard_name}"),
+            shapes: format!("shapes/{shard_name}"),
+            rows: open.rows,
+            shapes_count: open.records.len() as u64,
+            points_bytes,
+            points_sha256,
+            shapes_bytes,
+            shapes_sha256,
+            shape_ids: open.records.iter().map(|r| r.shape_id.clone()).collect(),
+        });
+        Ok(())
+    }
+
+    /// Closes the open shard and returns every shard pair this writer closed.
+    pub fn finish(mut self) -> Result<Vec<ShardInfo>, WriteError> {
+        self.close_shard()?;
+        Ok(self.closed)
+    }
+
+    /// Shard pairs closed so far.
+    pub fn closed(&self) -> &[ShardInfo] {
+        &self.closed
+    }
+}
+
+/// One column of a shape, as arrays per run; the coordinate columns are computed from the
+/// lattice column by the thread that encodes them.
+enum Column {
+    Arrays(Vec<ArrayRef>),
+    Position { lattice: Vec<ArrayRef>, h: f64 },
+}
+
+/// The shape's columns in schema order, each as one array per run (moved, not copied).
+fn points_columns(
+    record: &ShapeRecord,
+    planes: crate::field::label::Planes,
+    xyz: bool,
+) -> Vec<Column> {
+    let runs = planes.into_runs();
+    let longest = runs.iter().map(|r| r.len()).max().unwrap_or(0);
+    // Every row has dictionary key 0: one zero buffer, sliced per run.
+    let zeros = arrow_array::Int32Array::from(vec![0i32; longest]);
+    let values: ArrayRef = Arc::new(StringArray::from(vec![record.shape_id.as_str()]));
+    let mut cols: [Vec<ArrayRef>; 8] = Default::default();
+    for r in runs {
+        let n = r.len();
+        let keys = zeros.slice(0, n);
+        cols[0].push(Arc::new(DictionaryArray::<Int32Type>::new(
+            keys,
+            values.clone(),
+        )));
+        cols[1].push(Arc::new(UInt16Array::from(r.i)));
+        cols[2].push(Arc::new(UInt16Array::from(r.j)));
+        cols[3].push(Arc::new(UInt16Array::from(r.k)));
+        cols[4].push(Arc::new(UInt8Array::from(r.level)));
+        cols[5].push(Arc::new(UInt8Array::from(r.label)));
+        cols[6].push(Arc::new(Float32Array::from(r.sdf)));
+        cols[7].push(Arc::new(UInt8Array::from(r.surface)));
+    }
+    let h = 1.0 / (1u64 << record.depth) as f64;
+    let positions: Vec<Column> = if xyz {
+        cols[1..4]
+            .iter()
+            .map(|lattice| Column::Position {
+                lattice: lattice.clone(),
+                h,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    cols.into_iter()
+        .map(Column::Arrays)
+        .chain(positions)
+        .collect()
+}
+
+/// Encodes and compresses one column of a shape into a chunk.
+fn encode_column(
+    mut w: ArrowColumnWriter,
+    col: Column,
+    field: &arrow_schema::FieldRef,
+) -> parquet::errors::Result<ArrowColumnChunk> {
+    let mut put = |a: &ArrayRef| -> parquet::errors::Result<()> {
+        for leaf in compute_leaves(field, a)? {
+            w.write(&leaf)?;
+        }
+        Ok(())
+    };
+    match col {
+        Column::Arrays(arrays) => {
+            for a in &arrays {
+                put(a)?;
+            }
+        }
+        Column::Position { lattice, h } => {
+            for a in &lattice {
+                let c = a
+                    .as_any()
+                    .downcast_ref::<UInt16Array>()
+                    .expect("lattice columns are u16");
+                let v: Float32Array = c
+                    .values()
+                    .iter()
+                    .map(|&c| (c as f64 * h - 0.5) as f32)
+                    .collect();
+                put(&(Arc::new(v) as ArrayRef))?;
+            }
+        }
+    }
+    w.close()
+}
+
+fn shapes_batch(records: &[ShapeRecord], points_shard: &str) -> Result<RecordBatch, WriteError> {
+    let s = |f: &dyn Fn(&ShapeRecord) -> String| -> ArrayRef {
+        Arc::new(StringArray::from(records.iter().map(f).collect::<Vec<_>>()))
+    };
+    let u = |f: &dyn Fn(&ShapeRecord) -> u64| -> ArrayRef {
+        Arc::new(UInt64Array::from(records.iter().map(f).collect::<Vec<_>>()))
+    };
+    let d = |f: &dyn Fn(&ShapeRecord) -> f64| -> ArrayRef {
+        Arc::new(Float64Array::from(
+            records.iter().map(f).collect::<Vec<_>>(),
+        ))
+    };
+    let cols: Vec<ArrayRef> = vec![
+        s(&|r| r.shape_id.clone()),
+        s(&|r| r.source.clone()),
+        s(&|r| r.dataset.clone()),
+        Arc::new(StringArray::from(
+            records
+                .iter()
+                .map(|r| r.category.clone())
+                .collect::<Vec<_>>(),
+        )),
+        s(&|_| points_shard.to_string()),
+        Arc::new(UInt32Array::from(
+            (0..records.len() as u32).collect::<Vec<_>>(),
+        )),
+        Arc::new(UInt8Array::from(
+            records.iter().map(|r| r.depth).collect::<Vec<_>>(),
+        )),
+        d(&|r| r.transform.scale),
+        d(&|r| r.transform.offset[0]),
+        d(&|r| r.transform.offset[1]),
+        d(&|r| r.transform.offset[2]),
+        u(&|r| r.counts.iter().sum()),
+        u(&|r| r.counts[0]),
+        u(&|r| r.counts[1]),
+        u(&|r| r.counts[2]),
+        u(&|r| r.surface_cells),
+        u(&|r| r.empty_leaves),
+        u(&|r| r.clean.vertices_in),
+        u(&|r| r.clean.faces_in),
+        u(&|r| r.clean.faces_out),
+        u(&|r| r.clean.vertices_removed()),
+        u(&|r| r.clean.degenerate),
+        u(&|r| r.clean.duplicate),
+        u(&|r| r.clean.opposite_pairs),
+        u(&|r| r.orient.flipped),
+        u(&|r| r.orient.unseen),
+        u(&|r| r.orient.propagated),
+        u(&|r| r.orient.looked_out),
+        u(&|r| r.orient.double_sided_removed),
+        u(&|r| r.orient.interior_viewpoints),
+        u(&|r| r.orient.rays),
+        u(&|r| r.vertices_outside_box),
+        d(&|r| r.times.load),
+        d(&|r| r.times.clean),
+        d(&|r| r.times.orient),
+        d(&|r| r.times.normalise),
+        d(&|r| r.times.octree),
+        d(&|r| r.times.label),
+        d(&|r| r.times.total),
+        s(&|r| r.source_sha256.clone()),
+        Arc::new(StringArray::from(
+            records
+                .iter()
+                .map(|r| (!r.warnings.is_empty()).then(|| r.warnings.join("\n")))
+                .collect::<Vec<_>>(),
+        )),
+    ];
+    RecordBatch::try_new(schema::shapes_schema(), cols).map_err(|source| WriteError::Arrow {
+        shape: "shapes table".to_string(),
+        source,
+    })
+}

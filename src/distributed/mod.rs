@@ -1,0 +1,23 @@
+//! Distributed runs: the [`plan`] every rank agrees on, [`rank`] detection and shares,
+//! [`status`] of a dataset's ranks, and [`finalize`].
+//!
+//! May use every lower part, [`run`](crate::run) included.
+
+pub mod finalize;
+pub mod plan;
+pub mod rank;
+pub mod status;
+
+use crate::dataset::manifest::ManifestError;
+use plan::PlanError;
+
+/// Errors of the distributed verbs: the dataset's record or the plan.
+#[derive(Debug, thiserror::Error)]
+pub enum DistributedError {
+    /// The dataset's files (shards, completions, manifest) are unreadable or inconsistent.
+    #[error(transparent)]
+    Manifest(#[from] ManifestError),
+    /// The plan cannot be read, or the dataset contradicts it.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+}

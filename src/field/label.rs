@@ -1,0 +1,446 @@
+//! Labels every distinct leaf corner: inside (0), outside (1) or null (2), with its signed distance.
+//!
+//! Rules v1 (see `schemas/README.md`): a corner is null iff every leaf that touches it is
+//! empty. Otherwise it is a corner of at least one surface cell, and its closest point
+//! `q` is searched among the triangles of the surface cells that touch it (`local`, the
+//! default) or on the whole mesh (`global`). The distance is `|p - q|`, signed by the
+//! pseudo-normal of the feature `q` lies on; label 0 for a negative distance, else 1.
+//!
+//! Corners are found one lattice plane `z = k` at a time: every leaf with its lower or
+//! upper face on the plane contributes its four corners there; sorting the plane's
+//! corners groups the leaves that share a corner. Planes are independent, so they run in
+//! parallel, and the rows come out ordered by `(k, j, i)` whatever the thread count.
+
+use crate::field::octree::{Octree, lattice_point};
+use crate::geometry::bvh::ClosestBvh;
+use crate::geometry::closest_point_on_triangle;
+use crate::geometry::pseudonormal::PseudoNormals;
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Label of a corner inside the surface (negative distance).
+pub const INSIDE: u8 = 0;
+/// Label of a corner outside the surface (distance zero or positive).
+pub const OUTSIDE: u8 = 1;
+/// Label of a null corner: every leaf touching it is empty.
+pub const NULL: u8 = 2;
+
+/// Up to this many gathered triangle indices, a corner's candidates are deduplicated by
+/// a linear scan rather than a sort.
+const SCAN_DEDUP: usize = 48;
+
+/// Where the closest point of a signed corner is searched.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Closest {
+    /// Among the triangles of the surface cells touching the corner (rules v1, as in 3PSDF).
+    #[default]
+    Local,
+    /// On the whole mesh, through a BVH.
+    Global,
+}
+
+/// The labelled corners of one shape, as columns, ordered by `(k, j, i)`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Labels {
+    /// Lattice coordinate along x.
+    pub i: Vec<u16>,
+    /// Lattice coordinate along y.
+    pub j: Vec<u16>,
+    /// Lattice coordinate along z.
+    pub k: Vec<u16>,
+    /// Depth of the finest leaf touching the corner.
+    pub level: Vec<u8>,
+    /// 0 inside, 1 outside, 2 null.
+    pub label: Vec<u8>,
+    /// Signed distance in normalised units; NaN iff null.
+    pub sdf: Vec<f32>,
+    /// Which of the eight finest cells sharing the corner are surface cells: bit
+    /// `c = dx + 2 dy + 4 dz` is set iff the cell with minimum corner
+    /// `(i - dx, j - dy, k - dz)` is one (the corner is that cell's corner `c`).
+    /// Zero iff the corner is null.
+    pub surface: Vec<u8>,
+}
+
+impl Labels {
+    /// Empty columns with room for `n` corners each.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            i: Vec::with_capacity(n),
+            j: Vec::with_capacity(n),
+            k: Vec::with_capacity(n),
+            level: Vec::with_capacity(n),
+            label: Vec::with_capacity(n),
+            sdf: Vec::with_capacity(n),
+            surface: Vec::with_capacity(n),
+        }
+    }
+
+    /// Number of corners.
+    pub fn len(&self) -> usize {
+        self.label.len()
+    }
+
+    /// True when there are no corners.
+    pub fn is_empty(&self) -> bool {
+        self.label.is_empty()
+    }
+
+    /// Corners per label: `[inside, outside, null]`.
+    pub fn counts(&self) -> [u64; 3] {
+        let mut c = [0u64; 3];
+        for &l in &self.label {
+            c[l as usize] += 1;
+        }
+        c
+    }
+
+    fn append(&mut self, other: Labels) {
+        self.i.extend(other.i);
+        self.j.extend(other.j);
+        self.k.extend(other.k);
+        self.level.extend(other.level);
+        self.label.extend(other.label);
+        self.sdf.extend(other.sdf);
+        self.surface.extend(other.surface);
+    }
+}
+
+/// The surface a shape's corners are measured against.
+pub struct Surface<'a> {
+    /// Vertex positions in the cube.
+    pub positions: &'a [DVec3],
+    /// Triangles.
+    pub triangles: &'a [[u32; 3]],
+    /// Pseudo-normals of the mesh.
+    pub normals: &'a PseudoNormals,
+    /// A BVH over the triangles, required for [`Closest::Global`].
+    pub bvh: Option<&'a ClosestBvh>,
+}
+
+/// The closest point found for a corner: signed distance and triangle.
+#[derive(Clone, Copy, Debug)]
+pub struct Signed {
+    /// Signed distance.
+    pub sdf: f64,
+    /// Triangle the closest point lies on.
+    pub triangle: u32,
+}
+
+impl Surface<'_> {
+    /// Signed distance from `p` to the closest point among `candidates` (triangle
+    /// indices in any order, repeats allowed); ties go to the lowest triangle index, so
+    /// the order does not change the answer.
+    pub fn signed_among(&self, p: DVec3, candidates: impl Iterator<Item = u32>) -> Option<Signed> {
+        let mut best: Option<(f64, u32, DVec3, crate::geometry::Feature)> = None;
+        for t in candidates {
+            let tri = self.triangles[t as usize];
+            let [a, b, c] = tri.map(|v| self.positions[v as usize]);
+            let (q, d2, f) = closest_point_on_triangle(p, a, b, c);
+            if best.is_none_or(|(bd, bt, ..)| d2 < bd || (d2 == bd && t < bt)) {
+                best = Some((d2, t, q, f));
+            }
+        }
+        best.map(|(d2, t, q, f)| self.sign(p, d2, t, q, f))
+    }
+
+    #[inline]
+    fn sign(&self, p: DVec3, d2: f64, t: u32, q: DVec3, f: crate::geometry::Feature) -> Signed {
+        let n = self
+            .normals
+            .normal(t as usize, &self.triangles[t as usize], f);
+        let d = d2.sqrt();
+        let sdf = if n.dot(p - q) < 0.0 { -d } else { d };
+        Signed { sdf, triangle: t }
+    }
+
+    /// Signed distance from `p` to the whole mesh (needs the BVH).
+    pub fn signed_global(&self, p: DVec3) -> Option<Signed> {
+        let bvh = self.bvh?;
+        let (t, q, d2, f) = bvh.closest(p, self.positions, self.triangles)?;
+        Some(self.sign(p, d2, t, q, f))
+    }
+}
+
+/// The labelled corners of one shape as consecutive runs, one per lattice plane that has
+/// corners, in `(k, j, i)` order: [`label`] concatenates them; the writer encodes them as
+/// they are, so a shape's rows are never copied into one block.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Planes {
+    /// Never holds an empty run ([`Planes::from_runs`] drops them).
+    runs: Vec<Labels>,
+}
+
+impl Planes {
+    /// Runs in row order (empty ones are dropped).
+    pub fn from_runs(runs: Vec<Labels>) -> Self {
+        Self {
+            runs: runs.into_iter().filter(|r| !r.is_empty()).collect(),
+        }
+    }
+
+    /// Takes the runs.
+    pub fn into_runs(self) -> Vec<Labels> {
+        self.runs
+    }
+
+    /// Number of corners.
+    pub fn len(&self) -> usize {
+        self.runs.iter().map(Labels::len).sum()
+    }
+
+    /// True when there are no corners.
+    pub fn is_empty(&self) -> bool {
+        self.runs.is_empty()
+    }
+
+    /// Corners per label: `[inside, outside, null]`.
+    pub fn counts(&self) -> [u64; 3] {
+        let mut c = [0u64; 3];
+        for r in &self.runs {
+            let rc = r.counts();
+            for (a, b) in c.iter_mut().zip(rc) {
+                *a += b;
+            }
+        }
+        c
+    }
+
+    /// The rows as one block of columns.
+    pub fn concat(self) -> Labels {
+        let mut out = Labels::with_capacity(self.len());
+        for p in self.runs {
+            out.append(p);
+        }
+        out
+    }
+}
+
+impl From<Labels> for Planes {
+    /// One run holding every row.
+    fn from(l: Labels) -> Self {
+        Self::from_runs(vec![l])
+    }
+}
+
+/// Labels the corners of `tree` against `surface`, as one block of columns.
+pub fn label(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Labels {
+    label_planes(tree, surface, closest).concat()
+}
+
+/// Labels the corners of `tree` against `surface`, one run per lattice plane.
+pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Planes {
+    let depth = tree.depth;
+    let n = tree.resolution();
+    let n_surface = tree.surface.len();
+    // Leaf l < n_surface is surface cell l; otherwise empty leaf l - n_surface.
+    let leaf = |l: u32| -> ([u16; 3], u32, u8) {
+        let l = l as usize;
+        if l < n_surface {
+            (tree.surface[l], 1, depth)
+        } else {
+            let e = tree.empty[l - n_surface];
+            (e.min, 1u32 << (depth - e.level), e.level)
+        }
+    };
+    let n_leaves = n_surface + tree.empty.len();
+
+    // Bucket leaves by the planes of their lower and upper faces.
+    let mut start = vec![0u32; n as usize + 2];
+    for l in 0..n_leaves as u32 {
+        let (m, s, _) = leaf(l);
+        start[m[2] as usize + 1] += 1;
+        start[m[2] as usize + s as usize + 1] += 1;
+    }
+    for z in 1..start.len() {
+        start[z] += start[z - 1];
+    }
+    let mut fill = start.clone();
+    let mut bucket = vec![0u32; 2 * n_leaves];
+    for l in 0..n_leaves as u32 {
+        let (m, s, _) = leaf(l);
+        for z in [m[2] as usize, m[2] as usize + s as usize] {
+            bucket[fill[z] as usize] = l;
+            fill[z] += 1;
+        }
+    }
+    drop(fill);
+
+    let runs: Vec<Labels> = (0..=n)
+        .into_par_iter()
+        .map(|z| {
+            let leaves = &bucket[start[z as usize] as usize..start[z as usize + 1] as usize];
+            plane(z, leaves, &leaf, n_surface, tree, surface, closest)
+        })
+        .collect();
+    Planes::from_runs(runs)
+}
+
+/// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
+/// within a corner, the order `sort_unstable` on the whole key gives: the keys arrive in
+/// ascending leaf order, so a stable LSD radix sort on the corner part alone suffices.
+/// Passes of 11 bits over the `2 (D + 1)` significant corner bits, their histograms
+/// counted in one read of the keys.
+fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
+    debug_assert!(keys.windows(2).all(|w| (w[0] as u32) <= (w[1] as u32)));
+    if keys.len() < 256 {
+        keys.sort_unstable();
+        return;
+    }
+    let bits = depth as u32 + 1;
+    // Compact corner: y << bits | x, then radix over it.
+    let corner = |k: u64| -> u64 {
+        let c = k >> 32;
+        ((c >> 16) << bits) | (c & 0xffff)
+    };
+    let total_bits = 2 * bits;
+    const DIGIT: u32 = 11;
+    // Every pass's histogram in one read of the keys (at most three 11-bit digits).
+    let passes = total_bits.div_ceil(DIGIT) as usize;
+    let mut count = [[0u32; 1 << DIGIT]; 3];
+    for &k in keys.iter() {
+        let c = corner(k);
+        for (p, hist) in count.iter_mut().enumerate().take(passes) {
+            hist[((c >> (p as u32 * DIGIT)) & ((1 << DIGIT) - 1)) as usize] += 1;
+        }
+    }
+    let mut scratch = vec![0u64; keys.len()];
+    for (p, hist) in count.iter_mut().enumerate().take(passes) {
+        let shift = p as u32 * DIGIT;
+        let mut sum = 0;
+        for c in hist.iter_mut() {
+            let n = *c;
+            *c = sum;
+            sum += n;
+        }
+        for &k in keys.iter() {
+            let d = ((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize;
+            scratch[hist[d] as usize] = k;
+            hist[d] += 1;
+        }
+        std::mem::swap(keys, &mut scratch);
+    }
+}
+
+fn plane(
+    z: u32,
+    leaves: &[u32],
+    leaf: &impl Fn(u32) -> ([u16; 3], u32, u8),
+    n_surface: usize,
+    tree: &Octree,
+    surface: &Surface<'_>,
+    closest: Closest,
+) -> Labels {
+    // (y << 16 | x) << 32 | leaf: sorting groups a corner's leaves, surface cells first.
+    let mut keys: Vec<u64> = Vec::with_capacity(leaves.len() * 4);
+    for &l in leaves {
+        let (m, s, _) = leaf(l);
+        let (x, y) = (m[0] as u64, m[1] as u64);
+        let s = s as u64;
+        for (cx, cy) in [(x, y), (x + s, y), (x, y + s), (x + s, y + s)] {
+            keys.push(((cy << 16 | cx) << 32) | l as u64);
+        }
+    }
+    sort_by_corner(&mut keys, tree.depth);
+    // Exact column sizes: growing seven vectors by doubling copied every row about twice.
+    let corners = if keys.is_empty() {
+        0
+    } else {
+        1 + keys.windows(2).filter(|w| w[0] >> 32 != w[1] >> 32).count()
+    };
+    let mut out = Labels::with_capacity(corners);
+    let mut cells: Vec<u32> = Vec::with_capacity(8);
+    let mut tris: Vec<u32> = Vec::with_capacity(64);
+    let mut g = 0;
+    while g < keys.len() {
+        let corner = keys[g] >> 32;
+        let mut e = g;
+        let mut level = 0u8;
+        cells.clear();
+        while e < keys.len() && keys[e] >> 32 == corner {
+            let l = (keys[e] & 0xffff_ffff) as u32;
+            if (l as usize) < n_surface {
+                cells.push(l);
+            }
+            level = level.max(leaf(l).2);
+            e += 1;
+        }
+        g = e;
+        let (x, y) = ((corner & 0xffff) as u16, (corner >> 16) as u16);
+        out.i.push(x);
+        out.j.push(y);
+        out.k.push(z as u16);
+        out.level.push(level);
+        let mut mask = 0u8;
+        for &c in &cells {
+            let m = tree.surface[c as usize];
+            let bit = (x - m[0]) | (y - m[1]) << 1 | (z as u16 - m[2]) << 2;
+            mask |= 1 << bit;
+        }
+        out.surface.push(mask);
+        if cells.is_empty() {
+            out.label.push(crate::field::label::NULL);
+            out.sdf.push(f32::NAN);
+            continue;
+        }
+        let p = lattice_point(x as u32, y as u32, z, tree.depth);
+        let signed = match closest {
+            Closest::Local => {
+                // The cells around a corner mostly share their triangles: each is
+                // measured once. Short lists are deduplicated by a scan, long ones sorted.
+                tris.clear();
+                let total: usize = cells
+                    .iter()
+                    .map(|&c| tree.cell_triangles(c as usize).len())
+                    .sum();
+                if total <= SCAN_DEDUP {
+                    for &c in &cells {
+                        for &t in tree.cell_triangles(c as usize) {
+                            if !tris.contains(&t) {
+                                tris.push(t);
+                            }
+                        }
+                    }
+                } else {
+                    for &c in &cells {
+                        tris.extend_from_slice(tree.cell_triangles(c as usize));
+                    }
+                    tris.sort_unstable();
+                    tris.dedup();
+                }
+                surface.signed_among(p, tris.iter().copied())
+            }
+            Closest::Global => surface.signed_global(p),
+        }
+        .expect("a surface cell has at least one triangle");
+        out.label
+            .push(if signed.sdf < 0.0 { INSIDE } else { OUTSIDE });
+        out.sdf.push(signed.sdf as f32);
+    }
+    out
+}
+
+#[cfg(test)]
+mod sort_tests {
+    #[test]
+    fn radix_matches_a_full_sort() {
+        let mut seed = 7u64;
+        for depth in [3u8, 8, 10, 15] {
+            let max = 1u64 << depth;
+            let mut keys = Vec::new();
+            for leaf in 0..3000u64 {
+                for _ in 0..4 {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    let x = (seed >> 20) % (max + 1);
+                    let y = (seed >> 40) % (max + 1);
+                    keys.push(((y << 16 | x) << 32) | leaf);
+                }
+            }
+            let mut want = keys.clone();
+            want.sort_unstable();
+            super::sort_by_corner(&mut keys, depth);
+            assert_eq!(keys, want, "depth {depth}");
+        }
+    }
+}

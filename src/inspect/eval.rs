@@ -1,0 +1,365 @@
+//! Accuracy of a mesh against a reference surface: Chamfer-L2, F-score, normal consistency.
+//!
+//! Both meshes are sampled uniformly by area (a fixed seed, so results repeat). Every
+//! figure is in cube units (the cube `[-0.5, 0.5]^3` every shape is normalised into):
+//! - Chamfer-L2, exact: `(mean d(a, B)^2 + mean d(b, A)^2) / 2` over the samples `a` of the
+//!   mesh and `b` of the reference, `d` the exact distance to the other *surface* (BVH);
+//! - Chamfer-L2, sampled: the same with `d` the distance to the nearest *sample* of the
+//!   other mesh (what point-cloud benchmarks report; it includes the sampling gap);
+//! - F-score at `tau`: harmonic mean of precision (samples of the mesh within `tau` of
+//!   the reference surface) and recall (samples of the reference within `tau` of the mesh);
+//!   `tau` is 1% of the cube's diagonal by default;
+//! - normal consistency: mean `|n_a . n_b|` of each sample's face normal and the normal of
+//!   the closest face on the other mesh, both directions averaged (unsigned, so open
+//!   surfaces with either orientation compare).
+
+use crate::dataset::read::ShapeRow;
+use crate::field::marching::Field;
+use crate::geometry::bvh::ClosestBvh;
+use crate::inspect::reconstruct::{ReconstructError, reconstruct};
+use crate::run::rebuild::{self, RebuildError};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Errors of evaluating a dataset shape.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A mesh has no triangle of positive area.
+    #[error("shape {shape}: the {which} mesh has no triangle of positive area")]
+    Empty {
+        /// The shape.
+        shape: String,
+        /// `reconstructed` or `input`.
+        which: &'static str,
+    },
+    /// Reading or meshing the shape failed.
+    #[error(transparent)]
+    Reconstruct(#[from] ReconstructError),
+    /// The input could not be rebuilt from its source.
+    #[error(transparent)]
+    Rebuild(#[from] RebuildError),
+}
+
+/// The evaluation of one dataset shape.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShapeEval {
+    /// Shape id.
+    pub shape_id: String,
+    /// Its source.
+    pub source: String,
+    /// Octree depth.
+    pub depth: u8,
+    /// Where vertices were put.
+    pub field: Field,
+    /// Triangles of the mesh from the labels.
+    pub faces: usize,
+    /// Triangles of the cleaned input.
+    pub input_faces: usize,
+    /// The figures.
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    /// Seconds of marching cubes.
+    pub mesh_seconds: f64,
+}
+
+/// Meshes shape `row` of the dataset at `root` with `field` and compares it with the
+/// cleaned, normalised input rebuilt from its source.
+pub fn evaluate_shape(
+    root: &Path,
+    row: &ShapeRow,
+    field: Field,
+    samples: usize,
+    tau: f64,
+) -> Result<ShapeEval, EvalError> {
+    let rec = reconstruct(root, row, field)?;
+    let input = rebuild::rebuild(row, &rec.params)?;
+    let empty = |which| EvalError::Empty {
+        shape: row.shape_id.clone(),
+        which,
+    };
+    let mesh = Surface::from_mesh(&rec.mesh).ok_or_else(|| empty("reconstructed"))?;
+    let input_faces = input.triangles.len();
+    let reference = Surface::new(input.positions, input.triangles).ok_or_else(|| empty("input"))?;
+    let metrics = compare(&mesh, &reference, samples, tau);
+    Ok(ShapeEval {
+        shape_id: row.shape_id.clone(),
+        source: row.source.clone(),
+        depth: row.depth,
+        field,
+        faces: rec.mesh.triangles.len(),
+        input_faces,
+        metrics,
+        mesh_seconds: rec.mesh_seconds,
+    })
+}
+
+/// Default `tau` of the F-score: 1% of the cube's diagonal.
+pub const DEFAULT_TAU: f64 = 0.01 * 1.732_050_807_568_877_2;
+
+/// Default number of samples per mesh.
+pub const DEFAULT_SAMPLES: usize = 100_000;
+
+/// The figures comparing a mesh with a reference.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Exact Chamfer-L2 (cube units squared).
+    pub chamfer_l2: f64,
+    /// Mean squared exact distance from the mesh's samples to the reference.
+    pub accuracy_l2: f64,
+    /// Mean squared exact distance from the reference's samples to the mesh.
+    pub completeness_l2: f64,
+    /// Sampled Chamfer-L2 (nearest sample), cube units squared.
+    pub chamfer_l2_sampled: f64,
+    /// Precision at `tau`.
+    pub precision: f64,
+    /// Recall at `tau`.
+    pub recall: f64,
+    /// F-score at `tau`.
+    pub fscore: f64,
+    /// The threshold.
+    pub tau: f64,
+    /// Normal consistency in `[0, 1]`.
+    pub normal_consistency: f64,
+    /// Samples per mesh.
+    pub samples: usize,
+}
+
+/// A triangle mesh in `f64` with its BVH, ready for distance queries.
+pub struct Surface {
+    positions: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    normals: Vec<DVec3>,
+    cumulative: Vec<f64>,
+    bvh: ClosestBvh,
+}
+
+impl Surface {
+    /// Prepares `triangles` over `positions`; `None` if no triangle has positive area.
+    pub fn new(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Option<Self> {
+        let mut cumulative = Vec::with_capacity(triangles.len());
+        let mut normals = Vec::with_capacity(triangles.len());
+        let mut total = 0.0;
+        for t in &triangles {
+            let [a, b, c] = t.map(|v| positions[v as usize]);
+            let n = (b - a).cross(c - a);
+            let len = n.length();
+            total += 0.5 * len;
+            cumulative.push(total);
+            normals.push(if len > 0.0 { n / len } else { DVec3::ZERO });
+        }
+        if total.is_nan() || total <= 0.0 {
+            return None;
+        }
+        let bvh = ClosestBvh::build(&positions, &triangles);
+        Some(Self {
+            positions,
+            triangles,
+            normals,
+            cumulative,
+            bvh,
+        })
+    }
+
+    /// From an `f32` [`crate::mesh::Mesh`].
+    pub fn from_mesh(mesh: &crate::mesh::Mesh) -> Option<Self> {
+        Self::new(
+            mesh.positions
+                .iter()
+                .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+                .collect(),
+            mesh.triangles.clone(),
+        )
+    }
+
+    /// Total area.
+    pub fn area(&self) -> f64 {
+        *self.cumulative.last().unwrap_or(&0.0)
+    }
+
+    /// `n` points uniformly by area, with their face normals; deterministic for a `seed`.
+    pub fn sample(&self, n: usize, seed: u64) -> Vec<(DVec3, DVec3)> {
+        let mut state = seed ^ 0x9e37_79b9_7f4a_7c15;
+        let mut next = || {
+            // splitmix64
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let total = self.area();
+        (0..n)
+            .map(|_| {
+                let x = next() * total;
+                let t = self
+                    .cumulative
+                    .partition_point(|&c| c <= x)
+                    .min(self.triangles.len() - 1);
+                let [a, b, c] = self.triangles[t].map(|v| self.positions[v as usize]);
+                let (mut u, mut v) = (next(), next());
+                if u + v > 1.0 {
+                    (u, v) = (1.0 - u, 1.0 - v);
+                }
+                (a + (b - a) * u + (c - a) * v, self.normals[t])
+            })
+            .collect()
+    }
+
+    /// Distance from `p` to the surface and the unit normal of the closest face.
+    pub fn closest(&self, p: DVec3) -> (f64, DVec3) {
+        match self.bvh.closest(p, &self.positions, &self.triangles) {
+            Some((t, _, d2, _)) => (d2.sqrt(), self.normals[t as usize]),
+            None => (f64::INFINITY, DVec3::ZERO),
+        }
+    }
+}
+
+/// Nearest-neighbour search among points on a uniform hash grid.
+struct PointGrid {
+    cell: f64,
+    cells: HashMap<[i32; 3], Vec<u32>>,
+    points: Vec<DVec3>,
+}
+
+impl PointGrid {
+    fn new(points: Vec<DVec3>, cell: f64) -> Self {
+        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        for (i, p) in points.iter().enumerate() {
+            cells.entry(Self::key(*p, cell)).or_default().push(i as u32);
+        }
+        Self {
+            cell,
+            cells,
+            points,
+        }
+    }
+
+    fn key(p: DVec3, cell: f64) -> [i32; 3] {
+        [
+            (p.x / cell).floor() as i32,
+            (p.y / cell).floor() as i32,
+            (p.z / cell).floor() as i32,
+        ]
+    }
+
+    /// Distance to the nearest point.
+    fn nearest(&self, p: DVec3) -> f64 {
+        let c = Self::key(p, self.cell);
+        let mut best = f64::INFINITY;
+        let max_ring = (4.0 / self.cell).ceil() as i32 + 2;
+        for r in 0..=max_ring {
+            // Cells at Chebyshev distance exactly r.
+            for dz in -r..=r {
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        if dx.abs().max(dy.abs()).max(dz.abs()) != r {
+                            continue;
+                        }
+                        if let Some(list) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                            for &i in list {
+                                best = best.min((self.points[i as usize] - p).length());
+                            }
+                        }
+                    }
+                }
+            }
+            // Every point not yet seen is at least r cells away.
+            if best <= r as f64 * self.cell {
+                break;
+            }
+        }
+        best
+    }
+}
+
+/// Compares `mesh` with `reference` using `samples` points on each and threshold `tau`.
+pub fn compare(mesh: &Surface, reference: &Surface, samples: usize, tau: f64) -> Metrics {
+    let samples = samples.max(1);
+    let a = mesh.sample(samples, 1);
+    let b = reference.sample(samples, 2);
+    let exact = |pts: &[(DVec3, DVec3)], other: &Surface| -> Vec<(f64, f64)> {
+        pts.par_iter()
+            .map(|&(p, n)| {
+                let (d, m) = other.closest(p);
+                (d, n.dot(m).abs())
+            })
+            .collect()
+    };
+    let (da, db) = rayon::join(|| exact(&a, reference), || exact(&b, mesh));
+    let mean = |v: &[(f64, f64)], f: &dyn Fn(&(f64, f64)) -> f64| {
+        v.iter().map(f).sum::<f64>() / v.len() as f64
+    };
+    let accuracy_l2 = mean(&da, &|x| x.0 * x.0);
+    let completeness_l2 = mean(&db, &|x| x.0 * x.0);
+    let precision = mean(&da, &|x| if x.0 <= tau { 1.0 } else { 0.0 });
+    let recall = mean(&db, &|x| if x.0 <= tau { 1.0 } else { 0.0 });
+    let fscore = if precision + recall > 0.0 {
+        2.0 * precision * recall / (precision + recall)
+    } else {
+        0.0
+    };
+    let normal_consistency = 0.5 * (mean(&da, &|x| x.1) + mean(&db, &|x| x.1));
+    // Sampled Chamfer: nearest sample of the other cloud.
+    let spacing = |s: &Surface| (s.area() / samples as f64).sqrt().max(1e-6);
+    let ga = PointGrid::new(a.iter().map(|x| x.0).collect(), 2.0 * spacing(mesh));
+    let gb = PointGrid::new(b.iter().map(|x| x.0).collect(), 2.0 * spacing(reference));
+    let nn = |pts: &[(DVec3, DVec3)], g: &PointGrid| -> f64 {
+        pts.par_iter()
+            .map(|&(p, _)| {
+                let d = g.nearest(p);
+                d * d
+            })
+            .sum::<f64>()
+            / pts.len() as f64
+    };
+    let (sa, sb) = rayon::join(|| nn(&a, &gb), || nn(&b, &ga));
+    Metrics {
+        chamfer_l2: 0.5 * (accuracy_l2 + completeness_l2),
+        accuracy_l2,
+        completeness_l2,
+        chamfer_l2_sampled: 0.5 * (sa + sb),
+        precision,
+        recall,
+        fscore,
+        tau,
+        normal_consistency,
+        samples,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(z: f64) -> Surface {
+        Surface::new(
+            vec![
+                DVec3::new(-0.4, -0.4, z),
+                DVec3::new(0.4, -0.4, z),
+                DVec3::new(0.4, 0.4, z),
+                DVec3::new(-0.4, 0.4, z),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn shifted_square_has_known_distances() {
+        let a = square(0.0);
+        let b = square(0.01);
+        let m = compare(&a, &b, 20_000, DEFAULT_TAU);
+        assert!((m.chamfer_l2 - 1e-4).abs() < 1e-9, "{m:?}");
+        assert_eq!((m.precision, m.recall), (1.0, 1.0));
+        assert!((m.normal_consistency - 1.0).abs() < 1e-12);
+        // The sampled figure adds the sampling gap, never less than the exact one.
+        assert!(m.chamfer_l2_sampled >= m.chamfer_l2);
+        let far = square(0.1);
+        let m = compare(&a, &far, 5_000, DEFAULT_TAU);
+        assert_eq!(m.fscore, 0.0);
+        assert!(Surface::new(vec![DVec3::ZERO; 3], vec![[0, 1, 2]]).is_none());
+    }
+}

@@ -1,0 +1,11 @@
+//! Back from the data, for people: [`reconstruct`] a shape's mesh from its labels, [`eval`]
+//! its accuracy, [`preview`] pictures ([`render`], [`picture`]) and an HTML [`report`].
+//!
+//! The highest part: it may use every other.
+
+pub mod eval;
+pub mod picture;
+pub mod preview;
+pub mod reconstruct;
+pub mod render;
+pub mod report;

@@ -1,0 +1,425 @@
+//! Wavefront OBJ reading: a validating pre-pass that keeps only positions, faces, groups and
+//! `mtllib`, then tobj for triangulation; `.mtl` files are only checked and reported on.
+//!
+//! The pre-pass exists because tobj 4.0.5 reports errors without a line or face number
+//! (`FaceVertexOutOfBounds`), overflows and panics in debug builds on an out-of-range negative
+//! texture/normal reference such as `f 1/-5/1`, rejects files in which only some vertices carry
+//! colours, fails on a bare `usemtl`, and triangulates `l` polylines of three or more points as
+//! if they were faces. Positions are all this pipeline needs, so texture coordinates, normals,
+//! colours, materials, points and lines are dropped before tobj sees the text.
+
+use std::cell::RefCell;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::{LoadError, Loaded, index_base};
+use crate::mesh::Mesh;
+
+/// Reads an OBJ from `bytes`. `dir` is where `mtllib` files are looked up (`None` for
+/// in-memory input: a `mtllib` then only gives a warning).
+pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Loaded, LoadError> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut warnings = Vec::new();
+    let clean = sanitise(&text, name, &mut warnings)?;
+    if clean.faces == 0 && looks_binary(bytes) {
+        return Err(LoadError::invalid(
+            name,
+            "not a text OBJ file (binary content: NUL bytes or mostly non-text bytes, no faces)",
+        ));
+    }
+    if clean.faces == 0 {
+        return Err(LoadError::NoTriangles {
+            path: name.to_path_buf(),
+            detail: format!(
+                "the file has {} vertices and no faces with three or more vertices",
+                clean.vertices
+            ),
+        });
+    }
+
+    let mtl_warnings = RefCell::new(Vec::new());
+    // `..Default::default()` covers tobj's feature-gated fields (`merging`, `reordering`),
+    // which are off here but may be switched on by feature unification elsewhere.
+    #[allow(clippy::needless_update)]
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let result = tobj::load_obj_buf(&mut clean.text.as_bytes(), &options, |mtl| {
+        material(mtl, name, dir, &mtl_warnings)
+    });
+    // Materials are never used: a failed `.mtl` has already produced a warning.
+    let (models, _materials) = result.map_err(|e| LoadError::invalid(name, tobj_message(e)))?;
+    warnings.splice(0..0, mtl_warnings.into_inner());
+
+    let mut mesh = Mesh::default();
+    for model in &models {
+        let m = &model.mesh;
+        let base = index_base(mesh.positions.len(), name)?;
+        let count = m.positions.len() / 3;
+        mesh.positions
+            .extend(m.positions.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+        for t in m.indices.chunks_exact(3) {
+            let mut tri = [0u32; 3];
+            for (out, &i) in tri.iter_mut().zip(t) {
+                if i as usize >= count {
+                    return Err(LoadError::invalid(
+                        name,
+                        format!(
+                            "object '{}': tobj produced index {i} for {count} positions",
+                            model.name
+                        ),
+                    ));
+                }
+                *out = base.checked_add(i).ok_or_else(|| {
+                    LoadError::invalid(name, "too many vertices for 32-bit indices")
+                })?;
+            }
+            mesh.triangles.push(tri);
+        }
+    }
+    if mesh.triangles.is_empty() {
+        return Err(LoadError::NoTriangles {
+            path: name.to_path_buf(),
+            detail: "tobj produced no triangles".to_string(),
+        });
+    }
+    Ok(Loaded {
+        mesh,
+        files: Vec::new(),
+        warnings,
+    })
+}
+
+/// True when `bytes` do not look like text: a NUL byte, or more than a tenth of the first
+/// 64 KiB outside printable ASCII, whitespace and valid UTF-8.
+fn looks_binary(bytes: &[u8]) -> bool {
+    let head = &bytes[..bytes.len().min(1 << 16)];
+    if head.contains(&0) {
+        return true;
+    }
+    let text = String::from_utf8_lossy(head);
+    let odd = text
+        .chars()
+        .filter(|c| *c == char::REPLACEMENT_CHARACTER || (c.is_control() && !c.is_whitespace()))
+        .count();
+    odd * 10 > text.chars().count()
+}
+
+/// The OBJ text reduced to what tobj needs, with counts for messages.
+struct Clean {
+    /// `v`, `f` (absolute 1-based position indices only), `o`, `g` and `mtllib` lines.
+    text: String,
+    /// Number of `v` lines.
+    vertices: usize,
+    /// Number of faces with at least three vertices.
+    faces: usize,
+}
+
+/// Validates positions and face references (reporting face and line numbers) and rewrites the
+/// file for tobj.
+fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean, LoadError> {
+    let mut s = Sanitiser {
+        name,
+        total_vertices: text
+            .lines()
+            .filter(|l| l.split_whitespace().next() == Some("v"))
+            .count(),
+        lines: text.lines().count(),
+        ends_with_newline: text.ends_with('\n'),
+        out: String::with_capacity(text.len() / 2),
+        vertices: 0,
+        face_no: 0,
+        faces: 0,
+        short_faces: 0,
+        points_lines: 0,
+        ignored_w: 0,
+        truncated_face: None,
+        refs: Vec::new(),
+        non_finite: Vec::new(),
+    };
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = raw.split('#').next().unwrap_or("");
+        let mut words = line.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        match key {
+            "v" => s.vertex(words, raw, line_no)?,
+            "f" => s.face(words, line_no)?,
+            "l" | "p" => s.points_lines += 1,
+            "o" | "g" | "mtllib" => {
+                let rest = line.trim_start()[key.len()..].trim();
+                if !rest.is_empty() {
+                    let _ = writeln!(s.out, "{key} {rest}");
+                }
+            }
+            // vt, vn, vp, usemtl, s, and anything unknown: not needed for positions.
+            _ => {}
+        }
+    }
+    s.warn(warnings);
+    Ok(Clean {
+        text: s.out,
+        vertices: s.vertices,
+        faces: s.faces,
+    })
+}
+
+/// The state of [`sanitise`]'s one pass over the lines.
+struct Sanitiser<'a> {
+    name: &'a Path,
+    /// `v` lines in the whole file (positive references count into all of them).
+    total_vertices: usize,
+    lines: usize,
+    ends_with_newline: bool,
+    out: String,
+    /// `v` lines so far.
+    vertices: usize,
+    /// `f` lines so far.
+    face_no: usize,
+    /// Faces kept (three vertices or more).
+    faces: usize,
+    short_faces: usize,
+    points_lines: usize,
+    ignored_w: usize,
+    truncated_face: Option<usize>,
+    /// The resolved references of the current face.
+    refs: Vec<usize>,
+    /// Vertices (1-based number, line, text) with a NaN or infinite coordinate, in file order.
+    non_finite: Vec<(usize, usize, String)>,
+}
+
+impl Sanitiser<'_> {
+    /// A `v` line: three readable coordinates, an optional nonzero `w`.
+    fn vertex<'w>(
+        &mut self,
+        words: impl Iterator<Item = &'w str>,
+        raw: &str,
+        line_no: usize,
+    ) -> Result<(), LoadError> {
+        let c: Vec<&str> = words.take(5).collect();
+        let ok = c.len() >= 3 && c[..3].iter().all(|s| s.parse::<f32>().is_ok());
+        if !ok {
+            return Err(LoadError::invalid(
+                self.name,
+                format!(
+                    "line {line_no}: cannot read vertex position '{}'",
+                    raw.trim()
+                ),
+            ));
+        }
+        if c[..3]
+            .iter()
+            .any(|s| s.parse::<f32>().is_ok_and(|v| !v.is_finite()))
+        {
+            self.non_finite
+                .push((self.vertices + 1, line_no, raw.trim().to_string()));
+        }
+        let _ = write!(self.out, "v {} {} {}", c[0], c[1], c[2]);
+        // `v x y z w` divides by w; anything else after x y z (colours) is dropped.
+        if c.len() == 4 {
+            match c[3].parse::<f32>() {
+                Ok(w) if w != 0.0 && w.is_finite() => {
+                    let _ = write!(self.out, " {}", c[3]);
+                }
+                _ => self.ignored_w += 1,
+            }
+        }
+        self.out.push('\n');
+        self.vertices += 1;
+        Ok(())
+    }
+
+    /// An `f` line: every reference resolved and finite; fewer than three vertices are
+    /// counted and dropped.
+    fn face<'w>(
+        &mut self,
+        words: impl Iterator<Item = &'w str>,
+        line_no: usize,
+    ) -> Result<(), LoadError> {
+        self.face_no += 1;
+        self.refs.clear();
+        for tok in words {
+            let r = self.reference(tok, line_no)?;
+            self.refs.push(r);
+        }
+        let face_no = self.face_no;
+        if let Some((v, at, t)) = self.refs.iter().find_map(|r| {
+            let at = self.non_finite.binary_search_by_key(r, |x| x.0).ok()?;
+            self.non_finite.get(at)
+        }) {
+            return Err(LoadError::invalid(
+                self.name,
+                format!(
+                    "face {face_no} (line {line_no}) uses vertex {v} (line {at}: '{t}'), \
+                     whose position is not finite (NaN, infinite, or beyond the 32-bit float range)"
+                ),
+            ));
+        }
+        if self.refs.len() < 3 {
+            if line_no == self.lines && !self.ends_with_newline {
+                self.truncated_face = Some(line_no);
+            }
+            self.short_faces += 1;
+            return Ok(());
+        }
+        self.out.push('f');
+        for r in &self.refs {
+            let _ = write!(self.out, " {r}");
+        }
+        self.out.push('\n');
+        self.faces += 1;
+        Ok(())
+    }
+
+    /// One vertex reference of a face, resolved to a 1-based absolute index.
+    fn reference(&self, tok: &str, line_no: usize) -> Result<usize, LoadError> {
+        let (name, face_no, vertices) = (self.name, self.face_no, self.vertices);
+        let v = tok.split('/').next().unwrap_or("");
+        let idx: i64 = v.parse().map_err(|_| {
+            LoadError::invalid(
+                name,
+                format!("face {face_no} (line {line_no}): cannot read vertex reference '{tok}'"),
+            )
+        })?;
+        // Positive references are 1-based into all vertices of the file; negative
+        // ones count back from the last vertex defined before the face.
+        let (resolved, against) = if idx > 0 {
+            let r = usize::try_from(idx)
+                .ok()
+                .filter(|&r| r <= self.total_vertices);
+            (r, self.total_vertices)
+        } else {
+            let back = usize::try_from(idx.unsigned_abs()).unwrap_or(usize::MAX);
+            let r = (idx < 0 && back <= vertices).then(|| vertices - back + 1);
+            (r, vertices)
+        };
+        if idx == 0 {
+            return Err(LoadError::invalid(
+                name,
+                format!(
+                    "face {face_no} (line {line_no}): vertex reference 0 is invalid \
+                     (OBJ indices start at 1; negative ones count back from the last vertex)"
+                ),
+            ));
+        }
+        resolved.ok_or_else(|| LoadError::FaceIndex {
+            path: name.to_path_buf(),
+            face: face_no,
+            line: Some(line_no),
+            vertex: idx,
+            vertex_count: against,
+        })
+    }
+
+    /// The pass's warnings: short faces, points and lines, ignored `w`.
+    fn warn(&self, warnings: &mut Vec<String>) {
+        let file = self.name.display();
+        if self.short_faces > 0 {
+            let cut = self.truncated_face.map_or_else(String::new, |l| {
+                format!(
+                    " (the last one, line {l}, ends the file without a newline: the file may be truncated)"
+                )
+            });
+            warnings.push(format!(
+                "{file}: {} faces with fewer than three vertices ignored{cut}",
+                self.short_faces
+            ));
+        }
+        if self.points_lines > 0 {
+            warnings.push(format!(
+                "{file}: {} point ('p') and line ('l') elements ignored",
+                self.points_lines
+            ));
+        }
+        if self.ignored_w > 0 {
+            warnings.push(format!(
+                "{file}: {} vertices with a zero or unreadable w ignored the w",
+                self.ignored_w
+            ));
+        }
+    }
+}
+
+/// The material loader given to tobj: reads the `.mtl` only to warn when it is missing or
+/// broken. Returning an error makes tobj carry on without materials.
+fn material(
+    mtl: &Path,
+    name: &Path,
+    dir: Option<&Path>,
+    warnings: &RefCell<Vec<String>>,
+) -> tobj::MTLLoadResult {
+    let warn = |w: String| warnings.borrow_mut().push(w);
+    let Some(dir) = dir else {
+        warn(format!(
+            "{}: mtllib '{}' is not loaded for in-memory input, materials ignored",
+            name.display(),
+            mtl.display()
+        ));
+        return Err(tobj::LoadError::OpenFileFailed);
+    };
+    let full = dir.join(mtl);
+    let bytes = match std::fs::read(&full) {
+        Ok(b) => b,
+        Err(e) => {
+            warn(format!(
+                "{}: cannot read ({e}), materials ignored",
+                full.display()
+            ));
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+    };
+    let text = String::from_utf8_lossy(&bytes);
+    // tobj 4.0.5 panics on a colour statement with fewer than three values: refuse it here.
+    for (i, line) in text.lines().enumerate() {
+        let mut w = line.split_whitespace();
+        if let Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")) = w.next()
+            && w.count() < 3
+        {
+            warn(format!(
+                "{}: line {}: '{k}' needs three values, materials ignored",
+                full.display(),
+                i + 1
+            ));
+            return Err(tobj::LoadError::MaterialParseError);
+        }
+    }
+    tobj::load_mtl_buf(&mut text.as_bytes()).inspect_err(|&e| {
+        warn(format!(
+            "{}: {}, materials ignored",
+            full.display(),
+            tobj_message(e)
+        ))
+    })
+}
+
+/// A clear message for each tobj error.
+fn tobj_message(e: tobj::LoadError) -> String {
+    use tobj::LoadError as E;
+    let m = match e {
+        E::OpenFileFailed => "cannot open the file",
+        E::ReadError => "read error (the file is not readable text)",
+        E::UnrecognizedCharacter => "unrecognised character",
+        E::PositionParseError => "a vertex position ('v' line) cannot be parsed",
+        E::ScalingByZeroError => "a vertex has w = 0 (division by zero)",
+        E::ColorParseError => "a vertex colour has the wrong number of components",
+        E::NormalParseError => "a vertex normal ('vn' line) cannot be parsed",
+        E::TexcoordParseError => "a texture coordinate ('vt' line) cannot be parsed",
+        E::FaceParseError => "a face ('f' line) cannot be parsed",
+        E::MaterialParseError => "a material statement cannot be parsed",
+        E::InvalidObjectName => "an object, group or material has an empty name",
+        E::InvalidPolygon => "a face has fewer than three vertices",
+        E::FaceVertexOutOfBounds => {
+            "a face refers to a vertex that does not exist (or is defined only after the face's group ends)"
+        }
+        E::FaceTexCoordOutOfBounds => "a face refers to a texture coordinate that does not exist",
+        E::FaceNormalOutOfBounds => "a face refers to a normal that does not exist",
+        E::FaceColorOutOfBounds => "a face refers to a vertex colour that does not exist",
+        E::InvalidLoadOptionConfig => "internal error: contradictory tobj load options",
+        E::GenericFailure => "tobj failed (unspecified error)",
+    };
+    m.to_string()
+}

@@ -1,0 +1,683 @@
+//! Drives a rank's run: shapes in parallel, a bounded number in flight, one writer thread.
+//!
+//! Shapes are processed on a rayon pool (which also parallelises inside each shape) and
+//! sent to a writer thread through a crossbeam channel. The writer puts results back
+//! in job order before writing, so shards are identical whatever the thread count. A
+//! shape holds a token from the moment it is started until it is written; with
+//! `in_flight` tokens, memory stays flat over any number of shapes.
+//!
+//! A rerun with the same parameters resumes: shapes of committed shard pairs are
+//! skipped, leftovers of an interrupted run (temporary files, points shards without
+//! their shapes file) are removed, and new shards continue the sequence.
+
+use crate::dataset::manifest;
+use crate::dataset::params::Params;
+use crate::dataset::read;
+use crate::dataset::schema::{self, keys};
+use crate::dataset::write::files::is_temp_name;
+use crate::dataset::write::{
+    Layout, RankStats, RankWriter, ShapeFailure, ShapeOutput, ShardInfo, Stage, WriteError,
+    WriterOptions, write_atomic,
+};
+use crate::run::lock::{self, RankLock};
+use crate::run::process;
+use crate::run::progress::{Progress, ProgressMode};
+use crate::run::source::ShapeJob;
+use std::collections::{BTreeMap, HashSet};
+use std::fs;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Default bound on the size of a points shard: 256 MiB.
+pub const DEFAULT_SHARD_SIZE: u64 = 256 << 20;
+/// Default zstd level.
+pub const DEFAULT_ZSTD_LEVEL: i32 = 3;
+
+/// How a rank runs.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Row-affecting parameters.
+    pub params: Params,
+    /// Dataset directory.
+    pub output: PathBuf,
+    /// This worker's rank.
+    pub rank: u32,
+    /// Number of ranks.
+    pub world: u32,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// zstd level of the shards.
+    pub zstd_level: i32,
+    /// Points shard size bound in bytes.
+    pub shard_size: u64,
+    /// Shapes in flight at once (0: threads + 1).
+    pub in_flight: usize,
+    /// Progress display.
+    pub progress: ProgressMode,
+    /// Delete this rank's earlier output instead of resuming or refusing.
+    pub overwrite: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            params: Params::default(),
+            output: PathBuf::from("dataset"),
+            rank: 0,
+            world: 1,
+            threads: 0,
+            zstd_level: DEFAULT_ZSTD_LEVEL,
+            shard_size: DEFAULT_SHARD_SIZE,
+            in_flight: 0,
+            progress: ProgressMode::Auto,
+            overwrite: false,
+        }
+    }
+}
+
+/// Errors that stop a run (a bad shape never does).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The output directory cannot be used.
+    #[error("{path}: {message}")]
+    Output {
+        /// The directory or file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Writing failed (disk full, permissions...).
+    #[error("writing the dataset failed: {0}")]
+    Write(#[from] WriteError),
+    /// The thread pool could not be built.
+    #[error("cannot start {threads} worker threads: {message}")]
+    Pool {
+        /// Threads asked for.
+        threads: usize,
+        /// Why.
+        message: String,
+    },
+    /// The manifest could not be written.
+    #[error(transparent)]
+    Manifest(#[from] manifest::ManifestError),
+    /// Another live worker holds this rank, or the lock cannot be taken.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+}
+
+fn out_err(path: &Path, message: impl Into<String>) -> RunError {
+    RunError::Output {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default)]
+pub struct RunSummary {
+    /// The rank's counters.
+    pub stats: RankStats,
+    /// Shapes that failed, in job order.
+    pub failures: Vec<ShapeFailure>,
+    /// Every committed shard pair of the rank (earlier runs' included).
+    pub shards: Vec<ShardInfo>,
+    /// Whether `manifest.json` was written (single-rank runs).
+    pub manifest: Option<PathBuf>,
+}
+
+enum Outcome {
+    Done(Box<ShapeOutput>),
+    Failed(ShapeFailure),
+    Aborted,
+}
+
+/// What an earlier run of this rank left.
+struct Existing {
+    committed: HashSet<String>,
+    shards: Vec<ShardInfo>,
+    next_seq: u32,
+    /// This worker's lock on the rank, held until the run returns.
+    lock: RankLock,
+}
+
+fn rank_prefix(rank: u32) -> String {
+    format!("part-{rank:05}-")
+}
+
+fn seq_of(name: &str, rank: u32) -> Option<u32> {
+    name.strip_prefix(&rank_prefix(rank))?
+        .strip_suffix(".parquet")?
+        .parse()
+        .ok()
+}
+
+const OUR_ENTRIES: [&str; 8] = [
+    "locks",
+    "points",
+    "shapes",
+    "failures",
+    "stats",
+    "completions",
+    "manifest.json",
+    "plan.json",
+];
+
+/// Checks the output directory and collects what an earlier run of the rank committed.
+fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Existing, RunError> {
+    let root = &layout.root;
+    if root.exists() {
+        if !root.is_dir() {
+            return Err(out_err(root, "exists and is not a folder"));
+        }
+        let entries: Vec<String> = fs::read_dir(root)
+            .map_err(|e| out_err(root, format!("cannot read: {e}")))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        if !entries.is_empty() && !entries.iter().any(|e| OUR_ENTRIES.contains(&e.as_str())) {
+            return Err(out_err(
+                root,
+                "is not empty and does not look like a gen-dataset output; choose another --output",
+            ));
+        }
+    }
+    layout
+        .create_dirs()
+        .map_err(|e| out_err(root, format!("cannot create the output folders: {e}")))?;
+    let rank = opts.rank;
+    // One live worker per rank: taken before anything of the rank is removed.
+    let lock = lock::acquire(root, rank, opts.world)?;
+    let list = |dir: &str| -> Result<Vec<String>, RunError> {
+        let p = root.join(dir);
+        let mut v: Vec<String> = fs::read_dir(&p)
+            .map_err(|e| out_err(&p, format!("cannot read: {e}")))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        Ok(v)
+    };
+    let remove = |p: PathBuf| -> Result<(), RunError> {
+        fs::remove_file(&p).map_err(|e| out_err(&p, format!("cannot remove: {e}")))
+    };
+    // Leftovers of an interrupted run: temporary files of this rank.
+    for dir in ["points", "shapes", "failures", "stats", "completions"] {
+        for name in list(dir)? {
+            if is_temp_name(&name) && name.contains(&format!("{rank:05}")) {
+                remove(root.join(dir).join(&name))?;
+            }
+        }
+    }
+    let _ = fs::remove_file(layout.completion(rank));
+    let mut shapes_seqs: Vec<u32> = list("shapes")?
+        .iter()
+        .filter_map(|n| seq_of(n, rank))
+        .collect();
+    shapes_seqs.sort_unstable();
+    // A different parameter set is refused (or wiped with --overwrite).
+    let mut mismatch = None;
+    for &seq in &shapes_seqs {
+        let path = layout.shapes(rank, seq);
+        let found = read::file_meta(&path)
+            .ok()
+            .and_then(|m| m.kv.get(keys::PARAMS_HASH).cloned())
+            .unwrap_or_default();
+        if found != params_hash {
+            mismatch = Some((path, found));
+            break;
+        }
+    }
+    if let Some((path, found)) = mismatch
+        && !opts.overwrite
+    {
+        {
+            return Err(out_err(
+                &path,
+                format!(
+                    "was written with other parameters (hash {}…, this run {}…); \
+                     use --overwrite to replace rank {rank}'s output, or another --output",
+                    &found.get(..12).unwrap_or(&found),
+                    &params_hash[..12]
+                ),
+            ));
+        }
+    }
+    if opts.overwrite {
+        for dir in ["points", "shapes"] {
+            for name in list(dir)? {
+                if seq_of(&name, rank).is_some() {
+                    remove(root.join(dir).join(&name))?;
+                }
+            }
+        }
+        for p in [layout.failures(rank), layout.stats(rank), layout.manifest()] {
+            if p.exists() {
+                remove(p)?;
+            }
+        }
+        return Ok(Existing {
+            committed: HashSet::new(),
+            shards: Vec::new(),
+            next_seq: 0,
+            lock,
+        });
+    }
+    // Points shards without their shapes file were never committed.
+    let committed_seqs: HashSet<u32> = shapes_seqs.iter().copied().collect();
+    for name in list("points")? {
+        if let Some(seq) = seq_of(&name, rank)
+            && !committed_seqs.contains(&seq)
+        {
+            remove(root.join("points").join(&name))?;
+        }
+    }
+    let mut committed = HashSet::new();
+    let mut shards = Vec::new();
+    for &seq in &shapes_seqs {
+        let info = manifest::shard_info(root, rank, seq)?;
+        committed.extend(info.shape_ids.iter().cloned());
+        shards.push(info);
+    }
+    Ok(Existing {
+        committed,
+        shards,
+        next_seq: shapes_seqs.last().map_or(0, |s| s + 1),
+        lock,
+    })
+}
+
+/// Best-effort removal of what a failed write leaves: this rank's temporary files and its
+/// points shards that have no shapes file (never committed).
+fn discard_uncommitted(layout: &Layout, rank: u32) {
+    let root = &layout.root;
+    for dir in ["points", "shapes", "failures", "stats", "completions"] {
+        let Ok(rd) = fs::read_dir(root.join(dir)) else {
+            continue;
+        };
+        for e in rd.filter_map(|e| e.ok()) {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let temp = is_temp_name(&name) && name.contains(&format!("{rank:05}"));
+            let orphan = dir == "points"
+                && seq_of(&name, rank).is_some_and(|seq| !layout.shapes(rank, seq).exists());
+            if temp || orphan {
+                let _ = fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// The key-value metadata written into every shard.
+pub fn shard_metadata(params: &Params) -> Vec<(String, String)> {
+    vec![
+        (keys::SCHEMA_VERSION.into(), schema::SCHEMA_VERSION.into()),
+        (keys::LABEL_SEMANTICS.into(), params.label_semantics.clone()),
+        (keys::DEPTH.into(), params.depth.to_string()),
+        (
+            keys::CUBE.into(),
+            r#"{"min":[-0.5,-0.5,-0.5],"max":[0.5,0.5,0.5]}"#.into(),
+        ),
+        (
+            keys::NORMALISATION.into(),
+            serde_json::to_string(&params.normalisation).expect("serialises"),
+        ),
+        (keys::PARAMS.into(), params.to_json()),
+        (keys::PARAMS_HASH.into(), params.hash()),
+        (keys::GENERATOR.into(), schema::GENERATOR.into()),
+    ]
+}
+
+/// Runs `jobs` (this rank's share, in order) into `opts.output`. The jobs are pulled
+/// lazily, as tokens free up, so a long listing starts processing at once; when the
+/// iterator knows its length the progress bar shows it.
+///
+/// Steps: `prepare` the output (lock, resume or refuse), `feed` the jobs to the pool
+/// and the writer, then `commit` the rank (failures, stats, completion, manifest).
+pub fn run(
+    jobs: impl IntoIterator<Item = ShapeJob>,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    let start = Instant::now();
+    let layout = Layout::new(&opts.output);
+    let params_hash = opts.params.hash();
+    let existing = prepare(&layout, opts, &params_hash)?;
+    let jobs = jobs.into_iter();
+    let known_total = match jobs.size_hint() {
+        (lo, Some(hi)) if lo == hi => Some(lo as u64),
+        _ => None,
+    };
+    let threads = if opts.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        opts.threads
+    };
+    let progress = Progress::new(
+        opts.progress,
+        known_total.map(|t| t.saturating_sub(existing.committed.len() as u64)),
+    );
+    announce(&progress, &existing, opts);
+    let writer = RankWriter::new(
+        layout.clone(),
+        WriterOptions {
+            rank: opts.rank,
+            xyz: opts.params.xyz,
+            zstd_level: opts.zstd_level,
+            shard_size: opts.shard_size,
+            metadata: shard_metadata(&opts.params),
+            first_seq: existing.next_seq,
+            threads,
+        },
+    )?;
+    let fed = feed(jobs, &existing.committed, opts, threads, writer, progress)?;
+    let written = match fed.written {
+        Ok(r) => r,
+        Err(e) => {
+            // Disk full or similar: nothing half-written may stay behind looking whole.
+            discard_uncommitted(&layout, opts.rank);
+            return Err(e.into());
+        }
+    };
+    let counts = JobCounts {
+        planned: fed.planned,
+        skipped: fed.planned.saturating_sub(fed.started),
+        threads,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    };
+    commit(
+        &layout,
+        opts,
+        &params_hash,
+        existing.shards,
+        written,
+        counts,
+    )
+}
+
+/// Tells the user about a replaced stale lock and about resuming.
+fn announce(progress: &Progress, existing: &Existing, opts: &RunOptions) {
+    if let Some((old, why)) = &existing.lock.replaced {
+        progress.println(&format!(
+            "replaced the stale lock of rank {} ({why}; it was taken by pid {} on {})",
+            opts.rank, old.pid, old.host
+        ));
+    }
+    if !existing.committed.is_empty() {
+        progress.println(&format!(
+            "resuming: {} shapes already committed in {}",
+            existing.committed.len(),
+            opts.output.display()
+        ));
+    }
+}
+
+/// What [`feed`] did: jobs seen and started, and what the writer thread wrote.
+struct Fed {
+    planned: u64,
+    started: u64,
+    written: Result<WriterResult, WriteError>,
+}
+
+/// Processes the jobs not yet committed on a pool of `threads`, at most `in_flight` at a
+/// time, while one writer thread writes their outcomes in job order.
+fn feed(
+    jobs: impl Iterator<Item = ShapeJob>,
+    committed: &HashSet<String>,
+    opts: &RunOptions,
+    threads: usize,
+    writer: RankWriter,
+    progress: Progress,
+) -> Result<Fed, RunError> {
+    let in_flight = if opts.in_flight == 0 {
+        threads + 1
+    } else {
+        opts.in_flight
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("gen-dataset-{i}"))
+        .build()
+        .map_err(|e| RunError::Pool {
+            threads,
+            message: e.to_string(),
+        })?;
+    let (res_tx, res_rx) = crossbeam_channel::unbounded::<(usize, Outcome)>();
+    let (tok_tx, tok_rx) = crossbeam_channel::bounded::<()>(in_flight);
+    for _ in 0..in_flight {
+        tok_tx.send(()).expect("receiver alive");
+    }
+    let abort = Arc::new(AtomicBool::new(false));
+    let writer_thread = spawn_writer(writer, progress, res_rx, tok_tx, abort.clone())?;
+
+    let planned = std::cell::Cell::new(0u64);
+    let todo = jobs
+        .inspect(|_| planned.set(planned.get() + 1))
+        .filter(|j| !committed.contains(&j.id));
+    let params = Arc::new(opts.params.clone());
+    let mut started = 0u64;
+    for (idx, job) in todo.enumerate() {
+        started += 1;
+        if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() {
+            break;
+        }
+        let tx = res_tx.clone();
+        let params = params.clone();
+        let abort = abort.clone();
+        pool.spawn(move || {
+            let outcome = if abort.load(Ordering::SeqCst) {
+                Outcome::Aborted
+            } else {
+                run_one(&job, &params)
+            };
+            let _ = tx.send((idx, outcome));
+        });
+    }
+    drop(res_tx);
+    let written = writer_thread.join().map_err(|_| RunError::Pool {
+        threads: 1,
+        message: "the writer thread panicked".into(),
+    })?;
+    Ok(Fed {
+        planned: planned.get(),
+        started,
+        written,
+    })
+}
+
+/// The writer thread: puts outcomes back in job order, writes them, and hands a token
+/// back for each one written. After an error it sets `abort` and drains.
+fn spawn_writer(
+    writer: RankWriter,
+    progress: Progress,
+    results: crossbeam_channel::Receiver<(usize, Outcome)>,
+    tokens: crossbeam_channel::Sender<()>,
+    abort: Arc<AtomicBool>,
+) -> Result<std::thread::JoinHandle<Result<WriterResult, WriteError>>, RunError> {
+    std::thread::Builder::new()
+        .name("gen-dataset-writer".into())
+        .spawn(move || -> Result<WriterResult, WriteError> {
+            let mut w = WriterState {
+                writer,
+                failures: Vec::new(),
+                stats: RankStats::default(),
+                progress,
+            };
+            let mut pending: BTreeMap<usize, Outcome> = BTreeMap::new();
+            let mut next = 0usize;
+            let mut result = Ok(());
+            for (idx, outcome) in results {
+                if result.is_err() {
+                    continue; // drain
+                }
+                match &outcome {
+                    Outcome::Done(s) => w.progress.shape_done(false, s.labels.len() as u64),
+                    Outcome::Failed(_) => w.progress.shape_done(true, 0),
+                    Outcome::Aborted => {}
+                }
+                pending.insert(idx, outcome);
+                while let Some(o) = pending.remove(&next) {
+                    next += 1;
+                    if let Err(e) = w.consume(o) {
+                        abort.store(true, Ordering::SeqCst);
+                        result = Err(e);
+                        break;
+                    }
+                    let _ = tokens.send(());
+                }
+            }
+            drop(tokens);
+            w.progress.finish();
+            result?;
+            let shards = w.writer.finish()?;
+            Ok(WriterResult {
+                shards,
+                failures: w.failures,
+                stats: w.stats,
+            })
+        })
+        .map_err(|e| RunError::Pool {
+            threads: 1,
+            message: e.to_string(),
+        })
+}
+
+/// Counts of a run that go into the rank's stats.
+struct JobCounts {
+    planned: u64,
+    skipped: u64,
+    threads: usize,
+    wall_seconds: f64,
+}
+
+/// Writes the failure list, the stats and the completion marker, in that order, and for a
+/// single-rank run the manifest.
+fn commit(
+    layout: &Layout,
+    opts: &RunOptions,
+    params_hash: &str,
+    mut shards: Vec<ShardInfo>,
+    written: WriterResult,
+    counts: JobCounts,
+) -> Result<RunSummary, RunError> {
+    let mut failures_text = String::new();
+    for f in &written.failures {
+        failures_text.push_str(&serde_json::to_string(f).expect("serialises"));
+        failures_text.push('\n');
+    }
+    write_file(&layout.failures(opts.rank), failures_text.as_bytes())?;
+    let mut stats = written.stats;
+    stats.rank = opts.rank;
+    stats.world = opts.world;
+    stats.generator = schema::GENERATOR.into();
+    stats.params_hash = params_hash.to_string();
+    stats.shapes_planned = counts.planned;
+    stats.shapes_skipped = counts.skipped;
+    stats.threads = counts.threads;
+    stats.wall_seconds = counts.wall_seconds;
+    stats.points_per_second = if stats.wall_seconds > 0.0 {
+        stats.points as f64 / stats.wall_seconds
+    } else {
+        0.0
+    };
+    write_file(&layout.stats(opts.rank), pretty_json(&stats).as_bytes())?;
+    shards.extend(written.shards);
+    let completion = manifest::Completion {
+        rank: opts.rank,
+        world: opts.world,
+        params_hash: params_hash.to_string(),
+        shards: shards.iter().map(|s| s.points.clone()).collect(),
+        shapes_planned: counts.planned,
+        shapes_failed: stats.shapes_failed,
+    };
+    write_file(
+        &layout.completion(opts.rank),
+        pretty_json(&completion).as_bytes(),
+    )?;
+    let manifest = if opts.world == 1 {
+        Some(manifest::finalize(layout, &opts.params, &shards, false)?)
+    } else {
+        None
+    };
+    Ok(RunSummary {
+        stats,
+        failures: written.failures,
+        shards,
+        manifest,
+    })
+}
+
+fn pretty_json(value: &impl serde::Serialize) -> String {
+    serde_json::to_string_pretty(value).expect("serialises") + "\n"
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write_atomic(path, bytes).map_err(|source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+struct WriterResult {
+    shards: Vec<ShardInfo>,
+    failures: Vec<ShapeFailure>,
+    stats: RankStats,
+}
+
+struct WriterState {
+    writer: RankWriter,
+    failures: Vec<ShapeFailure>,
+    stats: RankStats,
+    progress: Progress,
+}
+
+impl WriterState {
+    fn consume(&mut self, o: Outcome) -> Result<(), WriteError> {
+        match o {
+            Outcome::Done(s) => {
+                let t = Instant::now();
+                self.stats.shapes_done += 1;
+                self.stats.points += s.labels.len() as u64;
+                for (a, b) in self.stats.counts.iter_mut().zip(s.record.counts) {
+                    *a += b;
+                }
+                self.stats.stage_seconds.add(&s.record.times);
+                self.writer.write_shape(*s)?;
+                self.stats.write_seconds += t.elapsed().as_secs_f64();
+            }
+            Outcome::Failed(f) => {
+                self.stats.shapes_failed += 1;
+                self.progress.println(&format!("failed: {f}"));
+                self.failures.push(f);
+            }
+            Outcome::Aborted => {}
+        }
+        Ok(())
+    }
+}
+
+fn run_one(job: &ShapeJob, params: &Params) -> Outcome {
+    let source = job.origin.describe();
+    match catch_unwind(AssertUnwindSafe(|| process::process(job, params))) {
+        Ok(Ok(out)) => Outcome::Done(Box::new(out)),
+        Ok(Err(e)) => Outcome::Failed(ShapeFailure {
+            shape_id: job.id.clone(),
+            source,
+            stage: e.stage(),
+            error: e.to_string(),
+        }),
+        Err(panic) => {
+            let msg = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            Outcome::Failed(ShapeFailure {
+                shape_id: job.id.clone(),
+                source,
+                stage: Stage::Internal,
+                error: format!("internal error (please report): {msg}"),
+            })
+        }
+    }
+}

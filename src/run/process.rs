@@ -1,0 +1,257 @@
+//! Takes one shape through every stage: load, clean, normalise, octree, label.
+
+use crate::dataset::params::Params;
+use crate::dataset::write::hashing::sha256_hex;
+use crate::dataset::write::{ShapeOutput, ShapeRecord, Stage, StageTimes};
+use crate::field::label::{self, Closest, Surface};
+use crate::field::octree::{self, OctreeError};
+use crate::geometry::bvh::ClosestBvh;
+use crate::geometry::pseudonormal::PseudoNormals;
+use crate::mesh::clean::{self, CleanError};
+use crate::mesh::load::{self, LoadError};
+use crate::mesh::normalise::{self, NormaliseError};
+use crate::run::source::{Origin, ShapeJob};
+use sha2::{Digest, Sha256};
+use std::path::Path;
+use std::time::Instant;
+
+/// Errors of processing one shape, by stage.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    /// Load failed.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// Clean failed.
+    #[error("{file}: {source}")]
+    Clean {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: CleanError,
+    },
+    /// Normalise failed.
+    #[error("{file}: {source}")]
+    Normalise {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: NormaliseError,
+    },
+    /// Octree failed.
+    #[error("{file}: {source}")]
+    Octree {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: OctreeError,
+    },
+}
+
+impl ProcessError {
+    /// The stage this error belongs to.
+    pub fn stage(&self) -> Stage {
+        match self {
+            ProcessError::Load(_) => Stage::Load,
+            ProcessError::Clean { .. } => Stage::Clean,
+            ProcessError::Normalise { .. } => Stage::Normalise,
+            ProcessError::Octree { .. } => Stage::Octree,
+        }
+    }
+}
+
+/// Loads the geometry of a job: the mesh, the source hash and warnings.
+pub fn load_job(job: &ShapeJob) -> Result<(crate::mesh::Mesh, String, Vec<String>), LoadError> {
+    match &job.origin {
+        Origin::File(path) => {
+            let mut h = Sha256::new();
+            let loaded = load::load_path_hashed(path, &mut h)?;
+            Ok((
+                loaded.mesh,
+                crate::dataset::write::hashing::hex(&h.finalize()),
+                loaded.warnings,
+            ))
+        }
+        Origin::Files(paths) => {
+            let mut mesh = crate::mesh::Mesh::default();
+            let mut h = Sha256::new();
+            let mut warnings = Vec::new();
+            for p in paths {
+                let loaded = load::load_path_hashed(p, &mut h)?;
+                mesh.append(&loaded.mesh);
+                warnings.extend(loaded.warnings);
+            }
+            Ok((
+                mesh,
+                crate::dataset::write::hashing::hex(&h.finalize()),
+                warnings,
+            ))
+        }
+        Origin::Front3d(scene) => {
+            let mut h = Sha256::new();
+            let (mesh, _files, warnings) = crate::run::source::front3d::assemble(scene, &mut h)?;
+            Ok((
+                mesh,
+                crate::dataset::write::hashing::hex(&h.finalize()),
+                warnings,
+            ))
+        }
+        Origin::Unusable { path, message } => Err(LoadError::Invalid {
+            path: path.clone(),
+            message: message.clone(),
+        }),
+        Origin::Embedded {
+            name,
+            format,
+            bytes,
+        } => {
+            let loaded = load::load_bytes(*format, bytes, Path::new(name))?;
+            Ok((loaded.mesh, sha256_hex(bytes), loaded.warnings))
+        }
+        Origin::Procedural { make, .. } => {
+            let mesh = make();
+            let mut h = Sha256::new();
+            for p in &mesh.positions {
+                for c in p {
+                    h.update(c.to_le_bytes());
+                }
+            }
+            for t in &mesh.triangles {
+                for v in t {
+                    h.update(v.to_le_bytes());
+                }
+            }
+            Ok((
+                mesh,
+                crate::dataset::write::hashing::hex(&h.finalize()),
+                Vec::new(),
+            ))
+        }
+    }
+}
+
+/// A mesh taken through clean, normalise, octree and label, with every intermediate.
+pub struct Labelled<L = label::Labels> {
+    /// The cleaned mesh in cube coordinates.
+    pub normalised: normalise::Normalised,
+    /// Its pseudo-normals.
+    pub normals: PseudoNormals,
+    /// Its octree.
+    pub tree: octree::Octree,
+    /// The labelled corners: one block ([`label::Labels`]) from [`label_mesh`], per-plane
+    /// runs ([`label::Planes`]) from [`label_mesh_planes`].
+    pub labels: L,
+    /// What cleaning did.
+    pub clean: clean::CleanStats,
+    /// What orientation did.
+    pub orient: crate::orient::OrientStats,
+    /// Stage timings (load excluded).
+    pub times: StageTimes,
+}
+
+/// Cleans, normalises, builds the octree and labels `mesh`; `file` names it in errors.
+pub fn label_mesh(
+    mesh: &crate::mesh::Mesh,
+    params: &Params,
+    file: &str,
+) -> Result<Labelled, ProcessError> {
+    let l = label_mesh_planes(mesh, params, file)?;
+    Ok(Labelled {
+        normalised: l.normalised,
+        normals: l.normals,
+        tree: l.tree,
+        labels: l.labels.concat(),
+        clean: l.clean,
+        orient: l.orient,
+        times: l.times,
+    })
+}
+
+/// [`label_mesh`] with the rows left as per-plane runs, as the writer takes them.
+pub fn label_mesh_planes(
+    mesh: &crate::mesh::Mesh,
+    params: &Params,
+    file: &str,
+) -> Result<Labelled<label::Planes>, ProcessError> {
+    let mut times = StageTimes::default();
+    let t1 = Instant::now();
+    let (mesh, clean_stats) = clean::clean(mesh).map_err(|source| ProcessError::Clean {
+        file: file.to_string(),
+        source,
+    })?;
+    times.clean = t1.elapsed().as_secs_f64();
+    let (mesh, orient_stats, orient_s) = crate::orient::orient(&mesh, &params.orientation);
+    times.orient = orient_s;
+    let t2 = Instant::now();
+
+    let norm = normalise::normalise(&mesh, &params.normalisation).map_err(|source| {
+        ProcessError::Normalise {
+            file: file.to_string(),
+            source,
+        }
+    })?;
+    let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
+    let bvh = (params.closest == Closest::Global)
+        .then(|| ClosestBvh::build(&norm.positions, &norm.triangles));
+    let t3 = Instant::now();
+    times.normalise = (t3 - t2).as_secs_f64();
+
+    let tree = octree::build(&norm.positions, &norm.triangles, params.depth).map_err(|source| {
+        ProcessError::Octree {
+            file: file.to_string(),
+            source,
+        }
+    })?;
+    let t4 = Instant::now();
+    times.octree = (t4 - t3).as_secs_f64();
+
+    let surface = Surface {
+        positions: &norm.positions,
+        triangles: &norm.triangles,
+        normals: &normals,
+        bvh: bvh.as_ref(),
+    };
+    let labels = label::label_planes(&tree, &surface, params.closest);
+    times.label = t4.elapsed().as_secs_f64();
+    Ok(Labelled {
+        normalised: norm,
+        normals,
+        tree,
+        labels,
+        clean: clean_stats,
+        orient: orient_stats,
+        times,
+    })
+}
+
+/// Processes one shape.
+pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
+    let file = job.origin.describe();
+    let t0 = Instant::now();
+    let (mesh, source_sha256, warnings) = load_job(job)?;
+    let load = t0.elapsed().as_secs_f64();
+    let l = label_mesh_planes(&mesh, params, &file)?;
+    let mut times = l.times;
+    times.load = load;
+    times.total = t0.elapsed().as_secs_f64();
+    let record = ShapeRecord {
+        shape_id: job.id.clone(),
+        source: file,
+        dataset: job.dataset.clone(),
+        category: job.category.clone(),
+        depth: params.depth,
+        transform: l.normalised.transform,
+        counts: l.labels.counts(),
+        surface_cells: l.tree.surface.len() as u64,
+        empty_leaves: l.tree.empty.len() as u64,
+        clean: l.clean,
+        orient: l.orient,
+        vertices_outside_box: l.normalised.vertices_outside as u64,
+        times,
+        source_sha256,
+        warnings,
+    };
+    Ok(ShapeOutput {
+        record,
+        labels: l.labels,
+    })
+}
