@@ -859,6 +859,7 @@ fn ply_ascii_and_binary_agree() {
     let tet = Mesh {
         positions: a.mesh.positions.clone(),
         triangles: a.mesh.triangles[..4].to_vec(),
+        ..Default::default()
     };
     assert!((tet.signed_volume() - 1.0 / 6.0).abs() < 1e-9);
 }

@@ -174,6 +174,7 @@ fn box_inside_a_box_is_consistent() {
     let part = |from: usize, to: usize| Mesh {
         positions: oriented.positions.clone(),
         triangles: oriented.triangles[from..to].to_vec(),
+        ..Default::default()
     };
     assert!(part(0, 12).signed_volume() > 0.0, "outer box: {stats:?}");
     assert!(

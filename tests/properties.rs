@@ -47,6 +47,7 @@ fn soup() -> impl Strategy<Value = Mesh> {
                 Mesh {
                     positions,
                     triangles,
+                    ..Default::default()
                 }
             })
     })

@@ -340,6 +340,7 @@ pub fn extract(
     Ok(Mesh {
         positions,
         triangles,
+        ..Default::default()
     })
 }
 

@@ -81,6 +81,7 @@ pub fn clean(mesh: &Mesh) -> Result<(Mesh, CleanStats), CleanError> {
     let mut positions: Vec<[f32; 3]> = Vec::with_capacity(count);
     let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
     let mut seen: HashMap<[u32; 3], bool> = HashMap::with_capacity(mesh.triangles.len());
+    let mut kept_faces: Vec<u32> = Vec::with_capacity(mesh.triangles.len());
     for (f, t) in mesh.triangles.iter().enumerate() {
         let mut out = [0u32; 3];
         for (slot, &v) in t.iter().enumerate() {
@@ -129,6 +130,7 @@ pub fn clean(mesh: &Mesh) -> Result<(Mesh, CleanStats), CleanError> {
             stats.opposite_pairs += 1;
         }
         triangles.push(out);
+        kept_faces.push(f as u32);
     }
     // Vertices referenced only by dropped faces stay; drop them too.
     let mut used = vec![false; positions.len()];
@@ -160,6 +162,7 @@ pub fn clean(mesh: &Mesh) -> Result<(Mesh, CleanStats), CleanError> {
         Mesh {
             positions,
             triangles,
+            faces: mesh.faces.select(&kept_faces),
         },
         stats,
     ))
@@ -216,6 +219,7 @@ mod tests {
                 [0, 1, 6],
                 [0, 0, 5],
             ],
+            ..Default::default()
         };
         let (m, s) = clean(&mesh).unwrap();
         assert_eq!(m.positions.len(), 4);
@@ -231,6 +235,7 @@ mod tests {
         let mesh = Mesh {
             positions: vec![[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]],
             triangles: vec![[0, 1, 2]],
+            ..Default::default()
         };
         let e = clean(&mesh).unwrap_err().to_string();
         assert!(
@@ -240,6 +245,7 @@ mod tests {
         let mesh = Mesh {
             positions: vec![[0.0; 3]],
             triangles: vec![[0, 0, 0]],
+            ..Default::default()
         };
         assert!(matches!(clean(&mesh), Err(CleanError::NothingLeft(1))));
     }

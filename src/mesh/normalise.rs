@@ -164,6 +164,7 @@ mod tests {
         let mesh = Mesh {
             positions: vec![[1.0, 2.0, 3.0], [5.0, 2.0, 3.0], [1.0, 4.0, 4.0]],
             triangles: vec![[0, 1, 2]],
+            ..Default::default()
         };
         let n = normalise(&mesh, &Normalisation::Fit { margin: 0.1 }).unwrap();
         assert!((n.transform.scale - 0.8 / 4.0).abs() < 1e-15);
@@ -179,6 +180,7 @@ mod tests {
         let mesh = Mesh {
             positions: vec![[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
             triangles: vec![[0, 1, 2]],
+            ..Default::default()
         };
         let mode = Normalisation::Box {
             min: [-1.0, -1.0, -1.0],

@@ -143,6 +143,7 @@ pub fn wedge(apex_deg: f64, len: f64, depth: f64) -> Mesh {
     Mesh {
         positions,
         triangles,
+        ..Default::default()
     }
 }
 

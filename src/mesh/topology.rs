@@ -121,6 +121,7 @@ mod tests {
         let tet = Mesh {
             positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+            ..Default::default()
         };
         let t = topology(&tet);
         assert_eq!((t.euler, t.components, t.boundary_loops), (2, 1, 0));
@@ -128,6 +129,7 @@ mod tests {
         let square = Mesh {
             positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
             triangles: vec![[0, 1, 2], [0, 2, 3]],
+            ..Default::default()
         };
         let t = topology(&square);
         assert_eq!((t.boundary_edges, t.boundary_loops, t.euler), (4, 1, 1));

@@ -3,21 +3,21 @@
 use std::collections::HashMap;
 
 /// Removes every face that has the same three vertices as an earlier kept face in the
-/// opposite cyclic order. Returns the kept faces (order kept) and the number removed.
-pub fn merge(tris: &[[u32; 3]]) -> (Vec<[u32; 3]>, usize) {
+/// opposite cyclic order. Returns the kept faces (order kept) and their indices in `tris`.
+pub fn merge(tris: &[[u32; 3]]) -> (Vec<[u32; 3]>, Vec<u32>) {
     let mut seen: HashMap<[u32; 3], ()> = HashMap::with_capacity(tris.len());
     let mut out = Vec::with_capacity(tris.len());
-    let mut removed = 0;
-    for &t in tris {
+    let mut kept = Vec::with_capacity(tris.len());
+    for (f, &t) in tris.iter().enumerate() {
         let reversed = canonical([t[0], t[2], t[1]]);
         if seen.contains_key(&reversed) {
-            removed += 1;
             continue;
         }
         seen.insert(canonical(t), ());
         out.push(t);
+        kept.push(f as u32);
     }
-    (out, removed)
+    (out, kept)
 }
 
 fn canonical(t: [u32; 3]) -> [u32; 3] {
@@ -29,8 +29,8 @@ fn canonical(t: [u32; 3]) -> [u32; 3] {
 mod tests {
     #[test]
     fn opposite_pairs_become_one() {
-        let (kept, removed) = super::merge(&[[0, 1, 2], [2, 1, 0], [1, 0, 2], [0, 2, 3]]);
+        let (kept, index) = super::merge(&[[0, 1, 2], [2, 1, 0], [1, 0, 2], [0, 2, 3]]);
         assert_eq!(kept, vec![[0, 1, 2], [0, 2, 3]]);
-        assert_eq!(removed, 2);
+        assert_eq!(index, vec![0, 3]);
     }
 }

@@ -95,8 +95,8 @@ pub fn orient(mesh: &Mesh, params: &OrientParams) -> (Mesh, OrientStats, f64) {
     if params.mode == OrientMode::None || mesh.triangles.is_empty() {
         return (mesh.clone(), stats, t0.elapsed().as_secs_f64());
     }
-    let (mut tris, removed) = double_sided::merge(&mesh.triangles);
-    stats.double_sided_removed = removed as u64;
+    let (mut tris, kept) = double_sided::merge(&mesh.triangles);
+    stats.double_sided_removed = (mesh.triangles.len() - tris.len()) as u64;
 
     // Work in a unit frame: centre the bounding box, longest side 1.
     let (lo, hi) = mesh.bounds().expect("non-empty");
@@ -153,6 +153,7 @@ pub fn orient(mesh: &Mesh, params: &OrientParams) -> (Mesh, OrientStats, f64) {
         Mesh {
             positions: mesh.positions.clone(),
             triangles: tris,
+            faces: mesh.faces.select(&kept),
         },
         stats,
         t0.elapsed().as_secs_f64(),

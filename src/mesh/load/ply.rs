@@ -153,6 +153,7 @@ pub(super) fn load(bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
     let mut mesh = Mesh {
         positions: vertices.iter().map(|v| v.0.map(|c| c as f32)).collect(),
         triangles: Vec::new(),
+        ..Default::default()
     };
     index_base(n, name)?;
     let mut short = 0usize;

@@ -313,6 +313,7 @@ fn architecture_mesh(m: &Value, i: usize, uid: &str, path: &Path) -> Result<Mesh
             .chunks(3)
             .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
             .collect(),
+        ..Default::default()
     })
 }
 
