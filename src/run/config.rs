@@ -284,6 +284,60 @@ pub fn parse_box(values: &[f64]) -> Result<Normalisation, ConfigError> {
     }
 }
 
+/// The value of a list-valued flag: **one** command-line argument holding the items
+/// separated by commas, e.g. `--box -5,-5,-5,5,5,5`.
+///
+/// Every list-valued flag follows one pattern so that it never swallows the flags after
+/// it: a single value per occurrence (clap's default for `Option<List<T>>`; never
+/// `num_args = 1..`), parsed by this type's [`FromStr`](std::str::FromStr) or by a
+/// function that calls it (see [`box_flag`]). A flag whose items may be negative numbers
+/// also sets `allow_hyphen_values = true`; a value that is really the next flag (the list
+/// was left out) is then refused with a message saying so, not taken as the list.
+/// For example: `#[arg(long, value_name = "N,N,...", allow_hyphen_values = true)]
+/// samples: Option<List<u64>>`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct List<T>(pub Vec<T>);
+
+impl<T> std::str::FromStr for List<T>
+where
+    T: std::str::FromStr,
+    T::Err: std::fmt::Display,
+{
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let looks_like_flag = s.starts_with("--")
+            || (s.starts_with('-') && s[1..].starts_with(|c: char| c.is_ascii_alphabetic()));
+        if s.trim().is_empty() {
+            return Err("expected a comma-separated list, got nothing".into());
+        }
+        let items: Result<Vec<T>, String> = s
+            .split(',')
+            .enumerate()
+            .map(|(n, item)| {
+                item.trim()
+                    .parse::<T>()
+                    .map_err(|e| format!("item {} ({:?}) of {s:?}: {e}", n + 1, item.trim()))
+            })
+            .collect();
+        match items {
+            Ok(v) => Ok(List(v)),
+            Err(_) if looks_like_flag => Err(format!(
+                "{s} is a flag, not a list: give the comma-separated list right after the flag"
+            )),
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// The value parser of `--box`: `S` or `xmin,ymin,zmin,xmax,ymax,zmax` in one argument
+/// (negative numbers included), checked as [`parse_box`] checks it.
+pub fn box_flag(s: &str) -> Result<List<f64>, String> {
+    let list: List<f64> = s.parse()?;
+    parse_box(&list.0).map_err(|e| e.to_string())?;
+    Ok(list)
+}
+
 /// Values from the command line; `None` means "not given".
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {

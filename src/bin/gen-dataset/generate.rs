@@ -5,7 +5,7 @@ use clap::Args;
 use gen_dataset::distributed::plan::Plan;
 use gen_dataset::distributed::rank;
 use gen_dataset::field::label::Closest;
-use gen_dataset::run::config::{self, Overrides, SourceKind};
+use gen_dataset::run::config::{self, List, Overrides, SourceKind};
 use gen_dataset::run::driver::{self, RunSummary};
 use gen_dataset::run::progress::{ProgressMode, human_count};
 use gen_dataset::run::source::{ShapeJob, SourceSpec};
@@ -62,9 +62,10 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "M", conflicts_with = "box_")]
     pub margin: Option<f64>,
     /// Use one fixed box for every shape instead of fitting each: six numbers
-    /// xmin,ymin,zmin,xmax,ymax,zmax in source units, or one half-size s for [-s, s]^3.
-    #[arg(long = "box", id = "box_", value_name = "BOX", value_delimiter = ',', num_args = 1..=6, allow_hyphen_values = true)]
-    pub box_: Option<Vec<f64>>,
+    /// xmin,ymin,zmin,xmax,ymax,zmax in source units (one argument, commas, negative numbers
+    /// as they are: --box -5,-5,-5,5,5,5), or one half-size S for [-S, S]^3.
+    #[arg(long = "box", id = "box_", value_name = "BOX", allow_hyphen_values = true, value_parser = config::box_flag)]
+    pub box_: Option<List<f64>>,
     /// Where a signed corner's closest point is searched: among the triangles of the
     /// surface cells touching it (local, as in 3PSDF) or on the whole mesh (global).
     #[arg(long, value_enum, value_name = "MODE")]
@@ -95,7 +96,7 @@ impl SettingsArgs {
             output: self.output,
             depth: self.depth,
             margin: self.margin,
-            box_: self.box_,
+            box_: self.box_.map(|l| l.0),
             closest: self.closest,
             orient: self.orient,
             xyz: self.xyz,

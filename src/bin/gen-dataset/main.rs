@@ -76,3 +76,128 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Flag parsing, checked on the real command definition (every flag, also flags added
+    //! later, without listing them here).
+    use super::Cli;
+    use clap::{Arg, Command, CommandFactory};
+
+    /// The root command and every subcommand, built (so that value counts are known).
+    fn commands() -> Vec<Command> {
+        let mut root = Cli::command();
+        root.build();
+        let mut all = vec![root.clone()];
+        all.extend(root.get_subcommands().cloned());
+        all
+    }
+
+    /// A value that the flag's own parser accepts (its first possible value, else "1").
+    fn value_for(arg: &Arg) -> Option<String> {
+        if !arg.get_action().takes_values() {
+            return None;
+        }
+        let possible = arg.get_possible_values();
+        Some(match possible.first() {
+            Some(p) => p.get_name().to_string(),
+            None => "1".to_string(),
+        })
+    }
+
+    fn flag_name(arg: &Arg) -> Option<String> {
+        arg.get_long()
+            .map(|l| format!("--{l}"))
+            .or_else(|| arg.get_short().map(|s| format!("-{s}")))
+    }
+
+    #[test]
+    fn box_followed_by_every_other_flag_parses() {
+        let mut checked = 0;
+        for cmd in commands() {
+            let Some(box_arg) = cmd.get_arguments().find(|a| a.get_id() == "box_") else {
+                continue;
+            };
+            let conflicts: Vec<_> = cmd
+                .get_arg_conflicts_with(box_arg)
+                .iter()
+                .map(|a| a.get_id().clone())
+                .collect();
+            let prefix: Vec<String> = if cmd.get_name() == "gen-dataset" {
+                vec!["gen-dataset".into()]
+            } else {
+                vec!["gen-dataset".into(), cmd.get_name().to_string()]
+            };
+            for arg in cmd.get_arguments() {
+                let id = arg.get_id();
+                let conflicting = conflicts.contains(id)
+                    || cmd
+                        .get_arg_conflicts_with(arg)
+                        .iter()
+                        .any(|a| a.get_id() == "box_");
+                if id == "box_" || id == "help" || id == "version" || conflicting {
+                    continue;
+                }
+                let Some(flag) = flag_name(arg) else { continue };
+                for box_value in ["-5,-5,-5,5,5,5", "-0.5,-1e-3,-2,0.5,1e3,2", "2"] {
+                    let mut argv = prefix.clone();
+                    argv.extend(["--box".to_string(), box_value.to_string(), flag.clone()]);
+                    argv.extend(value_for(arg));
+                    let m = Cli::command()
+                        .try_get_matches_from(&argv)
+                        .unwrap_or_else(|e| panic!("{argv:?} does not parse: {e}"));
+                    let m = match m.subcommand() {
+                        Some((_, sub)) => sub.clone(),
+                        None => m,
+                    };
+                    let b = m
+                        .get_one::<gen_dataset::run::config::List<f64>>("box_")
+                        .unwrap_or_else(|| panic!("{argv:?}: --box lost its value"));
+                    let want: Vec<f64> = box_value.split(',').map(|x| x.parse().unwrap()).collect();
+                    assert_eq!(b.0, want, "{argv:?}");
+                    assert!(
+                        m.value_source(id.as_str()) == Some(clap::parser::ValueSource::CommandLine),
+                        "{argv:?}: {flag} was not seen as given"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        // The generate flags at the top level and under `run`, and `plan`'s.
+        assert!(checked > 60, "only {checked} combinations checked");
+    }
+
+    #[test]
+    fn box_refuses_a_missing_list_and_wrong_counts() {
+        for (argv, want) in [
+            (vec!["gen-dataset", "--box", "--xyz"], "--xyz is a flag"),
+            (vec!["gen-dataset", "--box", "1,2,3"], "six numbers"),
+            (
+                vec!["gen-dataset", "--box", "1,2,3,0,5,6"],
+                "greater than its min",
+            ),
+            (vec!["gen-dataset", "--box", "1,x,3,4,5,6"], "item 2"),
+        ] {
+            let e = Cli::command().try_get_matches_from(&argv).unwrap_err();
+            assert!(e.to_string().contains(want), "{argv:?}: {e}");
+        }
+    }
+
+    /// The pattern every list-valued flag follows (see `config::List`): one value per
+    /// occurrence, so no flag can take the arguments after its own.
+    #[test]
+    fn no_flag_takes_more_than_one_value() {
+        for cmd in commands() {
+            for arg in cmd.get_arguments().filter(|a| !a.is_positional()) {
+                let n = arg.get_num_args().expect("built command");
+                assert!(
+                    n.max_values() <= 1,
+                    "{} {:?} takes up to {} values per occurrence: make it one value (config::List)",
+                    cmd.get_name(),
+                    arg.get_id(),
+                    n.max_values()
+                );
+            }
+        }
+    }
+}
