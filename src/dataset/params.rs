@@ -24,6 +24,12 @@ pub struct Params {
     pub xyz: bool,
     /// Label semantics version.
     pub label_semantics: String,
+    /// Whether a shape with no surface cell (no triangle in the cube: every corner null,
+    /// e.g. a fixed box that misses it) is kept, with a warning, instead of failing. It
+    /// decides which shapes have rows, so it is recorded with the rest; left out of the
+    /// JSON when false, so that the hash of every earlier run's parameters is unchanged.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_empty: bool,
 }
 
 impl Default for Params {
@@ -35,6 +41,7 @@ impl Default for Params {
             closest: Closest::Local,
             xyz: false,
             label_semantics: LABEL_SEMANTICS.to_string(),
+            allow_empty: false,
         }
     }
 }

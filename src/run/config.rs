@@ -129,6 +129,9 @@ pub struct NormaliseSection {
     /// `[xmin, ymin, zmin, xmax, ymax, zmax]` for `box`.
     #[serde(rename = "box")]
     pub box_: Option<Vec<f64>>,
+    /// Keep a shape with no surface cell (all corners null) with a warning instead of
+    /// failing it.
+    pub allow_empty: Option<bool>,
 }
 
 /// Normalisation modes in pipeline files.
@@ -375,6 +378,8 @@ pub struct Overrides {
     pub orient: Option<OrientMode>,
     /// `--xyz`.
     pub xyz: bool,
+    /// `--allow-empty`.
+    pub allow_empty: bool,
     /// `--threads`.
     pub threads: Option<usize>,
     /// `--in-flight`.
@@ -401,6 +406,7 @@ impl Overrides {
             || self.closest.is_some()
             || self.orient.is_some()
             || self.xyz
+            || self.allow_empty
     }
 }
 
@@ -494,6 +500,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         closest: o.closest.or(file.label.closest).unwrap_or(Closest::Local),
         xyz: o.xyz || file.output.xyz.unwrap_or(false),
         label_semantics: LABEL_SEMANTICS.to_string(),
+        allow_empty: o.allow_empty || file.normalise.allow_empty.unwrap_or(false),
     };
     let run = RunOptions {
         params,

@@ -642,6 +642,7 @@ impl WriterState {
                     *a += b;
                 }
                 self.stats.stage_seconds.add(&s.record.times);
+                self.stats.count_box(&s.record);
                 self.writer.write_shape(*s)?;
                 self.stats.write_seconds += t.elapsed().as_secs_f64();
             }

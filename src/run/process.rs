@@ -45,6 +45,21 @@ pub enum ProcessError {
         /// Cause.
         source: OctreeError,
     },
+    /// No triangle lies in the cube, so every corner would be null: a fixed box that
+    /// misses the shape (other units, another frame). Kept instead with `allow_empty`.
+    #[error(
+        "{file}: no surface cell: the shape lies outside {region}; its bounds are {bounds} \
+         (source units), so every corner would be null (check the box and the units, or keep \
+         such shapes with --allow-empty)"
+    )]
+    NoSurface {
+        /// Source of the shape.
+        file: String,
+        /// The part of source space mapped to the cube (the box), in source units.
+        region: String,
+        /// The shape's bounding box in source units.
+        bounds: String,
+    },
 }
 
 impl ProcessError {
@@ -55,6 +70,8 @@ impl ProcessError {
             ProcessError::Clean { .. } => Stage::Clean,
             ProcessError::Normalise { .. } => Stage::Normalise,
             ProcessError::Octree { .. } => Stage::Octree,
+            // The normalisation put the shape outside the cube.
+            ProcessError::NoSurface { .. } => Stage::Normalise,
         }
     }
 }
@@ -203,6 +220,14 @@ pub fn label_mesh_planes(
     })?;
     let t4 = Instant::now();
     times.octree = (t4 - t3).as_secs_f64();
+    if tree.surface.is_empty() && !params.allow_empty {
+        let (lo, hi) = mesh.bounds().unwrap_or_default();
+        return Err(ProcessError::NoSurface {
+            file: file.to_string(),
+            region: cube_in_source(&params.normalisation, &norm.transform),
+            bounds: bounds_text(lo, hi),
+        });
+    }
 
     let surface = Surface {
         positions: &norm.positions,
@@ -233,6 +258,8 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
     let mut times = l.times;
     times.load = load;
     times.total = t0.elapsed().as_secs_f64();
+    let mut warnings = warnings;
+    warnings.extend(box_warnings(&l, params));
     let record = ShapeRecord {
         shape_id: job.id.clone(),
         source: file,
@@ -254,4 +281,76 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
         record,
         labels: l.labels,
     })
+}
+
+/// The warnings a shape gets when the normalisation leaves part or all of it outside the
+/// cube: vertices outside the box (cut off), and no surface cell at all (kept only with
+/// `allow_empty`).
+fn box_warnings<L>(l: &Labelled<L>, params: &Params) -> Vec<String> {
+    let n = &l.normalised;
+    if n.vertices_outside == 0 && !l.tree.surface.is_empty() {
+        return Vec::new();
+    }
+    let region = cube_in_source(&params.normalisation, &n.transform);
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in &n.positions {
+        let q = n.transform.invert(*p).to_array();
+        for a in 0..3 {
+            lo[a] = lo[a].min(q[a]);
+            hi[a] = hi[a].max(q[a]);
+        }
+    }
+    let bounds = bounds_text(lo, hi);
+    let mut out = Vec::new();
+    if n.vertices_outside > 0 {
+        out.push(format!(
+            "{} of {} vertices lie outside {region} and are cut off by the cube; the shape's bounds are {bounds} (source units)",
+            n.vertices_outside,
+            n.positions.len()
+        ));
+    }
+    if l.tree.surface.is_empty() {
+        out.push(format!(
+            "no surface cell: the shape lies outside {region} (its bounds are {bounds}, source units) and every corner is null; kept by allow_empty"
+        ));
+    }
+    out
+}
+
+/// The part of source space that `mode` maps onto the cube `[-0.5, 0.5]^3`, in words.
+fn cube_in_source(
+    mode: &crate::mesh::normalise::Normalisation,
+    t: &normalise::Transform,
+) -> String {
+    use crate::mesh::normalise::Normalisation;
+    let lo = t.invert(glam::DVec3::splat(-0.5)).to_array();
+    let hi = t.invert(glam::DVec3::splat(0.5)).to_array();
+    let cube = bounds_text(lo, hi);
+    match *mode {
+        Normalisation::Box { min, max } => {
+            let given = bounds_text(min, max);
+            if given == cube {
+                format!("the box {given}")
+            } else {
+                format!("the box {given} (padded to the cube {cube})")
+            }
+        }
+        Normalisation::Fit { margin } => format!("the cube {cube} (fitted, margin {margin})"),
+    }
+}
+
+/// `[x, y, z]..[x, y, z]` with at most six decimals.
+fn bounds_text(lo: [f64; 3], hi: [f64; 3]) -> String {
+    let num = |x: f64| {
+        let s = format!("{x:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".to_string()
+        } else {
+            s.to_string()
+        }
+    };
+    let p = |v: [f64; 3]| format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2]));
+    format!("{}..{}", p(lo), p(hi))
 }

@@ -77,6 +77,10 @@ pub struct SettingsArgs {
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
+    /// Keep a shape with no surface cell (no triangle inside the cube, e.g. a --box that
+    /// misses it: every corner null) with a warning, instead of failing it.
+    #[arg(long)]
+    pub allow_empty: bool,
 }
 
 impl SettingsArgs {
@@ -100,6 +104,7 @@ impl SettingsArgs {
             closest: self.closest,
             orient: self.orient,
             xyz: self.xyz,
+            allow_empty: self.allow_empty,
             ..Overrides::default()
         }
     }
@@ -292,6 +297,30 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             .map(|m| format!(", manifest {}", m.display()))
             .unwrap_or_default()
     );
+    if st.shapes_outside_box > 0 {
+        println!(
+            "warning: {} {} vertices outside the box ({} vertices in all), cut off by the cube: \
+             see the warnings and vertices_outside_box columns of the shapes table",
+            st.shapes_outside_box,
+            if st.shapes_outside_box == 1 {
+                "shape has"
+            } else {
+                "shapes have"
+            },
+            st.vertices_outside_box
+        );
+    }
+    if st.shapes_empty > 0 {
+        println!(
+            "warning: {} {} no surface cell (every corner null), kept by --allow-empty",
+            st.shapes_empty,
+            if st.shapes_empty == 1 {
+                "shape has"
+            } else {
+                "shapes have"
+            }
+        );
+    }
     for f in &s.failures {
         println!("failed: {f}");
     }

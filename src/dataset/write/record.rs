@@ -171,4 +171,27 @@ pub struct RankStats {
     pub points_per_second: f64,
     /// Worker threads.
     pub threads: usize,
+    /// Shapes written by this run with vertices outside the box (cut off by the cube).
+    #[serde(default)]
+    pub shapes_outside_box: u64,
+    /// The vertices outside the box of those shapes, summed.
+    #[serde(default)]
+    pub vertices_outside_box: u64,
+    /// Shapes written by this run with no surface cell (every corner null), kept because
+    /// `allow_empty` was set.
+    #[serde(default)]
+    pub shapes_empty: u64,
+}
+
+impl RankStats {
+    /// Counts a written shape's vertices outside the box and whether it is empty.
+    pub fn count_box(&mut self, r: &ShapeRecord) {
+        if r.vertices_outside_box > 0 {
+            self.shapes_outside_box += 1;
+            self.vertices_outside_box += r.vertices_outside_box;
+        }
+        if r.surface_cells == 0 {
+            self.shapes_empty += 1;
+        }
+    }
 }
