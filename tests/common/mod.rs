@@ -14,6 +14,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+pub mod examples;
+pub mod layouts;
+
 /// Path of a fixture under tests/fixtures.
 pub fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -35,21 +38,24 @@ pub fn small_fixture_set() -> String {
 /// environment (a scheduler's rank must not leak into the workers).
 pub fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_gen-dataset"));
-    for k in [
-        "SLURM_ARRAY_TASK_ID",
-        "SLURM_ARRAY_TASK_MIN",
-        "SLURM_ARRAY_TASK_COUNT",
-        "SLURM_NTASKS",
-        "SLURM_PROCID",
-        "JOB_COMPLETION_INDEX",
-        "RANK",
-        "WORLD_SIZE",
-        "GEN_DATASET_ARRAY_BASE",
-    ] {
+    for k in RANK_VARIABLES {
         c.env_remove(k);
     }
     c
 }
+
+/// The environment variables a worker takes its rank and world size from.
+pub const RANK_VARIABLES: [&str; 9] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_NTASKS",
+    "SLURM_PROCID",
+    "JOB_COMPLETION_INDEX",
+    "RANK",
+    "WORLD_SIZE",
+    "GEN_DATASET_ARRAY_BASE",
+];
 
 /// Runs the binary with `args` in `cwd` and waits for it.
 pub fn run_in(cwd: &Path, args: &[&str]) -> Output {

@@ -25,6 +25,7 @@ use std::process::ExitCode;
     version,
     about,
     long_about,
+    after_long_help = EXAMPLES,
     max_term_width = 100,
     args_conflicts_with_subcommands = true
 )]
@@ -34,6 +35,15 @@ struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
 }
+
+/// The examples of `gen-dataset --help` (tests/examples.rs runs each of them).
+const EXAMPLES: &str = "\
+Examples:
+  gen-dataset --depth 8                                    # the built-in demo set into ./dataset
+  gen-dataset -i meshes/ -i 'more/**/*.glb' -o out/        # files, folders (recursive) and globs
+  gen-dataset -i scene.gltf --box -5,-5,-5,5,5,5 -o scene/ # one box for every shape, source units
+  gen-dataset --pipeline pipelines/shapenet.toml -i /data/ShapeNetCore.v2 --depth 9
+  gen-dataset check out/                                   # exit 0 clean, 1 with every problem listed";
 
 #[derive(Subcommand, Debug)]
 enum Command {
