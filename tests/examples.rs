@@ -66,7 +66,11 @@ const NOT_RUN: &[(&str, &str)] = &[
         "podman",
         "no image registry is reachable from these machines",
     ),
-    ("kubectl", "needs a Kubernetes cluster (none in CI)"),
+    ("kubectl", "needs a Kubernetes cluster; there is none in CI"),
+    (
+        "apptainer",
+        "needs the image from a registry, and Apptainer",
+    ),
 ];
 
 fn binary(ws: &Workspace, args: &[String], env: &[(String, String)]) -> Output {
@@ -293,7 +297,13 @@ fn check_container(ex: &Example, w: &[&str]) {
     let image = manifest_image();
     let value = |flag: &str| w.iter().position(|x| *x == flag).map(|i| w[i + 1]);
     match w {
-        [_, "build", .., context] => {
+        ["apptainer", "build", _, uri] => assert_eq!(
+            *uri,
+            format!("docker://{image}"),
+            "{}: the manifests' image",
+            ex.place
+        ),
+        ["docker" | "podman", "build", .., context] => {
             let file = value("-f").unwrap_or("Containerfile");
             assert!(
                 examples::root().join(file).is_file(),
@@ -339,6 +349,13 @@ fn treat(ex: &Example, ws: &Workspace) {
     }
     let owned = &ex.words;
     let w: Vec<&str> = owned.iter().map(String::as_str).collect();
+    let operator = ["&&", "||", "|", ";", ">", "<", "&"];
+    assert!(
+        !w.iter().any(|x| operator.contains(x)),
+        "{}: `{}`: one command per line (no shell operators), so that each can be run and checked",
+        ex.place,
+        ex.command
+    );
     match w.as_slice() {
         ["gen-dataset", ..] => {
             eprintln!("{}: run: {}", ex.place, ex.command);
@@ -387,7 +404,7 @@ fn treat(ex: &Example, ws: &Workspace) {
                 );
             }
         }
-        ["docker" | "podman" | "kubectl", ..] => check_container(ex, &w),
+        ["docker" | "podman" | "kubectl" | "apptainer", ..] => check_container(ex, &w),
         [script, ..] if script.starts_with("scripts/") => check_script(ex, script, &owned[1..]),
         _ => panic!("{}: `{}`: no check for this command", ex.place, ex.command),
     }

@@ -11,7 +11,7 @@ spec:
       restartPolicy: Never
       containers:
         - name: plan
-          image: registry.example.com/gen-dataset:0.1.0   # an image with gen-dataset on PATH
+          image: registry.example.com/gen-dataset:0.1.0   # built from Containerfile (README.md here)
           args: ["plan", "--input", "/data/meshes", "--depth", "9", "--output", "/data/out", "--world", "8"]
           volumeMounts:
             - { name: data, mountPath: /data }
