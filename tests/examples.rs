@@ -444,6 +444,49 @@ fn examples_of_every_other_document_run_as_documented() {
     );
 }
 
+/// The sections of a pipeline file: a ```toml block that starts with one is a pipeline file.
+const PIPELINE_SECTIONS: [&str; 7] = [
+    "[source]",
+    "[octree]",
+    "[normalise]",
+    "[orient]",
+    "[label]",
+    "[output]",
+    "[run]",
+];
+
+#[test]
+fn pipeline_files_shown_in_the_documents_are_valid() {
+    let mut seen = 0;
+    for doc in examples::documents() {
+        for (place, text) in examples::toml_blocks(&doc) {
+            let first = text
+                .lines()
+                .map(str::trim)
+                .find(|l| !l.is_empty() && !l.starts_with('#'));
+            assert!(
+                first.is_some_and(|f| PIPELINE_SECTIONS.contains(&f)),
+                "{place}: a toml block that is not a pipeline file; add a rule in tests/examples.rs"
+            );
+            // Written into a workspace and planned: the keys parse, the values resolve, the
+            // inputs (relative to the file) are found.
+            let ws = Workspace::new();
+            fs::write(ws.root().join("shown.toml"), &text).unwrap();
+            let args: Vec<String> = ["plan", "--pipeline", "shown.toml", "--output", "planned"]
+                .map(String::from)
+                .to_vec();
+            let o = binary(&ws, &args, &[]);
+            assert!(
+                o.status.success(),
+                "{place}: the pipeline file shown: {}",
+                common::text(&o)
+            );
+            seen += 1;
+        }
+    }
+    assert!(seen >= 1, "no pipeline file found in the documents");
+}
+
 #[test]
 fn help_examples_run_as_documented() {
     let help = |args: &[&str]| {

@@ -118,6 +118,31 @@ pub fn in_markdown_text(text: &str, name: &str) -> Vec<Example> {
     out
 }
 
+/// The ```toml blocks of one Markdown file: (place of the block's first line, text).
+pub fn toml_blocks(rel: &Path) -> Vec<(String, String)> {
+    let text = fs::read_to_string(root().join(rel)).unwrap();
+    let mut out: Vec<(String, String)> = Vec::new();
+    let mut inside: Option<usize> = None;
+    for (n, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if let Some(info) = t.strip_prefix("```") {
+            inside = match inside {
+                None if info.trim() == "toml" => {
+                    out.push((format!("{}:{}", rel.display(), n + 2), String::new()));
+                    Some(n)
+                }
+                None => Some(usize::MAX),
+                Some(_) => None,
+            };
+        } else if inside.is_some_and(|i| i != usize::MAX) {
+            let last = out.last_mut().unwrap();
+            last.1 += line;
+            last.1 += "\n";
+        }
+    }
+    out
+}
+
 /// The examples under `Examples:` in a `--help` text; `place` names the help.
 pub fn in_help(help: &str, place: &str) -> Vec<Example> {
     let mut out = Vec::new();
