@@ -38,6 +38,7 @@ fn help_explains_every_option() {
         "--box",
         "--closest",
         "--xyz",
+        "--allow-empty",
         "--threads",
         "--in-flight",
         "--zstd-level",
