@@ -5,7 +5,7 @@ use clap::Args;
 use gen_dataset::distributed::plan::Plan;
 use gen_dataset::distributed::rank;
 use gen_dataset::field::label::Closest;
-use gen_dataset::run::config::{self, Overrides, SourceKind};
+use gen_dataset::run::config::{self, List, Overrides, SourceKind};
 use gen_dataset::run::driver::{self, RunSummary};
 use gen_dataset::run::progress::{ProgressMode, human_count};
 use gen_dataset::run::source::{ShapeJob, SourceSpec};
@@ -62,9 +62,10 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "M", conflicts_with = "box_")]
     pub margin: Option<f64>,
     /// Use one fixed box for every shape instead of fitting each: six numbers
-    /// xmin,ymin,zmin,xmax,ymax,zmax in source units, or one half-size s for [-s, s]^3.
-    #[arg(long = "box", id = "box_", value_name = "BOX", value_delimiter = ',', num_args = 1..=6, allow_hyphen_values = true)]
-    pub box_: Option<Vec<f64>>,
+    /// xmin,ymin,zmin,xmax,ymax,zmax in source units (one argument, commas, negative numbers
+    /// as they are: --box -5,-5,-5,5,5,5), or one half-size S for [-S, S]^3.
+    #[arg(long = "box", id = "box_", value_name = "BOX", allow_hyphen_values = true, value_parser = config::box_flag)]
+    pub box_: Option<List<f64>>,
     /// Where a signed corner's closest point is searched: among the triangles of the
     /// surface cells touching it (local, as in 3PSDF) or on the whole mesh (global).
     #[arg(long, value_enum, value_name = "MODE")]
@@ -76,6 +77,10 @@ pub struct SettingsArgs {
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
+    /// Keep a shape with no surface cell (no triangle inside the cube, e.g. a --box that
+    /// misses it: every corner null) with a warning, instead of failing it.
+    #[arg(long)]
+    pub allow_empty: bool,
 }
 
 impl SettingsArgs {
@@ -95,10 +100,11 @@ impl SettingsArgs {
             output: self.output,
             depth: self.depth,
             margin: self.margin,
-            box_: self.box_,
+            box_: self.box_.map(|l| l.0),
             closest: self.closest,
             orient: self.orient,
             xyz: self.xyz,
+            allow_empty: self.allow_empty,
             ..Overrides::default()
         }
     }
@@ -291,6 +297,30 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             .map(|m| format!(", manifest {}", m.display()))
             .unwrap_or_default()
     );
+    if st.shapes_outside_box > 0 {
+        println!(
+            "warning: {} {} vertices outside the box ({} vertices in all), cut off by the cube: \
+             see the warnings and vertices_outside_box columns of the shapes table",
+            st.shapes_outside_box,
+            if st.shapes_outside_box == 1 {
+                "shape has"
+            } else {
+                "shapes have"
+            },
+            st.vertices_outside_box
+        );
+    }
+    if st.shapes_empty > 0 {
+        println!(
+            "warning: {} {} no surface cell (every corner null), kept by --allow-empty",
+            st.shapes_empty,
+            if st.shapes_empty == 1 {
+                "shape has"
+            } else {
+                "shapes have"
+            }
+        );
+    }
     for f in &s.failures {
         println!("failed: {f}");
     }
