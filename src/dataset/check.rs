@@ -16,6 +16,7 @@
 //! corner of some finest cell whose eight corners all have rows with `level = D`.
 //! Distances and signs themselves need the source mesh; `gen-dataset eval` measures them.
 
+use crate::dataset::check_tables::{self, MeshSource};
 use crate::dataset::manifest::{self, Completion, Manifest};
 use crate::dataset::read::{self, ShapeRow};
 use crate::dataset::schema::{self, keys};
@@ -80,6 +81,18 @@ pub enum Kind {
     Surface,
     /// A shape without any signed corner (no surface cell: nothing to learn).
     NoSignedCorner,
+    /// A per-shape table's value that must be finite is NaN or infinite.
+    NotFinite,
+    /// A surface point off the mesh, or an unsigned distance that is not the mesh's.
+    OffMesh,
+    /// A surface normal that is not of unit length.
+    Normal,
+    /// A per-shape table's sets differ from the parameters (names, sizes, order, sigmas,
+    /// grid positions).
+    SampleSet,
+    /// An occupancy outside {0, 1}, null in part of a shape, or against the mesh's inside
+    /// test.
+    Occupancy,
 }
 
 impl fmt::Display for Kind {
@@ -145,7 +158,13 @@ impl Report {
         self.problems.iter().map(|p| p.kind).collect()
     }
 
-    fn push(&mut self, kind: Kind, file: Option<&str>, shape: Option<&str>, message: String) {
+    pub(crate) fn push(
+        &mut self,
+        kind: Kind,
+        file: Option<&str>,
+        shape: Option<&str>,
+        message: String,
+    ) {
         self.problems.push(Problem {
             kind,
             file: file.map(str::to_string),
@@ -182,8 +201,14 @@ fn shard_id(name: &str) -> Option<(u32, u32)> {
     Some((r.parse().ok()?, s.parse().ok()?))
 }
 
-/// Checks the dataset at `root`.
+/// Checks the dataset at `root` (per-shape tables by their rows only).
 pub fn check(root: &Path) -> Result<Report, CheckError> {
+    check_with(root, None)
+}
+
+/// [`check`], and with `meshes` also the per-shape tables against each shape's mesh
+/// (surface points on it, unsigned distances, occupancy; see [`check_tables`]).
+pub fn check_with(root: &Path, meshes: Option<&dyn MeshSource>) -> Result<Report, CheckError> {
     if !root.join("points").is_dir() && !root.join("shapes").is_dir() {
         return Err(CheckError::NotADataset(root.to_path_buf()));
     }
@@ -284,6 +309,7 @@ pub fn check(root: &Path) -> Result<Report, CheckError> {
     for name in &pairs {
         check_pair(root, name, &mut seen, &mut params_hash, &mut rep);
     }
+    check_tables::check(root, &pairs, manifest.as_ref(), meshes, &mut rep);
     Ok(rep)
 }
 
@@ -715,10 +741,10 @@ impl Pair<'_> {
 
 /// Counts of one kind of row problem in one shape, with the first example.
 #[derive(Default)]
-struct Tally(BTreeMap<Kind, (u64, String)>);
+pub(crate) struct Tally(pub(crate) BTreeMap<Kind, (u64, String)>);
 
 impl Tally {
-    fn add(&mut self, kind: Kind, example: impl FnOnce() -> String) {
+    pub(crate) fn add(&mut self, kind: Kind, example: impl FnOnce() -> String) {
         let e = self.0.entry(kind).or_insert_with(|| (0, String::new()));
         if e.0 == 0 {
             e.1 = example();

@@ -5,6 +5,7 @@ use crate::dataset::read::{self, ReadError};
 use crate::dataset::schema;
 use crate::dataset::write::StageTimes;
 use crate::dataset::write::hashing::hex;
+use crate::dataset::write::tables::{TABLES, TableFile};
 use crate::dataset::write::{Layout, ShardInfo, write_atomic};
 use crate::dataset::write::{RankStats, ShapeFailure};
 use serde::{Deserialize, Serialize};
@@ -46,6 +47,10 @@ pub struct Totals {
     pub outside: u64,
     /// Null rows.
     pub null: u64,
+    /// Rows of each per-shape table (`surface`, `samples`); left out of the JSON when the
+    /// dataset has none.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub tables: BTreeMap<String, u64>,
 }
 
 /// `manifest.json`.
@@ -180,7 +185,30 @@ pub fn shard_info(root: &Path, rank: u32, seq: u32) -> Result<ShardInfo, Manifes
         shapes_bytes,
         shapes_sha256,
         shape_ids: rows.into_iter().map(|r| r.shape_id).collect(),
+        tables: table_files(root, rank, seq)?,
     })
+}
+
+/// The per-shape table files of shard set `seq` of `rank` that exist, in table order.
+pub fn table_files(root: &Path, rank: u32, seq: u32) -> Result<Vec<TableFile>, ManifestError> {
+    let layout = Layout::new(root);
+    let mut out = Vec::new();
+    for table in TABLES {
+        let path = layout.table(table, rank, seq);
+        if !path.exists() {
+            continue;
+        }
+        let meta = read::file_meta(&path)?;
+        let (sha256, bytes) = hash_file(&path)?;
+        out.push(TableFile {
+            table: table.to_string(),
+            file: format!("{table}/{}", Layout::shard_name(rank, seq)),
+            rows: meta.rows,
+            bytes,
+            sha256,
+        });
+    }
+    Ok(out)
 }
 
 /// Reads `completions/*` of a dataset.
@@ -335,6 +363,9 @@ pub fn write_manifest(
         }
     }
     let mut totals = Totals::default();
+    for t in shards.iter().flat_map(|s| &s.tables) {
+        *totals.tables.entry(t.table.clone()).or_default() += t.rows;
+    }
     for s in &shards {
         let rows = read::read_shapes(&layout.root.join(&s.shapes))?;
         totals.shapes += rows.len() as u64;

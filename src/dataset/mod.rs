@@ -1,11 +1,13 @@
 //! A dataset on disk: the output [`schema`], the row-affecting [`params`], the shard
 //! [`write`](mod@write)r and its records, [`read`]ing shards back, [`lookup`] of a dataset's
-//! shapes, the [`manifest`] and completion markers, and [`check`].
+//! shapes, the [`manifest`] and completion markers, and [`check`] (the per-shape tables in
+//! [`check_tables`]).
 //!
 //! May use: [`geometry`](crate::geometry), [`mesh`](crate::mesh), [`field`](crate::field),
 //! [`orient`](crate::orient) (their statistics are columns of the shapes table).
 
 pub mod check;
+pub mod check_tables;
 pub mod lookup;
 pub mod manifest;
 pub mod params;

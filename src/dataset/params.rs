@@ -3,6 +3,7 @@
 use crate::dataset::schema::LABEL_SEMANTICS;
 use crate::dataset::write::hashing::sha256_hex;
 use crate::field::label::Closest;
+use crate::field::samples::SampleSpec;
 use crate::mesh::normalise::Normalisation;
 use crate::orient::OrientParams;
 use serde::{Deserialize, Serialize};
@@ -30,6 +31,14 @@ pub struct Params {
     /// JSON when false, so that the hash of every earlier run's parameters is unchanged.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub allow_empty: bool,
+    /// Sizes of the surface point clouds written to `surface/` (sorted, distinct); none by
+    /// default. Left out of the JSON when empty, like every parameter added later, so the
+    /// hash of runs without it is unchanged.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub surface_points: Vec<u32>,
+    /// Query point sets written to `samples/`, in the order given; none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<SampleSpec>,
 }
 
 impl Default for Params {
@@ -42,6 +51,8 @@ impl Default for Params {
             xyz: false,
             label_semantics: LABEL_SEMANTICS.to_string(),
             allow_empty: false,
+            surface_points: Vec::new(),
+            samples: Vec::new(),
         }
     }
 }
@@ -55,5 +66,29 @@ impl Params {
     /// SHA-256 of [`Params::to_json`], hex.
     pub fn hash(&self) -> String {
         sha256_hex(self.to_json().as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_added_later_leave_earlier_hashes_alone() {
+        let p = Params::default();
+        let json = p.to_json();
+        for key in ["surface_points", "samples", "allow_empty"] {
+            assert!(!json.contains(key), "{key} in {json}");
+        }
+        let with = Params {
+            surface_points: vec![300, 3000],
+            samples: vec!["uniform:8".parse().unwrap()],
+            ..Params::default()
+        };
+        assert_ne!(with.hash(), p.hash());
+        let back: Params = serde_json::from_str(&with.to_json()).unwrap();
+        assert_eq!(back, with);
+        let old: Params = serde_json::from_str(&json).unwrap();
+        assert_eq!(old, p);
     }
 }

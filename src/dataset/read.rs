@@ -1,4 +1,5 @@
-//! Reads back what the writer wrote: shard metadata, the shapes table, one shape's points.
+//! Reads back what the writer wrote: shard metadata, the shapes table, one shape's points, and
+//! one shape's rows of a per-shape table (surface, samples).
 
 use crate::field::label::Labels;
 use arrow_array::{
@@ -302,4 +303,131 @@ pub fn read_shapes(path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
             source_sha256: sha.value(r).to_string(),
         })
         .collect())
+}
+
+/// Reads row group `row_group` of any shard as one batch (and nothing else of the file).
+pub fn read_row_group(path: &Path, row_group: usize) -> Result<RecordBatch, ReadError> {
+    let b = builder(path)?;
+    let count = b.metadata().num_row_groups();
+    if row_group >= count {
+        return Err(ReadError::RowGroup {
+            path: path.to_path_buf(),
+            row_group,
+            count,
+        });
+    }
+    let schema = b.schema().clone();
+    let rows = b.metadata().row_group(row_group).num_rows().max(1) as usize;
+    let reader = b
+        .with_row_groups(vec![row_group])
+        .with_batch_size(rows)
+        .build()
+        .map_err(|source| ReadError::Parquet {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let mut batches = Vec::new();
+    for batch in reader {
+        batches.push(batch.map_err(|e| ReadError::Parquet {
+            path: path.to_path_buf(),
+            source: e.into(),
+        })?);
+    }
+    if batches.is_empty() {
+        return Ok(RecordBatch::new_empty(schema));
+    }
+    arrow_select_concat(&schema, &batches, path)
+}
+
+/// The values of a dictionary-encoded string column, one per row.
+fn dictionary_strings(
+    batch: &RecordBatch,
+    name: &str,
+    path: &Path,
+) -> Result<Vec<String>, ReadError> {
+    let col = batch
+        .column_by_name(name)
+        .and_then(|c| c.as_dictionary_opt::<Int32Type>())
+        .ok_or_else(|| ReadError::Column {
+            path: path.to_path_buf(),
+            column: name.to_string(),
+        })?;
+    let values = col.values().as_string::<i32>();
+    Ok(col
+        .keys()
+        .values()
+        .iter()
+        .map(|&k| values.value(k as usize).to_string())
+        .collect())
+}
+
+fn f32_column(batch: &RecordBatch, name: &str, path: &Path) -> Result<Vec<f32>, ReadError> {
+    Ok(column::<Float32Array>(batch, name, path)?.values().to_vec())
+}
+
+/// One shape's rows of a surface shard (`surface/`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SurfaceRows {
+    /// `shape_id` of each row.
+    pub shape_id: Vec<String>,
+    /// The set (its size) of each row.
+    pub set: Vec<u32>,
+    /// Positions.
+    pub xyz: [Vec<f32>; 3],
+    /// Face normals.
+    pub normal: [Vec<f32>; 3],
+    /// Face indices.
+    pub face: Vec<u32>,
+}
+
+/// Reads row group `row_group` of a surface shard.
+pub fn read_surface(path: &Path, row_group: usize) -> Result<SurfaceRows, ReadError> {
+    let b = read_row_group(path, row_group)?;
+    let f = |n: &str| f32_column(&b, n, path);
+    Ok(SurfaceRows {
+        shape_id: dictionary_strings(&b, "shape_id", path)?,
+        set: column::<UInt32Array>(&b, "set", path)?.values().to_vec(),
+        xyz: [f("x")?, f("y")?, f("z")?],
+        normal: [f("nx")?, f("ny")?, f("nz")?],
+        face: column::<UInt32Array>(&b, "face", path)?.values().to_vec(),
+    })
+}
+
+/// One shape's rows of a samples shard (`samples/`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SampleRows {
+    /// `shape_id` of each row.
+    pub shape_id: Vec<String>,
+    /// The set (its canonical name) of each row.
+    pub set: Vec<String>,
+    /// Positions.
+    pub xyz: [Vec<f32>; 3],
+    /// The sigma of near-surface rows, None for the others.
+    pub sigma: Vec<Option<f32>>,
+    /// 3PSDF labels.
+    pub label: Vec<u8>,
+    /// Signed local distances (NaN iff null).
+    pub sdf: Vec<f32>,
+    /// Unsigned distances to the mesh.
+    pub udf: Vec<f32>,
+    /// Occupancy, None for an open shape.
+    pub occupancy: Vec<Option<u8>>,
+}
+
+/// Reads row group `row_group` of a samples shard.
+pub fn read_samples(path: &Path, row_group: usize) -> Result<SampleRows, ReadError> {
+    let b = read_row_group(path, row_group)?;
+    let f = |n: &str| f32_column(&b, n, path);
+    let sigma = column::<Float32Array>(&b, "sigma", path)?;
+    let occ = column::<UInt8Array>(&b, "occupancy", path)?;
+    Ok(SampleRows {
+        shape_id: dictionary_strings(&b, "shape_id", path)?,
+        set: dictionary_strings(&b, "set", path)?,
+        xyz: [f("x")?, f("y")?, f("z")?],
+        sigma: sigma.iter().collect(),
+        label: column::<UInt8Array>(&b, "label", path)?.values().to_vec(),
+        sdf: f("sdf")?,
+        udf: f("udf")?,
+        occupancy: occ.iter().collect(),
+    })
 }

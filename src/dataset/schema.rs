@@ -1,4 +1,4 @@
-//! The output schemas (points, shapes), their versions and the Parquet metadata keys, defined once.
+//! The output schemas (points, shapes, surface, samples), their versions and the Parquet metadata keys, defined once.
 //!
 //! `schemas/` documents these; a golden test keeps `schemas/*.json` equal to what
 //! [`describe`] prints from the definitions here.
@@ -32,7 +32,8 @@ pub mod keys {
     pub const PARAMS_HASH: &str = "gen_dataset.params_hash";
     /// [`super::GENERATOR`].
     pub const GENERATOR: &str = "gen_dataset.generator";
-    /// Which table the file holds: `points` or `shapes`.
+    /// Which table the file holds: `points`, `shapes`, or a per-shape table (`surface`,
+    /// `samples`).
     pub const TABLE: &str = "gen_dataset.table";
 }
 
@@ -111,6 +112,40 @@ pub fn shapes_schema() -> Arc<Schema> {
     Arc::new(Schema::new(fields))
 }
 
+/// Columns of a surface shard (`--surface-points`): one row per surface point, the sets of
+/// a shape in one row group, in ascending set size.
+pub fn surface_schema() -> Arc<Schema> {
+    let mut fields = vec![
+        Field::new_dictionary("shape_id", DataType::Int32, DataType::Utf8, false),
+        Field::new("set", DataType::UInt32, false),
+    ];
+    for c in ["x", "y", "z", "nx", "ny", "nz"] {
+        fields.push(Field::new(c, DataType::Float32, false));
+    }
+    fields.push(Field::new("face", DataType::UInt32, false));
+    Arc::new(Schema::new(fields))
+}
+
+/// Columns of a samples shard (`--samples`): one row per query point, the sets of a
+/// shape in one row group, in the order given.
+pub fn samples_schema() -> Arc<Schema> {
+    let mut fields = vec![
+        Field::new_dictionary("shape_id", DataType::Int32, DataType::Utf8, false),
+        Field::new_dictionary("set", DataType::Int32, DataType::Utf8, false),
+    ];
+    for c in ["x", "y", "z"] {
+        fields.push(Field::new(c, DataType::Float32, false));
+    }
+    fields.extend([
+        Field::new("sigma", DataType::Float32, true),
+        Field::new("label", DataType::UInt8, false),
+        Field::new("sdf", DataType::Float32, false),
+        Field::new("udf", DataType::Float32, false),
+        Field::new("occupancy", DataType::UInt8, true),
+    ]);
+    Arc::new(Schema::new(fields))
+}
+
 /// A column as documented in `schemas/*.json`.
 #[derive(Debug, Serialize)]
 pub struct ColumnDoc {
@@ -158,6 +193,8 @@ pub fn golden_files() -> Vec<(&'static str, String)> {
     let docs = [
         ("points.json", describe("points", &points_schema(true))),
         ("shapes.json", describe("shapes", &shapes_schema())),
+        ("surface.json", describe("surface", &surface_schema())),
+        ("samples.json", describe("samples", &samples_schema())),
     ];
     docs.into_iter()
         .map(|(n, d)| {

@@ -128,6 +128,14 @@ pub struct Signed {
     pub triangle: u32,
 }
 
+impl Signed {
+    /// Its label: [`INSIDE`] for a negative distance, else [`OUTSIDE`].
+    #[inline]
+    pub fn label(&self) -> u8 {
+        if self.sdf < 0.0 { INSIDE } else { OUTSIDE }
+    }
+}
+
 impl Surface<'_> {
     /// Signed distance from `p` to the closest point among `candidates` (triangle
     /// indices in any order, repeats allowed); ties go to the lowest triangle index, so
@@ -385,40 +393,55 @@ fn plane(
             continue;
         }
         let p = lattice_point(x as u32, y as u32, z, tree.depth);
-        let signed = match closest {
-            Closest::Local => {
-                // The cells around a corner mostly share their triangles: each is
-                // measured once. Short lists are deduplicated by a scan, long ones sorted.
-                tris.clear();
-                let total: usize = cells
-                    .iter()
-                    .map(|&c| tree.cell_triangles(c as usize).len())
-                    .sum();
-                if total <= SCAN_DEDUP {
-                    for &c in &cells {
-                        for &t in tree.cell_triangles(c as usize) {
-                            if !tris.contains(&t) {
-                                tris.push(t);
-                            }
-                        }
-                    }
-                } else {
-                    for &c in &cells {
-                        tris.extend_from_slice(tree.cell_triangles(c as usize));
-                    }
-                    tris.sort_unstable();
-                    tris.dedup();
-                }
-                surface.signed_among(p, tris.iter().copied())
-            }
-            Closest::Global => surface.signed_global(p),
-        }
-        .expect("a surface cell has at least one triangle");
-        out.label
-            .push(if signed.sdf < 0.0 { INSIDE } else { OUTSIDE });
+        let signed = signed_at(tree, surface, closest, &cells, p, &mut tris)
+            .expect("a surface cell has at least one triangle");
+        out.label.push(signed.label());
         out.sdf.push(signed.sdf as f32);
     }
     out
+}
+
+/// The signed distance of a point `p` by rules v1, given the surface cells `cells` of
+/// `tree` that touch it (their closed boxes contain `p`): the closest point among their
+/// triangles (`local`) or on the whole mesh (`global`), signed by its pseudo-normal. The
+/// corners here and any other query point (`field::query`) share this one function.
+/// `tris` is scratch space. None when `cells` hold no triangle.
+pub fn signed_at(
+    tree: &Octree,
+    surface: &Surface<'_>,
+    closest: Closest,
+    cells: &[u32],
+    p: DVec3,
+    tris: &mut Vec<u32>,
+) -> Option<Signed> {
+    match closest {
+        Closest::Local => {
+            // The cells around a corner mostly share their triangles: each is
+            // measured once. Short lists are deduplicated by a scan, long ones sorted.
+            tris.clear();
+            let total: usize = cells
+                .iter()
+                .map(|&c| tree.cell_triangles(c as usize).len())
+                .sum();
+            if total <= SCAN_DEDUP {
+                for &c in cells {
+                    for &t in tree.cell_triangles(c as usize) {
+                        if !tris.contains(&t) {
+                            tris.push(t);
+                        }
+                    }
+                }
+            } else {
+                for &c in cells {
+                    tris.extend_from_slice(tree.cell_triangles(c as usize));
+                }
+                tris.sort_unstable();
+                tris.dedup();
+            }
+            surface.signed_among(p, tris.iter().copied())
+        }
+        Closest::Global => surface.signed_global(p),
+    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Meshes: the triangle mesh every stage passes along (positions, triangles, and what the
 //! source says about each face), and what is done to one before it is labelled: [`load`] (OBJ, glTF/GLB, PLY),
-//! [`clean`], [`normalise`], [`topology`] counts, [`export`] and [`procedural`] shapes.
+//! [`clean`], [`normalise`], [`topology`] counts, [`export`] and [`procedural`] shapes, and
+//! area-weighted surface [`sample`]s.
 //!
 //! May use: [`geometry`](crate::geometry).
 
@@ -9,6 +10,7 @@ pub mod export;
 pub mod load;
 pub mod normalise;
 pub mod procedural;
+pub mod sample;
 pub mod topology;
 
 /// An indexed triangle mesh in the coordinates of the stage that holds it.

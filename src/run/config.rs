@@ -7,6 +7,7 @@
 use crate::dataset::params::Params;
 use crate::dataset::schema::LABEL_SEMANTICS;
 use crate::field::label::Closest;
+use crate::field::samples::SampleSpec;
 use crate::mesh::normalise::{DEFAULT_MARGIN, Normalisation};
 use crate::orient::{OrientMode, OrientParams};
 use crate::run::driver::{DEFAULT_SHARD_SIZE, DEFAULT_ZSTD_LEVEL, RunOptions};
@@ -37,6 +38,9 @@ pub struct PipelineFile {
     /// Labelling settings.
     #[serde(default)]
     pub label: LabelSection,
+    /// Surface point clouds and query samples.
+    #[serde(default)]
+    pub samples: SamplesSection,
     /// Output settings.
     #[serde(default)]
     pub output: OutputSection,
@@ -150,6 +154,16 @@ pub enum NormaliseMode {
 pub struct LabelSection {
     /// `local` or `global`.
     pub closest: Option<Closest>,
+}
+
+/// `[samples]`: the per-shape tables `surface/` and `samples/`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplesSection {
+    /// Sizes of the surface point clouds, e.g. `[300, 3000, 10000]`.
+    pub surface_points: Option<Vec<u32>>,
+    /// Query point sets, e.g. `["near-surface:100000:0.08/0.02/0.003:1/49/50"]`.
+    pub sets: Option<Vec<String>>,
 }
 
 /// `[output]`.
@@ -380,6 +394,10 @@ pub struct Overrides {
     pub xyz: bool,
     /// `--allow-empty`.
     pub allow_empty: bool,
+    /// `--surface-points`.
+    pub surface_points: Option<Vec<u32>>,
+    /// `--samples` (repeatable).
+    pub samples: Vec<SampleSpec>,
     /// `--threads`.
     pub threads: Option<usize>,
     /// `--in-flight`.
@@ -407,6 +425,8 @@ impl Overrides {
             || self.orient.is_some()
             || self.xyz
             || self.allow_empty
+            || self.surface_points.is_some()
+            || !self.samples.is_empty()
     }
 }
 
@@ -501,6 +521,8 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         xyz: o.xyz || file.output.xyz.unwrap_or(false),
         label_semantics: LABEL_SEMANTICS.to_string(),
         allow_empty: o.allow_empty || file.normalise.allow_empty.unwrap_or(false),
+        surface_points: surface_points(o, &file.samples)?,
+        samples: sample_sets(o, &file.samples)?,
     };
     let run = RunOptions {
         params,
@@ -519,6 +541,49 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         overwrite: o.overwrite,
     };
     Ok(Resolved { inputs, run })
+}
+
+/// `--surface-points` over `[samples] surface_points`: sorted, each size once.
+fn surface_points(o: &Overrides, file: &SamplesSection) -> Result<Vec<u32>, ConfigError> {
+    let mut v = o
+        .surface_points
+        .clone()
+        .or(file.surface_points.clone())
+        .unwrap_or_default();
+    let max = crate::field::samples::MAX_POINTS;
+    if let Some(bad) = v.iter().find(|&&n| n == 0 || n as u64 > max) {
+        return Err(ConfigError::Invalid(format!(
+            "surface point set {bad} is outside 1..={max}"
+        )));
+    }
+    v.sort_unstable();
+    v.dedup();
+    Ok(v)
+}
+
+/// `--samples` (all occurrences) over `[samples] sets`, in the order given; a set given
+/// twice is an error.
+fn sample_sets(o: &Overrides, file: &SamplesSection) -> Result<Vec<SampleSpec>, ConfigError> {
+    let sets: Vec<SampleSpec> = if !o.samples.is_empty() {
+        o.samples.clone()
+    } else {
+        file.sets
+            .iter()
+            .flatten()
+            .map(|s| {
+                s.parse()
+                    .map_err(|e| ConfigError::Invalid(format!("[samples] sets: {e}")))
+            })
+            .collect::<Result<_, _>>()?
+    };
+    for (n, s) in sets.iter().enumerate() {
+        if sets[..n].contains(s) {
+            return Err(ConfigError::Invalid(format!(
+                "sample set {s} is given twice"
+            )));
+        }
+    }
+    Ok(sets)
 }
 
 fn resolve_source(
@@ -714,6 +779,45 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("p.toml") && e.contains("depht"), "{e}");
+    }
+
+    #[test]
+    fn samples_section_flags_and_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.toml");
+        std::fs::write(
+            &p,
+            "[samples]\nsurface_points = [3000, 300, 3000]\nsets = [\"uniform:16\", \"near-surface:1000:0.08/0.02/0.003:1/49/50\"]\n",
+        )
+        .unwrap();
+        let o = Overrides {
+            pipeline: Some(p.clone()),
+            ..Default::default()
+        };
+        let r = resolve(&o).unwrap();
+        assert_eq!(r.run.params.surface_points, vec![300, 3000]);
+        let names: Vec<String> = r.run.params.samples.iter().map(|s| s.to_string()).collect();
+        assert_eq!(
+            names,
+            ["uniform:16", "near-surface:1000:0.08/0.02/0.003:1/49/50"]
+        );
+        // Flags replace the file's lists.
+        let r = resolve(&Overrides {
+            surface_points: Some(vec![10]),
+            samples: vec!["random:5".parse().unwrap()],
+            ..o.clone()
+        })
+        .unwrap();
+        assert_eq!(r.run.params.surface_points, vec![10]);
+        assert_eq!(r.run.params.samples.len(), 1);
+        let bad = |text: &str| {
+            std::fs::write(&p, text).unwrap();
+            resolve(&o).unwrap_err().to_string()
+        };
+        assert!(bad("[samples]\npoints = [3]\n").contains("points"));
+        assert!(bad("[samples]\nsets = [\"gauss:3\"]\n").contains("gauss:3"));
+        assert!(bad("[samples]\nsets = [\"random:3\", \"random:3\"]\n").contains("twice"));
+        assert!(bad("[samples]\nsurface_points = [0]\n").contains("outside"));
     }
 
     #[test]

@@ -15,6 +15,7 @@ use crate::dataset::params::Params;
 use crate::dataset::read;
 use crate::dataset::schema::{self, keys};
 use crate::dataset::write::files::is_temp_name;
+use crate::dataset::write::tables::{self, TABLES};
 use crate::dataset::write::{
     Layout, RankStats, RankWriter, ShapeFailure, ShapeOutput, ShardInfo, Stage, WriteError,
     WriterOptions, write_atomic,
@@ -192,6 +193,9 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
     let lock = lock::acquire(root, rank, opts.world)?;
     let list = |dir: &str| -> Result<Vec<String>, RunError> {
         let p = root.join(dir);
+        if !p.exists() {
+            return Ok(Vec::new()); // a per-shape table this dataset does not have
+        }
         let mut v: Vec<String> = fs::read_dir(&p)
             .map_err(|e| out_err(&p, format!("cannot read: {e}")))?
             .filter_map(|e| e.ok())
@@ -204,7 +208,10 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
         fs::remove_file(&p).map_err(|e| out_err(&p, format!("cannot remove: {e}")))
     };
     // Leftovers of an interrupted run: temporary files of this rank.
-    for dir in ["points", "shapes", "failures", "stats", "completions"] {
+    for dir in ["points", "shapes", "failures", "stats", "completions"]
+        .into_iter()
+        .chain(TABLES)
+    {
         for name in list(dir)? {
             if is_temp_name(&name) && name.contains(&format!("{rank:05}")) {
                 remove(root.join(dir).join(&name))?;
@@ -246,7 +253,7 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
         }
     }
     if opts.overwrite {
-        for dir in ["points", "shapes"] {
+        for dir in Layout::data_dirs().into_iter().chain(["shapes"]) {
             for name in list(dir)? {
                 if seq_of(&name, rank).is_some() {
                     remove(root.join(dir).join(&name))?;
@@ -265,13 +272,15 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
             lock,
         });
     }
-    // Points shards without their shapes file were never committed.
+    // Data files (points, per-shape tables) without their shapes file were never committed.
     let committed_seqs: HashSet<u32> = shapes_seqs.iter().copied().collect();
-    for name in list("points")? {
-        if let Some(seq) = seq_of(&name, rank)
-            && !committed_seqs.contains(&seq)
-        {
-            remove(root.join("points").join(&name))?;
+    for dir in Layout::data_dirs() {
+        for name in list(dir)? {
+            if let Some(seq) = seq_of(&name, rank)
+                && !committed_seqs.contains(&seq)
+            {
+                remove(root.join(dir).join(&name))?;
+            }
         }
     }
     let mut committed = HashSet::new();
@@ -293,14 +302,17 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
 /// points shards that have no shapes file (never committed).
 fn discard_uncommitted(layout: &Layout, rank: u32) {
     let root = &layout.root;
-    for dir in ["points", "shapes", "failures", "stats", "completions"] {
+    for dir in ["points", "shapes", "failures", "stats", "completions"]
+        .into_iter()
+        .chain(TABLES)
+    {
         let Ok(rd) = fs::read_dir(root.join(dir)) else {
             continue;
         };
         for e in rd.filter_map(|e| e.ok()) {
             let name = e.file_name().to_string_lossy().into_owned();
             let temp = is_temp_name(&name) && name.contains(&format!("{rank:05}"));
-            let orphan = dir == "points"
+            let orphan = Layout::data_dirs().contains(&dir)
                 && seq_of(&name, rank).is_some_and(|seq| !layout.shapes(rank, seq).exists());
             if temp || orphan {
                 let _ = fs::remove_file(e.path());
@@ -368,6 +380,7 @@ pub fn run(
             metadata: shard_metadata(&opts.params),
             first_seq: existing.next_seq,
             threads,
+            tables: tables::for_params(&opts.params),
         },
     )?;
     let fed = feed(jobs, &existing.committed, opts, threads, writer, progress)?;
@@ -643,6 +656,7 @@ impl WriterState {
                 }
                 self.stats.stage_seconds.add(&s.record.times);
                 self.stats.count_box(&s.record);
+                self.stats.count_tables(&s.tables);
                 self.writer.write_shape(*s)?;
                 self.stats.write_seconds += t.elapsed().as_secs_f64();
             }

@@ -1,10 +1,16 @@
-//! Takes one shape through every stage: load, clean, normalise, octree, label.
+//! Takes one shape through every stage: load, clean, normalise, octree, label, and the
+//! per-shape tables (surface point clouds, query samples) when the parameters ask for them.
 
 use crate::dataset::params::Params;
+use crate::dataset::write::TableRows;
 use crate::dataset::write::hashing::sha256_hex;
+use crate::dataset::write::tables;
 use crate::dataset::write::{ShapeOutput, ShapeRecord, Stage, StageTimes};
 use crate::field::label::{self, Closest, Surface};
+use crate::field::occupancy::Occupancy;
 use crate::field::octree::{self, OctreeError};
+use crate::field::query::QueryField;
+use crate::field::samples::{self, Measure};
 use crate::geometry::bvh::ClosestBvh;
 use crate::geometry::pseudonormal::PseudoNormals;
 use crate::mesh::clean::{self, CleanError};
@@ -60,6 +66,14 @@ pub enum ProcessError {
         /// The shape's bounding box in source units.
         bounds: String,
     },
+    /// The rows of a per-shape table could not be assembled (a bug).
+    #[error("{file}: building the per-shape tables: {message}")]
+    Tables {
+        /// Source of the shape.
+        file: String,
+        /// What failed.
+        message: String,
+    },
 }
 
 impl ProcessError {
@@ -72,6 +86,7 @@ impl ProcessError {
             ProcessError::Octree { .. } => Stage::Octree,
             // The normalisation put the shape outside the cube.
             ProcessError::NoSurface { .. } => Stage::Normalise,
+            ProcessError::Tables { .. } => Stage::Write,
         }
     }
 }
@@ -257,6 +272,9 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
     let l = label_mesh_planes(&mesh, params, &file)?;
     let mut times = l.times;
     times.load = load;
+    let t5 = Instant::now();
+    let tables = shape_tables(&l, params, &job.id, &file)?;
+    times.samples = t5.elapsed().as_secs_f64();
     times.total = t0.elapsed().as_secs_f64();
     let mut warnings = warnings;
     warnings.extend(box_warnings(&l, params));
@@ -280,7 +298,66 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
     Ok(ShapeOutput {
         record,
         labels: l.labels,
+        tables,
     })
+}
+
+/// The rows of the per-shape tables of a labelled shape (`surface_points`, `samples`),
+/// measured on the same cleaned, oriented, normalised mesh as its corners; none when the
+/// parameters ask for neither.
+pub fn shape_tables<L>(
+    l: &Labelled<L>,
+    params: &Params,
+    shape_id: &str,
+    file: &str,
+) -> Result<Vec<TableRows>, ProcessError> {
+    if params.surface_points.is_empty() && params.samples.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
+    let bvh = ClosestBvh::build(positions, triangles);
+    let surface = Surface {
+        positions,
+        triangles,
+        normals: &l.normals,
+        bvh: Some(&bvh),
+    };
+    let field = QueryField::new(&l.tree, &surface, params.closest);
+    let occupancy = if params.samples.is_empty() {
+        None
+    } else {
+        Occupancy::build(positions, triangles)
+    };
+    let m = Measure {
+        positions,
+        triangles,
+        face_normals: &l.normals.face,
+        field: &field,
+        bvh: &bvh,
+        occupancy: occupancy.as_ref(),
+    };
+    let arrow = |source: arrow_schema::ArrowError| ProcessError::Tables {
+        file: file.to_string(),
+        message: source.to_string(),
+    };
+    let mut out = Vec::new();
+    if !params.surface_points.is_empty() {
+        let sets: Vec<_> = params
+            .surface_points
+            .iter()
+            .map(|&n| samples::surface_set(shape_id, n, &m))
+            .collect();
+        out.push(tables::surface_rows(shape_id, &sets).map_err(arrow)?);
+    }
+    if !params.samples.is_empty() {
+        let sets: Vec<_> = params
+            .samples
+            .iter()
+            .map(|spec| samples::sample_set(shape_id, spec, &m))
+            .collect();
+        out.push(tables::samples_rows(shape_id, &sets).map_err(arrow)?);
+    }
+    Ok(out)
 }
 
 /// The warnings a shape gets when the normalisation leaves part or all of it outside the

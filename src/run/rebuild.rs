@@ -176,3 +176,18 @@ pub fn surface_cells(
     })?;
     Ok(tree.surface)
 }
+
+/// Rebuilds shapes from their recorded sources for `check`, which then measures the
+/// per-shape tables against the meshes (surface points on them, distances, occupancy).
+pub struct Rebuilder;
+
+impl crate::dataset::check_tables::MeshSource for Rebuilder {
+    fn mesh(
+        &self,
+        row: &ShapeRow,
+        params: &Params,
+    ) -> Result<(Vec<glam::DVec3>, Vec<[u32; 3]>), String> {
+        let n = rebuild(row, params).map_err(|e| e.to_string())?;
+        Ok((n.positions, n.triangles))
+    }
+}

@@ -2,6 +2,7 @@
 
 use clap::Args;
 use gen_dataset::dataset::check;
+use gen_dataset::run::rebuild;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -14,11 +15,19 @@ pub struct CheckArgs {
     /// Print the report as JSON (problems with kind, file, shape, message).
     #[arg(long)]
     pub json: bool,
+    /// Check the per-shape tables (surface/, samples/) by their rows only: do not rebuild
+    /// each shape from its source to measure surface points, distances and occupancy.
+    #[arg(long)]
+    pub rows_only: bool,
 }
 
 /// Runs the check verb: exit 0 when clean, 1 when a problem was found.
 pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
-    let rep = check::check(&a.out)?;
+    let rep = if a.rows_only {
+        check::check(&a.out)?
+    } else {
+        check::check_with(&a.out, Some(&rebuild::Rebuilder))?
+    };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rep)?);
     } else {

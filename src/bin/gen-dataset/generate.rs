@@ -5,6 +5,7 @@ use clap::Args;
 use gen_dataset::distributed::plan::Plan;
 use gen_dataset::distributed::rank;
 use gen_dataset::field::label::Closest;
+use gen_dataset::field::samples::SampleSpec;
 use gen_dataset::run::config::{self, List, Overrides, SourceKind};
 use gen_dataset::run::driver::{self, RunSummary};
 use gen_dataset::run::progress::{ProgressMode, human_count};
@@ -81,6 +82,16 @@ pub struct SettingsArgs {
     /// misses it: every corner null) with a warning, instead of failing it.
     #[arg(long)]
     pub allow_empty: bool,
+    /// Also write surface point clouds of these sizes to OUT/surface/ (area-weighted, with
+    /// face normals and indices, seeded from the shape id), e.g. 300,3000,10000.
+    #[arg(long, value_name = "N,N,...")]
+    pub surface_points: Option<List<u32>>,
+    /// Also write a set of query points to OUT/samples/ with their 3PSDF label, signed local
+    /// distance, unsigned distance and occupancy (repeatable): uniform:R (the R^3 cell
+    /// centres), random:N (uniform in the cube) or near-surface:N:SIGMA[/SIGMA...][:SHARE/...]
+    /// (surface points plus Gaussian offsets; NDF's: near-surface:100000:0.08/0.02/0.003:1/49/50).
+    #[arg(long, value_name = "SET")]
+    pub samples: Vec<List<SampleSpec>>,
 }
 
 impl SettingsArgs {
@@ -105,6 +116,8 @@ impl SettingsArgs {
             orient: self.orient,
             xyz: self.xyz,
             allow_empty: self.allow_empty,
+            surface_points: self.surface_points.map(|l| l.0),
+            samples: self.samples.into_iter().flat_map(|l| l.0).collect(),
             ..Overrides::default()
         }
     }
@@ -282,10 +295,22 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         "stage seconds (summed over shapes): load {:.2}, clean {:.2}, orient {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
         t.load, t.clean, t.orient, t.normalise, t.octree, t.label, st.write_seconds
     );
+    if !st.table_rows.is_empty() {
+        let rows: Vec<String> = st
+            .table_rows
+            .iter()
+            .map(|(table, n)| format!("{table} {}", human_count(*n)))
+            .collect();
+        println!(
+            "per-shape tables: {} rows ({:.2} s summed over shapes)",
+            rows.join(", "),
+            t.samples
+        );
+    }
     let bytes: u64 = s
         .shards
         .iter()
-        .map(|x| x.points_bytes + x.shapes_bytes)
+        .map(|x| x.points_bytes + x.shapes_bytes + x.tables.iter().map(|t| t.bytes).sum::<u64>())
         .sum();
     println!(
         "output: {} ({} shard pairs, {:.1} MB){}",

@@ -103,10 +103,14 @@ mod tests {
         all
     }
 
-    /// A value that the flag's own parser accepts (its first possible value, else "1").
+    /// A value that the flag's own parser accepts (its first possible value, a value of
+    /// the flags with a syntax of their own, else "1").
     fn value_for(arg: &Arg) -> Option<String> {
         if !arg.get_action().takes_values() {
             return None;
+        }
+        if arg.get_id() == "samples" {
+            return Some("near-surface:10:0.08/0.02:1/9".into());
         }
         let possible = arg.get_possible_values();
         Some(match possible.first() {

@@ -32,6 +32,20 @@ impl Layout {
         self.root.join("shapes").join(Self::shard_name(rank, seq))
     }
 
+    /// `TABLE/part-RRRRR-SSS.parquet`: the shard of a per-shape table (`surface`,
+    /// `samples`) that goes with points shard `seq`.
+    pub fn table(&self, table: &str, rank: u32, seq: u32) -> PathBuf {
+        self.root.join(table).join(Self::shard_name(rank, seq))
+    }
+
+    /// The folders of a shard set's data files, which its shapes file commits: `points`
+    /// and every per-shape table ([`super::tables::TABLES`]).
+    pub fn data_dirs() -> Vec<&'static str> {
+        std::iter::once("points")
+            .chain(super::tables::TABLES)
+            .collect()
+    }
+
     /// `failures/RRRRR.jsonl`.
     pub fn failures(&self, rank: u32) -> PathBuf {
         self.root.join("failures").join(format!("{rank:05}.jsonl"))

@@ -1,11 +1,13 @@
 //! What the writer receives and keeps for one shape (its metadata row and labelled corners, or
 //! its failure) and the counters of a rank.
 
+use super::tables::TableRows;
 use crate::field::label::Planes;
 use crate::mesh::clean::CleanStats;
 use crate::mesh::normalise::Transform;
 use crate::orient::OrientStats;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt;
 
 /// Seconds spent in each stage of one shape.
@@ -23,8 +25,16 @@ pub struct StageTimes {
     pub octree: f64,
     /// Labelling the corners.
     pub label: f64,
-    /// Load to label, end to end.
+    /// Load to label, end to end (the samples stage included).
     pub total: f64,
+    /// Surface point clouds and query samples (`--surface-points`, `--samples`); zero and
+    /// left out of the JSON without them.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub samples: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl StageTimes {
@@ -37,6 +47,7 @@ impl StageTimes {
         self.octree += other.octree;
         self.label += other.label;
         self.total += other.total;
+        self.samples += other.samples;
     }
 }
 
@@ -82,6 +93,9 @@ pub struct ShapeOutput {
     pub record: ShapeRecord,
     /// Its labelled corners, as per-plane runs.
     pub labels: Planes,
+    /// Its rows of the per-shape tables the run writes (`surface`, `samples`), in any
+    /// order; empty without them.
+    pub tables: Vec<TableRows>,
 }
 
 /// The stage a shape failed in.
@@ -181,9 +195,20 @@ pub struct RankStats {
     /// `allow_empty` was set.
     #[serde(default)]
     pub shapes_empty: u64,
+    /// Rows written by this run to each per-shape table (`surface`, `samples`); left out
+    /// of the JSON when there are none.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub table_rows: BTreeMap<String, u64>,
 }
 
 impl RankStats {
+    /// Counts a written shape's rows of the per-shape tables.
+    pub fn count_tables(&mut self, tables: &[TableRows]) {
+        for t in tables {
+            *self.table_rows.entry(t.table.to_string()).or_default() += t.batch.num_rows() as u64;
+        }
+    }
+
     /// Counts a written shape's vertices outside the box and whether it is empty.
     pub fn count_box(&mut self, r: &ShapeRecord) {
         if r.vertices_outside_box > 0 {

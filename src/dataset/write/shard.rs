@@ -1,8 +1,10 @@
-//! Rotating points/shapes shard pairs of one rank, with checksums and temporary names.
+//! Rotating shard sets of one rank (points, the per-shape tables, shapes), with checksums and
+//! temporary names.
 
 use super::files::{Layout, temp_path};
 use super::hashing::HashingWriter;
 use super::record::{ShapeOutput, ShapeRecord};
+use super::tables::{TableFile, TableShard, TableSpec};
 use crate::dataset::schema::{self, keys};
 use arrow_array::{
     ArrayRef, DictionaryArray, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array,
@@ -74,6 +76,9 @@ pub struct WriterOptions {
     /// Threads encoding a shape's columns at once (its own pool; 0 or 1 encodes them on
     /// the calling thread).
     pub threads: usize,
+    /// The per-shape tables written next to each points shard (`tables::for_params`);
+    /// every shape must bring its rows of each.
+    pub tables: Vec<TableSpec>,
 }
 
 /// A closed, renamed shard pair.
@@ -97,6 +102,10 @@ pub struct ShardInfo {
     pub shapes_sha256: String,
     /// Shape ids in the pair, in row-group order.
     pub shape_ids: Vec<String>,
+    /// The shard set's files of the per-shape tables (`surface`, `samples`); left out of
+    /// the JSON when there are none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tables: Vec<TableFile>,
 }
 
 struct Open {
@@ -105,6 +114,7 @@ struct Open {
     columns: ArrowRowGroupWriterFactory,
     records: Vec<ShapeRecord>,
     rows: u64,
+    tables: Vec<TableShard>,
 }
 
 /// Writes shapes into rotating shard pairs for one rank.
@@ -169,6 +179,11 @@ impl RankWriter {
             }
             b = b.set_column_statistics_enabled(ColumnPath::from("sdf"), EnabledStatistics::None);
         }
+        for spec in self.opts.tables.iter().filter(|t| t.name == table) {
+            for c in spec.plain {
+                b = b.set_column_dictionary_enabled(ColumnPath::from(*c), false);
+            }
+        }
         b.set_compression(Compression::ZSTD(
             ZstdLevel::try_new(self.opts.zstd_level).expect("level checked in new"),
         ))
@@ -196,12 +211,27 @@ impl RankWriter {
         )
         .and_then(ArrowWriter::into_serialized_writer)
         .map_err(|source| WriteError::Parquet { path: tmp, source })?;
+        let tables = self
+            .opts
+            .tables
+            .iter()
+            .map(|spec| {
+                TableShard::open(
+                    &self.layout,
+                    spec,
+                    self.opts.rank,
+                    seq,
+                    self.properties(spec.name),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         self.open = Some(Open {
             seq,
             writer,
             columns,
             records: Vec::new(),
             rows: 0,
+            tables,
         });
         Ok(())
     }
@@ -214,7 +244,20 @@ impl RankWriter {
         if self.open.is_none() {
             self.open_shard()?;
         }
-        let ShapeOutput { record, labels } = shape;
+        let ShapeOutput {
+            record,
+            labels,
+            tables,
+        } = shape;
+        if let Some(t) = tables
+            .iter()
+            .find(|t| !self.opts.tables.iter().any(|s| s.name == t.table))
+        {
+            return Err(WriteError::Option(format!(
+                "shape {}: rows for table {}, which this run does not write",
+                record.shape_id, t.table
+            )));
+        }
         let rows = labels.len() as u64;
         let columns = points_columns(&record, labels, self.opts.xyz);
         let open = self.open.as_mut().expect("opened above");
@@ -249,6 +292,19 @@ impl RankWriter {
                 .map_err(perr)?;
         }
         group.close().map_err(perr)?;
+        for shard in &mut open.tables {
+            let rows = tables
+                .iter()
+                .find(|t| t.table == shard.name())
+                .ok_or_else(|| {
+                    WriteError::Option(format!(
+                        "shape {}: no rows for table {}",
+                        record.shape_id,
+                        shard.name()
+                    ))
+                })?;
+            shard.write(&rows.batch, self.pool.as_ref())?;
+        }
         open.rows += rows;
         open.records.push(record);
         if open.writer.bytes_written() as u64 >= self.opts.shard_size {
@@ -285,6 +341,12 @@ impl RankWriter {
         file.sync_all().map_err(io(&points_tmp))?;
         drop(file);
         fs::rename(&points_tmp, &points_path).map_err(io(&points_path))?;
+        // The per-shape tables, then the shapes file that commits them all.
+        let tables = open
+            .tables
+            .into_iter()
+            .map(TableShard::close)
+            .collect::<Result<Vec<_>, _>>()?;
 
         let shard_name = Layout::shard_name(rank, open.seq);
         let shapes_path = self.layout.shapes(rank, open.seq);
@@ -325,6 +387,7 @@ impl RankWriter {
             shapes_bytes,
             shapes_sha256,
             shape_ids: open.records.iter().map(|r| r.shape_id.clone()).collect(),
+            tables,
         });
         Ok(())
     }

@@ -1,0 +1,621 @@
+//! Checks the per-shape tables of a dataset (`surface/`, `samples/`): their files, and every
+//! row by its rules; with the shapes' meshes, where the values hold.
+//!
+//! Files: each table the parameters ask for has a shard next to every committed points
+//! shard, under the same name, with one row group per shape of the shapes file holding
+//! that shape; no temporary or uncommitted file; the manifest lists each with its size,
+//! SHA-256 and rows, and its totals add up.
+//!
+//! Rows alone: positions, normals and distances finite; normals of unit length; every set
+//! of the parameters present, in order, with its size (`uniform` rows exactly at the cell
+//! centres, `random` rows in the cube, `near-surface` rows with one of the set's sigmas in
+//! the set's shares); labels in {0, 1, 2}, `sdf` NaN iff null and of the label's sign;
+//! `udf >= 0`, and `|sdf| >= udf` (the local closest point is searched among a subset of
+//! the mesh); a point outside the cube is null; occupancy 0 or 1, or null for every row
+//! of the shape.
+//!
+//! With the meshes ([`MeshSource`]; `gen-dataset check` rebuilds each shape from its
+//! recorded source): a surface point lies within `1e-6 * max(1, 2 |p|_inf)` of the mesh.
+//! Rounding a point of the mesh to `f32` moves it by at most `sqrt(3) * 2^-24 * |p|_inf`
+//! (5.2e-8 in the cube) and the `f64` arithmetic adds far less, so the tolerance is ten
+//! times the rounding; a point off by more is not on the mesh. An unsigned distance
+//! equals the distance to the mesh within `1e-7 + 1e-6 * d` (its `f32` rounding is
+//! `6e-8 * d`). Occupancy is null iff the mesh is open, and otherwise equals the inside
+//! test at the stored point. The rebuilt mesh is the cleaned one before orientation;
+//! orientation only flips faces and removes coincident pairs of opposite winding, which
+//! changes no distance, no closedness and no crossing parity.
+
+use crate::dataset::check::{Kind, Report, SUPPORTED_SCHEMAS, Tally};
+use crate::dataset::manifest::{self, Manifest};
+use crate::dataset::params::Params;
+use crate::dataset::read::{self, SampleRows, ShapeRow, SurfaceRows};
+use crate::dataset::schema::keys;
+use crate::dataset::write::files::is_temp_name;
+use crate::dataset::write::tables::{TABLES, for_params};
+use crate::field::label::{INSIDE, NULL, OUTSIDE};
+use crate::field::occupancy::Occupancy;
+use crate::field::samples::SampleSpec;
+use crate::geometry::bvh::ClosestBvh;
+use glam::DVec3;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// The cleaned, normalised mesh of a dataset's shape.
+pub trait MeshSource {
+    /// Positions (cube coordinates) and triangles of `row`'s shape as the run with
+    /// `params` measured it, or why they cannot be had.
+    fn mesh(&self, row: &ShapeRow, params: &Params) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String>;
+}
+
+/// A shape's mesh, ready for distance queries.
+struct Geometry {
+    positions: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    bvh: ClosestBvh,
+}
+
+impl Geometry {
+    fn distance(&self, p: DVec3) -> f64 {
+        self.bvh
+            .closest(p, &self.positions, &self.triangles)
+            .map_or(f64::INFINITY, |(_, _, d2, _)| d2.sqrt())
+    }
+}
+
+/// The parameters of the dataset: the manifest's, else the first readable shapes shard's.
+fn dataset_params(root: &Path, pairs: &[String], manifest: Option<&Manifest>) -> Option<Params> {
+    if let Some(m) = manifest {
+        return Some(m.params.clone());
+    }
+    pairs.iter().find_map(|name| {
+        let meta = read::file_meta(&root.join("shapes").join(name)).ok()?;
+        serde_json::from_str(meta.kv.get(keys::PARAMS)?).ok()
+    })
+}
+
+/// Checks the per-shape tables of the dataset at `root` (committed shard pairs `pairs`).
+pub(crate) fn check(
+    root: &Path,
+    pairs: &[String],
+    manifest: Option<&Manifest>,
+    meshes: Option<&dyn MeshSource>,
+    rep: &mut Report,
+) {
+    let present: Vec<&str> = TABLES
+        .iter()
+        .copied()
+        .filter(|t| root.join(t).is_dir())
+        .collect();
+    let params = dataset_params(root, pairs, manifest);
+    let expected: Vec<&'static str> = params
+        .as_ref()
+        .map(|p| for_params(p).iter().map(|t| t.name).collect())
+        .unwrap_or_default();
+    if present.is_empty() && expected.is_empty() {
+        return;
+    }
+    let Some(params) = params else {
+        rep.notes
+            .push("per-shape tables not checked: no readable parameters".into());
+        return;
+    };
+    list_files(root, pairs, &present, &expected, rep);
+    if let Some(m) = manifest {
+        check_manifest(root, m, &expected, rep);
+    }
+    let mut unmeasured: Vec<String> = Vec::new();
+    for name in pairs {
+        let Ok(rows) = read::read_shapes(&root.join("shapes").join(name)) else {
+            continue; // reported with the pair
+        };
+        let files: Vec<(&str, String)> = expected
+            .iter()
+            .filter_map(|&t| file_ok(root, name, t, &params, rows.len(), rep).map(|r| (t, r)))
+            .collect();
+        for row in &rows {
+            let geometry = meshes.and_then(|m| match m.mesh(row, &params) {
+                Ok((positions, triangles)) => {
+                    let bvh = ClosestBvh::build(&positions, &triangles);
+                    Some(Geometry {
+                        positions,
+                        triangles,
+                        bvh,
+                    })
+                }
+                Err(e) => {
+                    unmeasured.push(e);
+                    None
+                }
+            });
+            for (table, rel) in &files {
+                check_shape(root, table, rel, row, &params, geometry.as_ref(), rep);
+            }
+        }
+    }
+    if meshes.is_none() {
+        rep.notes.push(
+            "per-shape tables checked by their rows only: surface points on the mesh, \
+             unsigned distances and occupancy need the meshes"
+                .into(),
+        );
+    } else if !unmeasured.is_empty() {
+        rep.notes.push(format!(
+            "{} shapes could not be rebuilt from their sources, so their surface points, \
+             distances and occupancy were checked by their rows only; first: {}",
+            unmeasured.len(),
+            unmeasured[0]
+        ));
+    }
+}
+
+/// Temporary and uncommitted files in the table folders, and tables the parameters do not
+/// ask for.
+fn list_files(
+    root: &Path,
+    pairs: &[String],
+    present: &[&str],
+    expected: &[&str],
+    rep: &mut Report,
+) {
+    let pairs: BTreeSet<&str> = pairs.iter().map(String::as_str).collect();
+    for &table in present {
+        let dir = root.join(table);
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .map(|rd| {
+                rd.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        names.sort();
+        if !expected.contains(&table) && !names.is_empty() {
+            rep.push(
+                Kind::Params,
+                Some(&format!("{table}/")),
+                None,
+                "holds shards, but the dataset's parameters write no such table".into(),
+            );
+        }
+        for name in names {
+            let rel = format!("{table}/{name}");
+            if is_temp_name(&name) {
+                rep.push(
+                    Kind::TempFile,
+                    Some(&rel),
+                    None,
+                    "temporary file of an interrupted run (rerun the rank to finish it)".into(),
+                );
+            } else if name.ends_with(".parquet") && !pairs.contains(name.as_str()) {
+                rep.push(
+                    Kind::Uncommitted,
+                    Some(&rel),
+                    None,
+                    format!("has no shapes/{name}: its shard set was never committed"),
+                );
+            }
+        }
+    }
+}
+
+/// The manifest's entries for the tables: listed for every shard, sizes, checksums, rows,
+/// and the totals.
+fn check_manifest(root: &Path, m: &Manifest, expected: &[&str], rep: &mut Report) {
+    let mut totals: BTreeMap<String, u64> = BTreeMap::new();
+    for s in &m.shards {
+        let listed: Vec<&str> = s.tables.iter().map(|t| t.table.as_str()).collect();
+        if listed != expected {
+            rep.push(
+                Kind::Manifest,
+                Some("manifest.json"),
+                None,
+                format!(
+                    "shard {} lists the tables {listed:?}, the parameters write {expected:?}",
+                    s.points
+                ),
+            );
+        }
+        for t in &s.tables {
+            *totals.entry(t.table.clone()).or_default() += t.rows;
+            let path = root.join(&t.file);
+            if !path.exists() {
+                rep.push(
+                    Kind::MissingFile,
+                    Some(&t.file),
+                    None,
+                    "is listed in manifest.json but does not exist".into(),
+                );
+                continue;
+            }
+            match manifest::hash_file(&path) {
+                Ok((_, n)) if n != t.bytes => rep.push(
+                    Kind::Checksum,
+                    Some(&t.file),
+                    None,
+                    format!("is {n} bytes, manifest.json says {}", t.bytes),
+                ),
+                Ok((h, _)) if h != t.sha256 => rep.push(
+                    Kind::Checksum,
+                    Some(&t.file),
+                    None,
+                    format!(
+                        "SHA-256 {}… differs from manifest.json's {}…",
+                        &h[..12],
+                        t.sha256.get(..12).unwrap_or(&t.sha256)
+                    ),
+                ),
+                Ok(_) => {}
+                Err(e) => rep.push(Kind::Unreadable, Some(&t.file), None, e.to_string()),
+            }
+            if let Ok(meta) = read::file_meta(&path)
+                && meta.rows != t.rows
+            {
+                rep.push(
+                    Kind::RowCount,
+                    Some(&t.file),
+                    None,
+                    format!("has {} rows, manifest.json says {}", meta.rows, t.rows),
+                );
+            }
+        }
+    }
+    if totals != m.totals.tables {
+        rep.push(
+            Kind::Manifest,
+            Some("manifest.json"),
+            None,
+            format!(
+                "table totals {:?} differ from the shards' {totals:?}",
+                m.totals.tables
+            ),
+        );
+    }
+}
+
+/// The shard of `table` next to points shard `name`: present, readable, of this table and
+/// these parameters, one row group per shape. Its path relative to the root when usable.
+fn file_ok(
+    root: &Path,
+    name: &str,
+    table: &str,
+    params: &Params,
+    shapes: usize,
+    rep: &mut Report,
+) -> Option<String> {
+    let rel = format!("{table}/{name}");
+    let path = root.join(&rel);
+    if !path.exists() {
+        rep.push(
+            Kind::MissingFile,
+            Some(&rel),
+            None,
+            format!("is missing but shapes/{name} commits it (the parameters write {table}/)"),
+        );
+        return None;
+    }
+    let meta = match read::file_meta(&path) {
+        Ok(m) => m,
+        Err(e) => {
+            rep.push(Kind::Unreadable, Some(&rel), None, e.to_string());
+            return None;
+        }
+    };
+    let get = |k: &str| meta.kv.get(k).map(String::as_str);
+    if get(keys::TABLE) != Some(table) {
+        rep.push(
+            Kind::Version,
+            Some(&rel),
+            None,
+            format!(
+                "metadata {} is {:?}, not {table}",
+                keys::TABLE,
+                get(keys::TABLE)
+            ),
+        );
+    }
+    if !get(keys::SCHEMA_VERSION).is_some_and(|v| SUPPORTED_SCHEMAS.contains(&v)) {
+        rep.push(
+            Kind::Version,
+            Some(&rel),
+            None,
+            format!(
+                "schema version {:?} is not one this version reads",
+                get(keys::SCHEMA_VERSION)
+            ),
+        );
+    }
+    if get(keys::PARAMS_HASH) != Some(params.hash().as_str()) {
+        rep.push(
+            Kind::Params,
+            Some(&rel),
+            None,
+            "parameters hash differs from the dataset's".into(),
+        );
+    }
+    if meta.row_groups.len() != shapes {
+        rep.push(
+            Kind::RowCount,
+            Some(&rel),
+            None,
+            format!(
+                "has {} row groups, shapes/{name} lists {shapes} shapes",
+                meta.row_groups.len()
+            ),
+        );
+        return None;
+    }
+    Some(rel)
+}
+
+/// One shape's row group of one table, by its rules.
+fn check_shape(
+    root: &Path,
+    table: &str,
+    rel: &str,
+    row: &ShapeRow,
+    params: &Params,
+    geometry: Option<&Geometry>,
+    rep: &mut Report,
+) {
+    let path = root.join(rel);
+    let rg = row.row_group as usize;
+    let mut t = Tally::default();
+    let ids = match table {
+        "surface" => match read::read_surface(&path, rg) {
+            Ok(rows) => {
+                surface_rules(&rows, params, geometry, &mut t);
+                rows.shape_id
+            }
+            Err(e) => {
+                return rep.push(
+                    Kind::Unreadable,
+                    Some(rel),
+                    Some(&row.shape_id),
+                    e.to_string(),
+                );
+            }
+        },
+        _ => match read::read_samples(&path, rg) {
+            Ok(rows) => {
+                samples_rules(&rows, params, geometry, &mut t);
+                rows.shape_id
+            }
+            Err(e) => {
+                return rep.push(
+                    Kind::Unreadable,
+                    Some(rel),
+                    Some(&row.shape_id),
+                    e.to_string(),
+                );
+            }
+        },
+    };
+    if let Some(other) = ids.iter().find(|id| **id != row.shape_id) {
+        t.add(Kind::WrongShape, || {
+            format!("row group {rg} holds rows of shape {other}")
+        });
+    }
+    for (kind, (count, first)) in t.0 {
+        let message = if count == 1 {
+            first
+        } else {
+            format!("{count} times; first: {first}")
+        };
+        rep.push(kind, Some(rel), Some(&row.shape_id), message);
+    }
+}
+
+/// Consecutive runs of equal values: `(value, length)`.
+fn runs<T: PartialEq + Clone>(v: &[T]) -> Vec<(T, usize)> {
+    v.chunk_by(|a, b| a == b)
+        .map(|r| (r[0].clone(), r.len()))
+        .collect()
+}
+
+fn point(xyz: &[Vec<f32>; 3], r: usize) -> [f32; 3] {
+    [xyz[0][r], xyz[1][r], xyz[2][r]]
+}
+
+fn to_f64(p: [f32; 3]) -> DVec3 {
+    DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+/// Surface rows: the sets, finite positions, unit normals, on the mesh.
+fn surface_rules(rows: &SurfaceRows, params: &Params, geometry: Option<&Geometry>, t: &mut Tally) {
+    let want: Vec<(u32, usize)> = params
+        .surface_points
+        .iter()
+        .map(|&n| (n, n as usize))
+        .collect();
+    let got = runs(&rows.set);
+    if got != want {
+        t.add(Kind::SampleSet, || {
+            format!("sets (size, rows) are {got:?}, the parameters ask for {want:?}")
+        });
+    }
+    for r in 0..rows.set.len() {
+        let p = point(&rows.xyz, r);
+        let n = point(&rows.normal, r);
+        if p.iter().chain(&n).any(|x| !x.is_finite()) {
+            t.add(Kind::NotFinite, || {
+                format!("row {r}: position {p:?} or normal {n:?} is not finite")
+            });
+            continue;
+        }
+        let len = to_f64(n).length();
+        if (len - 1.0).abs() > 1e-5 {
+            t.add(Kind::Normal, || {
+                format!("row {r}: normal {n:?} has length {len}")
+            });
+        }
+        if let Some(g) = geometry {
+            let q = to_f64(p);
+            let d = g.distance(q);
+            let tol = 1e-6 * (2.0 * q.abs().max_element()).max(1.0);
+            if d > tol {
+                t.add(Kind::OffMesh, || {
+                    format!("row {r}: point {p:?} is {d:.3e} from the mesh (tolerance {tol:.1e})")
+                });
+            }
+        }
+    }
+}
+
+/// Samples rows: the sets and their positions, labels, distances, occupancy.
+fn samples_rules(rows: &SampleRows, params: &Params, geometry: Option<&Geometry>, t: &mut Tally) {
+    let want: Vec<(String, usize)> = params
+        .samples
+        .iter()
+        .map(|s| (s.to_string(), s.count() as usize))
+        .collect();
+    let got = runs(&rows.set);
+    if got != want {
+        let names: Vec<String> = got.iter().map(|(s, n)| format!("{s} ({n} rows)")).collect();
+        t.add(Kind::SampleSet, || {
+            format!("sets are {names:?}, the parameters ask for {want:?}")
+        });
+    } else {
+        let mut start = 0;
+        for spec in &params.samples {
+            let n = spec.count() as usize;
+            set_rules(rows, spec, start..start + n, t);
+            start += n;
+        }
+    }
+    let occupied = rows.occupancy.iter().filter(|o| o.is_some()).count();
+    if occupied != 0 && occupied != rows.occupancy.len() {
+        t.add(Kind::Occupancy, || {
+            format!(
+                "{occupied} of {} rows have an occupancy: a shape has it everywhere or nowhere",
+                rows.occupancy.len()
+            )
+        });
+    }
+    let inside = geometry.and_then(|g| Occupancy::build(&g.positions, &g.triangles));
+    if geometry.is_some() && !rows.occupancy.is_empty() && inside.is_some() != (occupied > 0) {
+        let closed = inside.is_some();
+        t.add(Kind::Occupancy, || {
+            format!(
+                "the mesh is {}, but the rows {} occupancy",
+                if closed { "closed" } else { "open" },
+                if closed { "have no" } else { "have an" }
+            )
+        });
+    }
+    for r in 0..rows.label.len() {
+        row_rules(rows, r, geometry, inside.as_ref(), t);
+    }
+}
+
+/// One samples row: finite values, label against sdf and position, distances, occupancy.
+fn row_rules(
+    rows: &SampleRows,
+    r: usize,
+    geometry: Option<&Geometry>,
+    inside: Option<&Occupancy<'_>>,
+    t: &mut Tally,
+) {
+    let p = point(&rows.xyz, r);
+    let (label, sdf, udf) = (rows.label[r], rows.sdf[r], rows.udf[r]);
+    if p.iter().any(|x| !x.is_finite()) || !udf.is_finite() {
+        t.add(Kind::NotFinite, || {
+            format!("row {r}: position {p:?} or udf {udf} is not finite")
+        });
+        return;
+    }
+    if udf < 0.0 {
+        t.add(Kind::Distance, || format!("row {r}: udf {udf} is negative"));
+    }
+    match label {
+        NULL if !sdf.is_nan() => t.add(Kind::Sdf, || format!("row {r}: null with sdf {sdf}")),
+        INSIDE | OUTSIDE if sdf.is_nan() => {
+            t.add(Kind::Sdf, || format!("row {r}: label {label} with sdf NaN"))
+        }
+        INSIDE if sdf >= 0.0 => t.add(Kind::Sdf, || format!("row {r}: inside with sdf {sdf}")),
+        OUTSIDE if sdf < 0.0 => t.add(Kind::Sdf, || format!("row {r}: outside with sdf {sdf}")),
+        NULL | INSIDE | OUTSIDE => {}
+        _ => t.add(Kind::Label, || format!("row {r}: label {label}")),
+    }
+    if label != NULL && (sdf.abs() as f64) < udf as f64 * (1.0 - 1e-6) {
+        t.add(Kind::Distance, || {
+            format!(
+                "row {r}: |sdf| {} is below the distance to the mesh {udf}",
+                sdf.abs()
+            )
+        });
+    }
+    if label != NULL && p.iter().any(|x| x.abs() > 0.5) {
+        t.add(Kind::Label, || {
+            format!("row {r}: {p:?} is outside the cube but not null")
+        });
+    }
+    if let Some(o) = rows.occupancy[r]
+        && o > 1
+    {
+        t.add(Kind::Occupancy, || format!("row {r}: occupancy {o}"));
+    }
+    let Some(g) = geometry else { return };
+    let q = to_f64(p);
+    let d = g.distance(q);
+    if (udf as f64 - d).abs() > 1e-7 + 1e-6 * d {
+        t.add(Kind::OffMesh, || {
+            format!("row {r}: udf {udf} at {p:?}, the mesh is {d:.9} away")
+        });
+    }
+    if let (Some(occ), Some(o)) = (inside, rows.occupancy[r])
+        && (o == 1) != occ.inside(q)
+    {
+        t.add(Kind::Occupancy, || {
+            format!(
+                "row {r}: occupancy {o} at {p:?}, the inside test says {}",
+                1 - o.min(1)
+            )
+        });
+    }
+}
+
+/// The rows `range` of one set: positions (uniform: the cell centres; random: in the
+/// cube) and sigmas (near-surface: the set's, in its shares; none otherwise).
+fn set_rules(rows: &SampleRows, spec: &SampleSpec, range: std::ops::Range<usize>, t: &mut Tally) {
+    let name = spec.to_string();
+    let sig = &rows.sigma[range.clone()];
+    match spec {
+        SampleSpec::NearSurface { .. } => {
+            let got: Vec<(Option<f32>, usize)> = runs(sig);
+            let want: Vec<(Option<f32>, usize)> = spec
+                .split()
+                .into_iter()
+                .filter(|&(_, n)| n > 0)
+                .map(|(s, n)| (Some(s as f32), n as usize))
+                .collect();
+            if got != want {
+                t.add(Kind::SampleSet, || {
+                    format!("set {name}: sigmas (sigma, rows) are {got:?}, expected {want:?}")
+                });
+            }
+        }
+        _ => {
+            if let Some(k) = sig.iter().position(Option::is_some) {
+                t.add(Kind::SampleSet, || {
+                    format!("set {name}: row {} has a sigma", range.start + k)
+                });
+            }
+        }
+    }
+    for (k, r) in range.enumerate() {
+        let p = point(&rows.xyz, r);
+        let ok = match spec {
+            SampleSpec::Uniform { res } => {
+                let res = *res as usize;
+                let c = |i: usize| ((i as f64 + 0.5) / res as f64 - 0.5) as f32;
+                p == [c(k % res), c(k / res % res), c(k / (res * res))]
+            }
+            SampleSpec::Random { .. } => p.iter().all(|x| x.abs() <= 0.5),
+            SampleSpec::NearSurface { .. } => true,
+        };
+        if !ok {
+            t.add(Kind::SampleSet, || {
+                format!("set {name}: row {r} at {p:?} is not where the set puts its points")
+            });
+        }
+    }
+}
