@@ -242,20 +242,49 @@ fn round(p: DVec3) -> [f32; 3] {
     p.as_vec3().to_array()
 }
 
+/// Points per random stream: each block of a set has its own stream, seeded from the
+/// shape id, the set and the block's number, so blocks are drawn in parallel and the
+/// points do not depend on the thread count.
+const BLOCK: u64 = 8192;
+
+/// `n` values drawn block by block in parallel: block `b` draws `min(BLOCK, n - b BLOCK)`
+/// values with `draw` from the stream of `names` + `b`.
+fn blocks<T: Send>(
+    n: u64,
+    names: &[&str],
+    draw: impl Fn(&mut Rng, u64) -> Vec<T> + Sync,
+) -> Vec<T> {
+    let count = n.div_ceil(BLOCK);
+    let parts: Vec<Vec<T>> = (0..count)
+        .into_par_iter()
+        .map(|b| {
+            let block = b.to_string();
+            let mut all = names.to_vec();
+            all.push(&block);
+            let mut rng = Rng::from_names(&all);
+            draw(&mut rng, BLOCK.min(n - b * BLOCK))
+        })
+        .collect();
+    parts.into_iter().flatten().collect()
+}
+
 /// The surface point cloud of `n` points of shape `shape_id`.
 pub fn surface_set(shape_id: &str, n: u32, m: &Measure<'_>) -> SurfaceSet {
     let sampler = AreaSampler::new(m.positions, m.triangles);
-    let mut rng = Rng::from_names(&["gen-dataset surface", shape_id, &n.to_string()]);
-    let pts = sampler.sample(n as usize, &mut rng);
+    let name = n.to_string();
+    let pts = blocks(
+        n as u64,
+        &["gen-dataset surface", shape_id, &name],
+        |rng, k| (0..k).filter_map(|_| sampler.point(rng)).collect(),
+    );
     SurfaceSet {
         set: n,
-        points: pts.points.iter().map(|&p| round(p)).collect(),
+        points: pts.iter().map(|&(p, _)| round(p)).collect(),
         normals: pts
-            .faces
             .iter()
-            .map(|&f| round(m.face_normals[f as usize]))
+            .map(|&(_, f)| round(m.face_normals[f as usize]))
             .collect(),
-        faces: pts.faces,
+        faces: pts.iter().map(|&(_, f)| f).collect(),
     }
 }
 
@@ -267,7 +296,7 @@ pub fn positions(
     m: &Measure<'_>,
 ) -> (Vec<[f32; 3]>, Option<Vec<f32>>) {
     let name = spec.to_string();
-    let mut rng = Rng::from_names(&["gen-dataset samples", shape_id, &name]);
+    let names = ["gen-dataset samples", shape_id, &name];
     match spec {
         SampleSpec::Uniform { res } => {
             let r = *res as usize;
@@ -283,22 +312,29 @@ pub fn positions(
             (out, None)
         }
         SampleSpec::Random { n } => {
-            let mut u = || (rng.uniform() - 0.5) as f32;
-            ((0..*n).map(|_| [u(), u(), u()]).collect(), None)
+            let pts = blocks(*n, &names, |rng, k| {
+                let mut u = || (rng.uniform() - 0.5) as f32;
+                (0..k).map(|_| [u(), u(), u()]).collect()
+            });
+            (pts, None)
         }
         SampleSpec::NearSurface { .. } => {
             let sampler = AreaSampler::new(m.positions, m.triangles);
             let mut out = Vec::with_capacity(spec.count() as usize);
             let mut sig = Vec::with_capacity(spec.count() as usize);
-            for (sigma, count) in spec.split() {
-                for _ in 0..count {
-                    let Some((base, _)) = sampler.point(&mut rng) else {
-                        break;
-                    };
-                    let off = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma;
-                    out.push(round(base + off));
-                    sig.push(sigma as f32);
-                }
+            for (g, (sigma, count)) in spec.split().into_iter().enumerate() {
+                let group = g.to_string();
+                let pts = blocks(count, &[names[0], names[1], names[2], &group], |rng, k| {
+                    (0..k)
+                        .filter_map(|_| {
+                            let (base, _) = sampler.point(rng)?;
+                            let off = DVec3::new(rng.normal(), rng.normal(), rng.normal());
+                            Some(round(base + off * sigma))
+                        })
+                        .collect()
+                });
+                sig.extend(std::iter::repeat_n(sigma as f32, pts.len()));
+                out.extend(pts);
             }
             (out, Some(sig))
         }
@@ -308,49 +344,93 @@ pub fn positions(
 /// Points per parallel chunk: the output does not depend on it, only the load balance.
 const CHUNK: usize = 2048;
 
+/// The points' indices in Morton order of their positions (10 bits per axis), so that
+/// nearby points are measured one after the other and the mesh's structures stay in
+/// cache; ties keep the index order.
+fn morton_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let spread = |x: f32| -> u64 {
+        let q = (((x as f64 + 0.5) * 1024.0).clamp(0.0, 1023.0)) as u64;
+        let mut v = 0u64;
+        for b in 0..10 {
+            v |= ((q >> b) & 1) << (3 * b);
+        }
+        v
+    };
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            (
+                spread(p[0]) | spread(p[1]) << 1 | spread(p[2]) << 2,
+                i as u32,
+            )
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Label, signed local distance, unsigned distance and occupancy at one point.
+#[inline]
+fn measure(p: DVec3, m: &Measure<'_>, scratch: &mut Scratch) -> (u8, f32, f32, u8) {
+    let (label, sdf, udf) = match m.field.signed(p, scratch) {
+        Some(s) => {
+            // Near the surface the local closest point bounds the search to a few cells.
+            let d = m
+                .field
+                .unsigned_within(p, &s, scratch)
+                .unwrap_or_else(|| global(p, m));
+            (s.label(), s.sdf as f32, d)
+        }
+        None => (NULL, f32::NAN, global(p, m)),
+    };
+    let occ = m.occupancy.map_or(0, |o| o.inside(p) as u8);
+    (label, sdf, udf as f32, occ)
+}
+
+/// The distance from `p` to the whole mesh, through the BVH.
+fn global(p: DVec3, m: &Measure<'_>) -> f64 {
+    m.bvh
+        .closest(p, m.positions, m.triangles)
+        .map_or(f64::INFINITY, |(_, _, d2, _)| d2.sqrt())
+}
+
 /// Set `spec` of shape `shape_id`: its positions and every value at them.
 pub fn sample_set(shape_id: &str, spec: &SampleSpec, m: &Measure<'_>) -> SampleSet {
     let (points, sigma) = positions(shape_id, spec, m);
-    type Row = (u8, f32, f32, u8);
-    let rows: Vec<Vec<Row>> = points
+    let order = morton_order(&points);
+    let measured: Vec<Vec<(u32, (u8, f32, f32, u8))>> = order
         .par_chunks(CHUNK)
         .map(|chunk| {
             let mut scratch = Scratch::default();
             chunk
                 .iter()
-                .map(|q| {
+                .map(|&i| {
+                    let q = points[i as usize];
                     let p = DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64);
-                    let (label, sdf) = m.field.label(p, &mut scratch);
-                    let udf = m
-                        .bvh
-                        .closest(p, m.positions, m.triangles)
-                        .map_or(f32::INFINITY, |(_, _, d2, _)| d2.sqrt() as f32);
-                    let occ = m.occupancy.map_or(0, |o| o.inside(p) as u8);
-                    (label, sdf, udf, occ)
+                    (i, measure(p, m, &mut scratch))
                 })
                 .collect()
         })
         .collect();
     let n = points.len();
-    let mut out = SampleSet {
+    let mut label = vec![NULL; n];
+    let mut sdf = vec![f32::NAN; n];
+    let mut udf = vec![0f32; n];
+    let mut occ = vec![0u8; n];
+    for (i, (l, s, u, o)) in measured.into_iter().flatten() {
+        let i = i as usize;
+        (label[i], sdf[i], udf[i], occ[i]) = (l, s, u, o);
+    }
+    SampleSet {
         set: spec.to_string(),
         points,
         sigma,
-        label: Vec::with_capacity(n),
-        sdf: Vec::with_capacity(n),
-        udf: Vec::with_capacity(n),
-        occupancy: m.occupancy.map(|_| Vec::with_capacity(n)),
-    };
-    for (label, sdf, udf, occ) in rows.into_iter().flatten() {
-        debug_assert!(label <= NULL);
-        out.label.push(label);
-        out.sdf.push(sdf);
-        out.udf.push(udf);
-        if let Some(o) = out.occupancy.as_mut() {
-            o.push(occ);
-        }
+        label,
+        sdf,
+        udf,
+        occupancy: m.occupancy.map(|_| occ),
     }
-    out
 }
 
 #[cfg(test)]

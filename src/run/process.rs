@@ -315,7 +315,17 @@ pub fn shape_tables<L>(
         return Ok(Vec::new());
     }
     let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
-    let bvh = ClosestBvh::build(positions, triangles);
+    // The BVH and the inside test are built side by side.
+    let (bvh, occupancy) = rayon::join(
+        || ClosestBvh::build(positions, triangles),
+        || {
+            if params.samples.is_empty() {
+                None
+            } else {
+                Occupancy::build(positions, triangles)
+            }
+        },
+    );
     let surface = Surface {
         positions,
         triangles,
@@ -323,11 +333,6 @@ pub fn shape_tables<L>(
         bvh: Some(&bvh),
     };
     let field = QueryField::new(&l.tree, &surface, params.closest);
-    let occupancy = if params.samples.is_empty() {
-        None
-    } else {
-        Occupancy::build(positions, triangles)
-    };
     let m = Measure {
         positions,
         triangles,
