@@ -67,7 +67,7 @@ fn benches(c: &mut Criterion) {
             bvh: &bvh,
             occupancy: Some(&occ),
         };
-        let (points, _) = samples::positions("spot", &spec, &m);
+        let (points, _) = samples::positions("spot", &spec, pos, tri);
         let pts: Vec<DVec3> = points
             .iter()
             .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
@@ -78,7 +78,7 @@ fn benches(c: &mut Criterion) {
             |b, _| b.iter(|| (ClosestBvh::build(pos, tri), Occupancy::build(pos, tri))),
         );
         g.bench_with_input(BenchmarkId::new("positions", faces), &faces, |b, _| {
-            b.iter(|| samples::positions("spot", &spec, &m))
+            b.iter(|| samples::positions("spot", &spec, pos, tri))
         });
         g.bench_with_input(BenchmarkId::new("label_1t", faces), &faces, |b, _| {
             b.iter(|| {

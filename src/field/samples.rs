@@ -288,12 +288,13 @@ pub fn surface_set(shape_id: &str, n: u32, m: &Measure<'_>) -> SurfaceSet {
     }
 }
 
-/// The positions of set `spec` of shape `shape_id` (rounded to `f32`) and, for
-/// near-surface sets, each point's sigma.
+/// The positions of set `spec` of shape `shape_id` on the mesh `(positions, triangles)`
+/// (rounded to `f32`) and, for near-surface sets, each point's sigma.
 pub fn positions(
     shape_id: &str,
     spec: &SampleSpec,
-    m: &Measure<'_>,
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
 ) -> (Vec<[f32; 3]>, Option<Vec<f32>>) {
     let name = spec.to_string();
     let names = ["gen-dataset samples", shape_id, &name];
@@ -319,7 +320,7 @@ pub fn positions(
             (pts, None)
         }
         SampleSpec::NearSurface { .. } => {
-            let sampler = AreaSampler::new(m.positions, m.triangles);
+            let sampler = AreaSampler::new(positions, triangles);
             let mut out = Vec::with_capacity(spec.count() as usize);
             let mut sig = Vec::with_capacity(spec.count() as usize);
             for (g, (sigma, count)) in spec.split().into_iter().enumerate() {
@@ -397,7 +398,7 @@ fn global(p: DVec3, m: &Measure<'_>) -> f64 {
 
 /// Set `spec` of shape `shape_id`: its positions and every value at them.
 pub fn sample_set(shape_id: &str, spec: &SampleSpec, m: &Measure<'_>) -> SampleSet {
-    let (points, sigma) = positions(shape_id, spec, m);
+    let (points, sigma) = positions(shape_id, spec, m.positions, m.triangles);
     let order = morton_order(&points);
     let measured: Vec<Vec<(u32, (u8, f32, f32, u8))>> = order
         .par_chunks(CHUNK)
@@ -475,5 +476,46 @@ mod tests {
         assert_eq!(json, r#"["near-surface:100000:0.08/0.02/0.003:1/49/50"]"#);
         let back: Vec<SampleSpec> = serde_json::from_str(&json).unwrap();
         assert_eq!(back, vec![s]);
+    }
+
+    #[test]
+    fn near_surface_offsets_have_their_sigmas_on_every_axis() {
+        // A triangle a millionth across: every point is its offset, to 1e-6.
+        let p = [
+            DVec3::ZERO,
+            DVec3::new(1e-6, 0.0, 0.0),
+            DVec3::new(0.0, 1e-6, 0.0),
+        ];
+        let t = [[0u32, 1, 2]];
+        let spec: SampleSpec = "near-surface:90000:0.08/0.02/0.003".parse().unwrap();
+        let (pts, sig) = positions("dot", &spec, &p, &t);
+        let sig = sig.unwrap();
+        assert_eq!(pts.len(), 90_000);
+        for want in [0.08f32, 0.02, 0.003] {
+            let group: Vec<&[f32; 3]> = pts
+                .iter()
+                .zip(&sig)
+                .filter(|(_, s)| **s == want)
+                .map(|x| x.0)
+                .collect();
+            assert_eq!(group.len(), 30_000);
+            for axis in 0..3 {
+                let v: Vec<f64> = group.iter().map(|q| q[axis] as f64).collect();
+                let mean = v.iter().sum::<f64>() / v.len() as f64;
+                let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
+                let sd = var.sqrt();
+                assert!(
+                    (sd / want as f64 - 1.0).abs() < 0.03,
+                    "sigma {want} axis {axis}: {sd}"
+                );
+                assert!(
+                    mean.abs() < 0.05 * want as f64,
+                    "sigma {want} axis {axis}: mean {mean}"
+                );
+            }
+        }
+        // The same points again, and others for another shape.
+        assert_eq!(positions("dot", &spec, &p, &t).0, pts);
+        assert_ne!(positions("other", &spec, &p, &t).0, pts);
     }
 }

@@ -249,6 +249,7 @@ impl RankWriter {
             labels,
             tables,
         } = shape;
+        // Every table's rows are there before anything of the shape is written.
         if let Some(t) = tables
             .iter()
             .find(|t| !self.opts.tables.iter().any(|s| s.name == t.table))
@@ -256,6 +257,17 @@ impl RankWriter {
             return Err(WriteError::Option(format!(
                 "shape {}: rows for table {}, which this run does not write",
                 record.shape_id, t.table
+            )));
+        }
+        if let Some(spec) = self
+            .opts
+            .tables
+            .iter()
+            .find(|s| !tables.iter().any(|t| t.table == s.name))
+        {
+            return Err(WriteError::Option(format!(
+                "shape {}: no rows for table {}",
+                record.shape_id, spec.name
             )));
         }
         let rows = labels.len() as u64;
@@ -296,13 +308,7 @@ impl RankWriter {
             let rows = tables
                 .iter()
                 .find(|t| t.table == shard.name())
-                .ok_or_else(|| {
-                    WriteError::Option(format!(
-                        "shape {}: no rows for table {}",
-                        record.shape_id,
-                        shard.name()
-                    ))
-                })?;
+                .expect("checked above");
             shard.write(&rows.batch, self.pool.as_ref())?;
         }
         open.rows += rows;
