@@ -336,3 +336,53 @@ pub fn assert_same_dataset(got: &Path, want: &Path) {
         }
     }
 }
+
+/// Rewrites a Parquet shard keeping its key-value metadata and its row groups, after `edit`
+/// changes the batch of each row group (for tests that damage a dataset on purpose).
+pub fn rewrite_parquet(
+    path: &Path,
+    edit: impl Fn(usize, arrow_array::RecordBatch) -> arrow_array::RecordBatch,
+) {
+    use parquet::arrow::ArrowWriter;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let open =
+        || ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap();
+    let b = open();
+    let kv = b.metadata().file_metadata().key_value_metadata().cloned();
+    let groups = b.metadata().num_row_groups();
+    let schema = b.schema().clone();
+    let batches: Vec<arrow_array::RecordBatch> = (0..groups)
+        .map(|rg| {
+            let r = open()
+                .with_row_groups(vec![rg])
+                .with_batch_size(1 << 30)
+                .build()
+                .unwrap();
+            let parts: Vec<_> = r.map(|x| x.unwrap()).collect();
+            arrow_select::concat::concat_batches(&schema, &parts).unwrap()
+        })
+        .collect();
+    let props = parquet::file::properties::WriterProperties::builder()
+        .set_key_value_metadata(kv)
+        .build();
+    let file = std::fs::File::create(path).unwrap();
+    let mut w = ArrowWriter::try_new(file, schema, Some(props)).unwrap();
+    for (rg, batch) in batches.into_iter().enumerate() {
+        w.write(&edit(rg, batch)).unwrap();
+        w.flush().unwrap();
+    }
+    w.close().unwrap();
+}
+
+/// Writes an OBJ file of `positions` and `triangles` (0-based).
+pub fn write_obj(path: &Path, positions: &[DVec3], triangles: &[[u32; 3]]) {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for p in positions {
+        writeln!(s, "v {} {} {}", p.x, p.y, p.z).unwrap();
+    }
+    for t in triangles {
+        writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1).unwrap();
+    }
+    std::fs::write(path, s).unwrap();
+}
