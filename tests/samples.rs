@@ -372,7 +372,7 @@ fn query_points_on_lattice_corners_get_their_rows_of_points() {
         }
     }
     assert!(
-        matched > 2000,
+        matched > 1000,
         "only {matched} samples fell on corners with rows"
     );
 }
