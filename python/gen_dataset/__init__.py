@@ -6,7 +6,9 @@
     batch = ds.sample(0, 16384, balance="label", seed=0)
     batch["xyz"].shape, batch["xyz"].dtype         # (16384, 3) float32 in the cube
 
-``gen_dataset.torch.ShapePoints`` is the PyTorch iterable dataset (needs torch).
+``gen_dataset.torch.ShapePoints`` is the PyTorch iterable dataset (needs torch);
+``ds.surface`` / ``ds.samples`` read the per-shape tables, ``voxelize`` makes IF-Net input
+grids and ``gen_dataset.torch.PointCloudCompletion`` yields point-cloud completion items.
 """
 
 from .dataset import (
@@ -21,6 +23,8 @@ from .dataset import (
     open_dataset,
 )
 from .sampling import sample, sample_indices
+from .completion import completion_item
+from .voxel import grid_coords, grid_points, voxelize
 
 #: Opens a dataset folder; the same as :func:`open_dataset`.
 open = open_dataset
@@ -40,4 +44,8 @@ __all__ = [
     "open_dataset",
     "sample",
     "sample_indices",
+    "completion_item",
+    "grid_coords",
+    "grid_points",
+    "voxelize",
 ]

@@ -334,6 +334,20 @@ class Dataset:
         out["index"] = idx
         return out
 
+    # -- per-shape tables (surface/, samples/: see gen_dataset.tables) ----------------------
+
+    def surface(self, shape: Union[int, str, Shape], set: Optional[int] = None) -> Dict[str, np.ndarray]:
+        """One surface point cloud of a shape (``--surface-points``): see :func:`gen_dataset.tables.surface`."""
+        from .tables import surface
+
+        return surface(self, shape, set)
+
+    def samples(self, shape: Union[int, str, Shape], kind: Optional[str] = None) -> Dict[str, Any]:
+        """One query point set of a shape (``--samples``): see :func:`gen_dataset.tables.samples`."""
+        from .tables import samples
+
+        return samples(self, shape, kind)
+
     # -- integrity ------------------------------------------------------------------------
 
     def verify(self) -> List[str]:
@@ -342,8 +356,10 @@ class Dataset:
             return [f"{self.root}: no manifest.json to verify against"]
         problems = []
         for s in self.manifest["shards"]:
-            for kind in ("points", "shapes"):
-                path = self.path(s[kind])
+            files = [(s[k], s[f"{k}_bytes"], s[f"{k}_sha256"]) for k in ("points", "shapes")]
+            files += [(t["file"], t["bytes"], t["sha256"]) for t in s.get("tables", [])]
+            for rel, want_size, want_sha in files:
+                path = self.path(rel)
                 h = hashlib.sha256()
                 try:
                     with open(path, "rb") as f:
@@ -353,9 +369,9 @@ class Dataset:
                 except OSError as e:
                     problems.append(f"{path}: {e}")
                     continue
-                if size != s[f"{kind}_bytes"]:
-                    problems.append(f"{path}: {size} bytes, the manifest says {s[f'{kind}_bytes']}")
-                elif h.hexdigest() != s[f"{kind}_sha256"]:
+                if size != want_size:
+                    problems.append(f"{path}: {size} bytes, the manifest says {want_size}")
+                elif h.hexdigest() != want_sha:
                     problems.append(f"{path}: SHA-256 differs from the manifest")
         return problems
 

@@ -75,3 +75,7 @@ class ShapePoints(IterableDataset):
                 "shape_id": shape.shape_id,
                 "shape_index": n,
             }
+
+
+# Point-cloud completion (surface clouds, query samples): a map-style dataset.
+from .torch_completion import PointCloudCompletion  # noqa: E402,F401

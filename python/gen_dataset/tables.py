@@ -1,0 +1,132 @@
+"""The per-shape tables ``surface/`` and ``samples/`` (``--surface-points``, ``--samples``).
+
+A shape's rows of each table are row group ``shape.row_group`` of the file with the same name
+as its points shard, in the table's folder. See ``schemas/README.md`` for the columns.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, List, Optional, Union
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from .dataset import Dataset, DatasetError, Shape
+
+#: The kinds of query point sets.
+SAMPLE_KINDS = ("uniform", "random", "near-surface")
+
+
+def table_file(ds: Dataset, shape: Shape, table: str) -> str:
+    """The ``table`` shard (absolute path) holding ``shape``'s rows."""
+    name = shape.points_shard.split("/")[-1]
+    return ds.path(f"{table}/{name}")
+
+
+def surface_sets(ds: Dataset) -> List[int]:
+    """The surface point cloud sizes the dataset was generated with (``--surface-points``)."""
+    return [int(n) for n in ds.params.get("surface_points", [])]
+
+
+def sample_sets(ds: Dataset) -> List[str]:
+    """The names of the query point sets the dataset was generated with (``--samples``)."""
+    return [str(s) for s in ds.params.get("samples", [])]
+
+
+def _row_group(ds: Dataset, shape: Shape, table: str, columns: Optional[List[str]] = None) -> pa.Table:
+    path = table_file(ds, shape, table)
+    if not os.path.exists(path):
+        raise DatasetError(
+            f"{path}: no {table} shard for shape {shape.shape_id!r} (was the dataset generated "
+            f"with {'--surface-points' if table == 'surface' else '--samples'}?)"
+        )
+    try:
+        f = pq.ParquetFile(path)
+        if shape.row_group >= f.num_row_groups:
+            raise DatasetError(
+                f"{path}: shape {shape.shape_id!r} is in row group {shape.row_group}, the file "
+                f"has {f.num_row_groups}"
+            )
+        t = f.read_row_group(shape.row_group, columns=columns)
+    except (OSError, pa.ArrowException) as e:
+        raise DatasetError(f"{path}: not a readable {table} shard: {e}") from e
+    if "shape_id" in t.column_names:
+        ids = t.column("shape_id").unique().to_pylist()
+        if t.num_rows and ids != [shape.shape_id]:
+            raise DatasetError(
+                f"{path}: row group {shape.row_group} holds {ids[:3]}, not {shape.shape_id!r}"
+            )
+    return t
+
+
+def surface(ds: Dataset, shape: Union[int, str, Shape], set: Optional[int] = None) -> Dict[str, np.ndarray]:
+    """One surface point cloud of a shape: ``xyz`` (n, 3) float32 in the cube, ``normal``
+    (n, 3) float32 (the unit normal of the face each point lies on), ``face`` (n,) uint32.
+
+    ``set`` is the cloud's size (one of :func:`surface_sets`); it may be left out when the
+    dataset has one set only.
+    """
+    s = ds.shape(shape)
+    sets = surface_sets(ds)
+    if set is None:
+        if len(sets) != 1:
+            raise ValueError(f"{ds.root}: give the set, one of {sets}")
+        set = sets[0]
+    if int(set) not in sets:
+        raise KeyError(f"{ds.root}: no surface set {set} (the sets are {sets})")
+    t = _row_group(ds, s, "surface")
+    t = t.filter(pc.equal(t.column("set"), pa.scalar(int(set), pa.uint32())))
+    col = lambda c: t.column(c).to_numpy()  # noqa: E731
+    return {
+        "xyz": np.stack([col("x"), col("y"), col("z")], axis=-1).astype(np.float32),
+        "normal": np.stack([col("nx"), col("ny"), col("nz")], axis=-1).astype(np.float32),
+        "face": col("face"),
+    }
+
+
+def resolve_set(ds: Dataset, kind: Optional[str]) -> str:
+    """The set named ``kind``: a set's full name (``near-surface:100000:0.08/0.02/0.003:1/49/50``)
+    or its kind (``uniform``, ``random``, ``near-surface``) when one set has that kind."""
+    sets = sample_sets(ds)
+    if kind is None:
+        if len(sets) != 1:
+            raise ValueError(f"{ds.root}: give the set, one of {sets}")
+        return sets[0]
+    if kind in sets:
+        return kind
+    same = [s for s in sets if s.split(":")[0] == kind]
+    if len(same) == 1:
+        return same[0]
+    if not same:
+        raise KeyError(f"{ds.root}: no sample set {kind!r} (the sets are {sets})")
+    raise ValueError(f"{ds.root}: {len(same)} sets of kind {kind!r}: name one of {same}")
+
+
+def samples(ds: Dataset, shape: Union[int, str, Shape], kind: Optional[str] = None) -> Dict[str, Any]:
+    """One query point set of a shape, as numpy arrays.
+
+    ``xyz`` (n, 3) float32; ``label`` (n,) uint8 (0 inside, 1 outside, 2 null, the 3PSDF
+    label); ``sdf`` (n,) float32 (signed local distance, NaN for null); ``udf`` (n,) float32
+    (unsigned distance to the mesh, NDF's target); ``occupancy`` (n,) uint8 (1 inside) for a
+    closed shape, None for an open one; ``sigma`` (n,) float32 for near-surface sets (the
+    offset's standard deviation), None otherwise; ``set`` the set's full name.
+    """
+    s = ds.shape(shape)
+    name = resolve_set(ds, kind)
+    t = _row_group(ds, s, "samples")
+    t = t.filter(pc.equal(t.column("set").cast(pa.string()), pa.scalar(name)))
+    col = lambda c: t.column(c).to_numpy(zero_copy_only=False)  # noqa: E731
+    occ = t.column("occupancy")
+    sig = t.column("sigma")
+    return {
+        "set": name,
+        "xyz": np.stack([col("x"), col("y"), col("z")], axis=-1).astype(np.float32),
+        "label": col("label").astype(np.uint8),
+        "sdf": col("sdf").astype(np.float32),
+        "udf": col("udf").astype(np.float32),
+        "occupancy": None if occ.null_count == len(occ) else col("occupancy").astype(np.uint8),
+        "sigma": None if sig.null_count == len(sig) else col("sigma").astype(np.float32),
+    }
