@@ -727,9 +727,7 @@ fn a_killed_run_s_table_files_are_discarded_and_redone() {
     std::fs::remove_file(killed.join("completions/00000")).unwrap();
     std::fs::remove_file(killed.join("manifest.json")).unwrap();
     std::fs::write(
-        killed
-            .join("samples")
-            .join(format!(".part-00000-099.parquet.tmp")),
+        killed.join("samples").join(".part-00000-099.parquet.tmp"),
         b"half",
     )
     .unwrap();

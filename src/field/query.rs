@@ -130,7 +130,7 @@ impl<'a> QueryField<'a> {
         let n = self.tree.resolution();
         let h = 1.0 / n as f64;
         let plane = |i: i64| i as f64 * h - 0.5;
-        if !(x >= -0.5 && x <= 0.5) {
+        if !(-0.5..=0.5).contains(&x) {
             return None;
         }
         let g = ((x + 0.5) * n as f64).floor() as i64;

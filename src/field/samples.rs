@@ -371,9 +371,13 @@ fn morton_order(points: &[[f32; 3]]) -> Vec<u32> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// Label, signed local distance, unsigned distance and occupancy at one point.
+/// What is measured at one point: label, signed local distance, unsigned distance and
+/// occupancy.
+type Values = (u8, f32, f32, u8);
+
+/// The [`Values`] at one point.
 #[inline]
-fn measure(p: DVec3, m: &Measure<'_>, scratch: &mut Scratch) -> (u8, f32, f32, u8) {
+fn measure(p: DVec3, m: &Measure<'_>, scratch: &mut Scratch) -> Values {
     let (label, sdf, udf) = match m.field.signed(p, scratch) {
         Some(s) => {
             // Near the surface the local closest point bounds the search to a few cells.
@@ -400,7 +404,7 @@ fn global(p: DVec3, m: &Measure<'_>) -> f64 {
 pub fn sample_set(shape_id: &str, spec: &SampleSpec, m: &Measure<'_>) -> SampleSet {
     let (points, sigma) = positions(shape_id, spec, m.positions, m.triangles);
     let order = morton_order(&points);
-    let measured: Vec<Vec<(u32, (u8, f32, f32, u8))>> = order
+    let measured: Vec<Vec<(u32, Values)>> = order
         .par_chunks(CHUNK)
         .map(|chunk| {
             let mut scratch = Scratch::default();

@@ -110,7 +110,7 @@ impl<'a> AreaSampler<'a> {
     #[inline]
     pub fn point(&self, rng: &mut Rng) -> Option<(DVec3, u32)> {
         let total = self.area();
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return None;
         }
         let x = rng.uniform() * total;
