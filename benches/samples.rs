@@ -2,7 +2,7 @@
 //! sigmas 0.08 / 0.02 / 0.003 in shares 1 / 49 / 50) with 3PSDF label, unsigned distance and
 //! occupancy, on spot subdivided once (23,424 faces) and twice (93,696 faces) at depth 8,
 //! the mesh's BVH and inside test built inside the timing; and the parts alone. The 3,000-
-//! point surface cloud is benched for comparison.
+//! point surface cloud is benched next to the depth-8 octree build of the same mesh.
 //! Run: `cargo bench --bench samples` (numbers go to docs/PERFORMANCE.md).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -62,7 +62,6 @@ fn benches(c: &mut Criterion) {
         let m = Measure {
             positions: pos,
             triangles: tri,
-            face_normals: &l.normals.face,
             field: &field,
             bvh: &bvh,
             occupancy: Some(&occ),
@@ -77,6 +76,9 @@ fn benches(c: &mut Criterion) {
             &faces,
             |b, _| b.iter(|| (ClosestBvh::build(pos, tri), Occupancy::build(pos, tri))),
         );
+        g.bench_with_input(BenchmarkId::new("measure_100k", faces), &faces, |b, _| {
+            b.iter(|| samples::measure_set(&spec, points.clone(), None, &m))
+        });
         g.bench_with_input(BenchmarkId::new("positions", faces), &faces, |b, _| {
             b.iter(|| samples::positions("spot", &spec, pos, tri))
         });
@@ -98,8 +100,11 @@ fn benches(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("occupancy_1t", faces), &faces, |b, _| {
             b.iter(|| pts.iter().filter(|&&p| occ.inside(p)).count())
         });
+        g.bench_with_input(BenchmarkId::new("octree_d8", faces), &faces, |b, _| {
+            b.iter(|| gen_dataset::field::octree::build(pos, tri, 8).unwrap())
+        });
         g.bench_with_input(BenchmarkId::new("surface_3000", faces), &faces, |b, _| {
-            b.iter(|| samples::surface_set("spot", 3000, &m))
+            b.iter(|| samples::surface_set("spot", 3000, pos, tri, &l.normals.face))
         });
     }
     g.finish();

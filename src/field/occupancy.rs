@@ -22,11 +22,12 @@
 //! clear of ties has the parity exact arithmetic would give; the vote covers the rest. A
 //! point on the surface itself counts the triangles strictly beyond it.
 //!
-//! Each axis has a uniform grid over the projection of the mesh's bounding box: a cell
+//! Each axis has a uniform grid over the projection of the mesh's bounding box (the `x` and
+//! `y` ones are built when a vote first needs them): a cell
 //! lists every triangle whose projected bounding box meets it, and a ray tests only the
 //! triangles of the cell its foot is in (cells are found by the same monotone rounding as
 //! the triangles' ranges, so no triangle that could be crossed is missed). The grid has
-//! about two cells per triangle, and is made coarser if large triangles would make its
+//! about one cell per triangle, and is made coarser if large triangles would make its
 //! lists longer than 16 entries per triangle in all.
 
 use glam::DVec3;
@@ -87,7 +88,7 @@ impl AxisGrid {
             }
         }
         let faces = triangles.len().max(1);
-        let mut side = ((2.0 * faces as f64).sqrt().ceil() as usize).clamp(1, 4096);
+        let mut side = ((faces as f64).sqrt().ceil() as usize).clamp(1, 4096);
         loop {
             let g = Self::empty(axis, u, v, lo, hi, side);
             let total: usize = bounds
@@ -191,7 +192,8 @@ impl AxisGrid {
 pub struct Occupancy<'a> {
     positions: &'a [DVec3],
     triangles: &'a [[u32; 3]],
-    grids: [AxisGrid; 3],
+    /// The grids along x and y are built the first time a vote needs them (rarely).
+    grids: [std::sync::OnceLock<AxisGrid>; 3],
 }
 
 impl<'a> Occupancy<'a> {
@@ -201,14 +203,8 @@ impl<'a> Occupancy<'a> {
         if !is_closed(triangles) {
             return None;
         }
-        let mut grids: Vec<AxisGrid> = (0..3)
-            .into_par_iter()
-            .map(|a| AxisGrid::build(positions, triangles, a))
-            .collect();
-        let z = grids.pop().expect("three grids");
-        let y = grids.pop().expect("three grids");
-        let x = grids.pop().expect("three grids");
-        let grids = [x, y, z];
+        let grids: [std::sync::OnceLock<AxisGrid>; 3] = Default::default();
+        let _ = grids[2].set(AxisGrid::build(positions, triangles, 2));
         Some(Self {
             positions,
             triangles,
@@ -230,9 +226,14 @@ impl<'a> Occupancy<'a> {
         odd >= 2
     }
 
+    /// The grid along `axis`, built on first use.
+    fn grid(&self, axis: usize) -> &AxisGrid {
+        self.grids[axis].get_or_init(|| AxisGrid::build(self.positions, self.triangles, axis))
+    }
+
     /// The number of triangles the ray from `p` along `+axis` is tested against.
     pub fn candidates(&self, p: DVec3, axis: usize) -> usize {
-        self.grids[axis].candidates(p).len()
+        self.grid(axis).candidates(p).len()
     }
 
     /// How many times the ray from `p` along `+axis` (0 x, 1 y, 2 z) crosses the surface,
@@ -244,7 +245,7 @@ impl<'a> Occupancy<'a> {
     /// [`Occupancy::crossings`], and whether a test was within rounding of a tie (so that
     /// exact arithmetic might have decided it the other way).
     fn crossings_checked(&self, p: DVec3, axis: usize) -> (u32, bool) {
-        let g = &self.grids[axis];
+        let g = self.grid(axis);
         debug_assert_eq!(g.axis, axis);
         let mut count = 0;
         let mut unsure = false;

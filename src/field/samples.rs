@@ -227,8 +227,6 @@ pub struct Measure<'a> {
     pub positions: &'a [DVec3],
     /// Its triangles.
     pub triangles: &'a [[u32; 3]],
-    /// Unit face normals (`PseudoNormals::face`).
-    pub face_normals: &'a [DVec3],
     /// 3PSDF labels at any point.
     pub field: &'a QueryField<'a>,
     /// Closest points on the whole mesh.
@@ -268,9 +266,16 @@ fn blocks<T: Send>(
     parts.into_iter().flatten().collect()
 }
 
-/// The surface point cloud of `n` points of shape `shape_id`.
-pub fn surface_set(shape_id: &str, n: u32, m: &Measure<'_>) -> SurfaceSet {
-    let sampler = AreaSampler::new(m.positions, m.triangles);
+/// The surface point cloud of `n` points of shape `shape_id` on the mesh
+/// `(positions, triangles)` with unit face normals `face_normals`.
+pub fn surface_set(
+    shape_id: &str,
+    n: u32,
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    face_normals: &[DVec3],
+) -> SurfaceSet {
+    let sampler = AreaSampler::new(positions, triangles);
     let name = n.to_string();
     let pts = blocks(
         n as u64,
@@ -282,7 +287,7 @@ pub fn surface_set(shape_id: &str, n: u32, m: &Measure<'_>) -> SurfaceSet {
         points: pts.iter().map(|&(p, _)| round(p)).collect(),
         normals: pts
             .iter()
-            .map(|&(_, f)| round(m.face_normals[f as usize]))
+            .map(|&(_, f)| round(face_normals[f as usize]))
             .collect(),
         faces: pts.iter().map(|&(_, f)| f).collect(),
     }
@@ -403,6 +408,16 @@ fn global(p: DVec3, m: &Measure<'_>) -> f64 {
 /// Set `spec` of shape `shape_id`: its positions and every value at them.
 pub fn sample_set(shape_id: &str, spec: &SampleSpec, m: &Measure<'_>) -> SampleSet {
     let (points, sigma) = positions(shape_id, spec, m.positions, m.triangles);
+    measure_set(spec, points, sigma, m)
+}
+
+/// Set `spec` from its [`positions`]: every value at them, in parallel.
+pub fn measure_set(
+    spec: &SampleSpec,
+    points: Vec<[f32; 3]>,
+    sigma: Option<Vec<f32>>,
+    m: &Measure<'_>,
+) -> SampleSet {
     let order = morton_order(&points);
     let measured: Vec<Vec<(u32, Values)>> = order
         .par_chunks(CHUNK)

@@ -311,20 +311,44 @@ pub fn shape_tables<L>(
     shape_id: &str,
     file: &str,
 ) -> Result<Vec<TableRows>, ProcessError> {
-    if params.surface_points.is_empty() && params.samples.is_empty() {
-        return Ok(Vec::new());
-    }
+    let arrow = |source: arrow_schema::ArrowError| ProcessError::Tables {
+        file: file.to_string(),
+        message: source.to_string(),
+    };
     let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
-    // The BVH and the inside test are built side by side.
-    let (bvh, occupancy) = rayon::join(
+    let mut out = Vec::new();
+    if !params.surface_points.is_empty() {
+        let sets: Vec<_> = params
+            .surface_points
+            .iter()
+            .map(|&n| samples::surface_set(shape_id, n, positions, triangles, &l.normals.face))
+            .collect();
+        out.push(tables::surface_rows(shape_id, &sets).map_err(arrow)?);
+    }
+    if !params.samples.is_empty() {
+        out.push(sample_rows(l, params, shape_id).map_err(arrow)?);
+    }
+    Ok(out)
+}
+
+/// The samples rows of a labelled shape: the BVH, the inside test and the sets' positions
+/// are made side by side, then every value is measured in parallel.
+fn sample_rows<L>(
+    l: &Labelled<L>,
+    params: &Params,
+    shape_id: &str,
+) -> Result<TableRows, arrow_schema::ArrowError> {
+    let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
+    let drawn = || -> Vec<_> {
+        params
+            .samples
+            .iter()
+            .map(|spec| samples::positions(shape_id, spec, positions, triangles))
+            .collect()
+    };
+    let (bvh, (occupancy, drawn)) = rayon::join(
         || ClosestBvh::build(positions, triangles),
-        || {
-            if params.samples.is_empty() {
-                None
-            } else {
-                Occupancy::build(positions, triangles)
-            }
-        },
+        || rayon::join(|| Occupancy::build(positions, triangles), drawn),
     );
     let surface = Surface {
         positions,
@@ -336,33 +360,17 @@ pub fn shape_tables<L>(
     let m = Measure {
         positions,
         triangles,
-        face_normals: &l.normals.face,
         field: &field,
         bvh: &bvh,
         occupancy: occupancy.as_ref(),
     };
-    let arrow = |source: arrow_schema::ArrowError| ProcessError::Tables {
-        file: file.to_string(),
-        message: source.to_string(),
-    };
-    let mut out = Vec::new();
-    if !params.surface_points.is_empty() {
-        let sets: Vec<_> = params
-            .surface_points
-            .iter()
-            .map(|&n| samples::surface_set(shape_id, n, &m))
-            .collect();
-        out.push(tables::surface_rows(shape_id, &sets).map_err(arrow)?);
-    }
-    if !params.samples.is_empty() {
-        let sets: Vec<_> = params
-            .samples
-            .iter()
-            .map(|spec| samples::sample_set(shape_id, spec, &m))
-            .collect();
-        out.push(tables::samples_rows(shape_id, &sets).map_err(arrow)?);
-    }
-    Ok(out)
+    let sets: Vec<_> = params
+        .samples
+        .iter()
+        .zip(drawn)
+        .map(|(spec, (points, sigma))| samples::measure_set(spec, points, sigma, &m))
+        .collect();
+    tables::samples_rows(shape_id, &sets)
 }
 
 /// The warnings a shape gets when the normalisation leaves part or all of it outside the
