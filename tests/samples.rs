@@ -745,6 +745,53 @@ fn a_killed_run_s_table_files_are_discarded_and_redone() {
 }
 
 #[test]
+fn kill_9_during_a_run_with_tables_then_rerun_equals_a_clean_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (clean, killed) = (dir.path().join("clean"), dir.path().join("killed"));
+    let mut args = vec!["--depth", "6", "--shard-size", "1", "--threads", "1"];
+    args.extend(SETS);
+    generate(&clean, &args);
+    let mut child = common::bin()
+        .args(
+            [
+                &["-o", killed.to_str().unwrap(), "--progress", "quiet"],
+                &args[..],
+            ]
+            .concat(),
+        )
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Killed once its second shard set is committed: the third is then being written.
+    let second = killed.join("shapes/part-00000-001.parquet");
+    let start = std::time::Instant::now();
+    while !second.exists() && start.elapsed().as_secs() < 120 {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the run ended before it could be killed");
+    assert!(!killed.join("completions/00000").exists());
+    generate(&killed, &args);
+    assert_eq!(hashes(&killed), hashes(&clean));
+    for table in ["points", "surface", "samples", "shapes"] {
+        let names: Vec<String> = std::fs::read_dir(killed.join(table))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            names.iter().all(|n| !n.ends_with(".tmp")),
+            "{table}: {names:?}"
+        );
+    }
+    assert_ok(&run(&["check", killed.to_str().unwrap()]));
+}
+
+#[test]
 fn a_pipeline_file_sets_the_tables_and_a_plan_carries_them() {
     let dir = tempfile::tempdir().unwrap();
     let toml = dir.path().join("p.toml");
