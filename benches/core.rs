@@ -55,7 +55,7 @@ fn benches(c: &mut Criterion) {
         });
     }
     g.bench_function("orient/default", |b| {
-        b.iter(|| orient(&cleaned, &OrientParams::default()))
+        b.iter(|| orient(&cleaned, &OrientParams::default(), false))
     });
     g.finish();
 }

@@ -13,7 +13,7 @@ fn main() -> anyhow::Result<()> {
     let mut times = Vec::new();
     let mut rays = 0;
     for _ in 0..runs {
-        let (_, stats, secs) = orient(&mesh, &OrientParams::default());
+        let (_, stats, secs) = orient(&mesh, &OrientParams::default(), false);
         times.push(secs);
         rays = stats.rays;
     }

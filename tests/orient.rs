@@ -1,14 +1,24 @@
-//! Visibility orientation on real meshes with faces flipped on purpose.
+//! Visibility orientation on real meshes, scenes and polygon soups with faces flipped on
+//! purpose: the labels after orientation against the labels of the authored mesh.
 
 mod common;
 
 use common::*;
-use gen_dataset::field::label::{INSIDE, NULL};
+use gen_dataset::dataset::params::Params;
+use gen_dataset::field::label::{INSIDE, Labels, NULL, OUTSIDE};
 use gen_dataset::field::octree::lattice_point;
 use gen_dataset::mesh::Mesh;
 use gen_dataset::mesh::clean::clean;
-use gen_dataset::orient::{OrientParams, orient};
+use gen_dataset::mesh::normalise::Normalisation;
+use gen_dataset::mesh::procedural;
+use gen_dataset::orient::{OrientMode, OrientParams, orient};
+use gen_dataset::run::process::{Labelled, label_mesh};
+use gen_dataset::run::source::front3d::{SceneJob, assemble};
 use glam::DVec3;
+use serde_json::Value;
+use std::collections::HashMap;
+use std::fs;
+use std::path::Path;
 
 /// A small deterministic generator (splitmix64).
 struct Rng(u64);
@@ -25,6 +35,7 @@ impl Rng {
     }
 }
 
+/// Reverses about `fraction` of the faces from `only_from` on.
 fn flip_some(mesh: &Mesh, fraction: f64, only_from: usize, seed: u64) -> (Mesh, usize) {
     let mut rng = Rng(seed);
     let mut m = mesh.clone();
@@ -38,11 +49,29 @@ fn flip_some(mesh: &Mesh, fraction: f64, only_from: usize, seed: u64) -> (Mesh, 
     (m, n)
 }
 
+/// The mesh as a polygon soup: every triangle on its own three vertices, shrunk towards
+/// its centroid by 1e-4 of its size, so no two triangles share an edge or a vertex.
+fn soup(mesh: &Mesh) -> Mesh {
+    let mut out = Mesh::default();
+    for t in &mesh.triangles {
+        let p = t.map(|v| DVec3::from(mesh.positions[v as usize].map(f64::from)));
+        let c = (p[0] + p[1] + p[2]) / 3.0;
+        let base = out.positions.len() as u32;
+        for q in p {
+            let s = c + (q - c) * (1.0 - 1e-4);
+            out.positions.push([s.x as f32, s.y as f32, s.z as f32]);
+        }
+        out.triangles.push([base, base + 1, base + 2]);
+    }
+    out
+}
+
 /// Same cyclic order of the same vertices.
 fn same_winding(a: [u32; 3], b: [u32; 3]) -> bool {
     (0..3).any(|r| a == [b[r], b[(r + 1) % 3], b[(r + 2) % 3]])
 }
 
+/// Share of the faces from `from` on with the winding of `reference`.
 fn agreement(reference: &Mesh, oriented: &Mesh, from: usize) -> f64 {
     assert_eq!(reference.triangles.len(), oriented.triangles.len());
     let agree = reference.triangles[from..]
@@ -53,16 +82,83 @@ fn agreement(reference: &Mesh, oriented: &Mesh, from: usize) -> f64 {
     agree as f64 / (reference.triangles.len() - from) as f64
 }
 
+/// Labels `mesh` at `depth` in the fixed box `bx`, oriented by `orient` (as a scene when
+/// `scene`).
+fn labelled(
+    mesh: &Mesh,
+    depth: u8,
+    bx: ([f64; 3], [f64; 3]),
+    mode: OrientMode,
+    scene: bool,
+) -> Labelled {
+    let params = Params {
+        depth,
+        normalisation: Normalisation::Box {
+            min: bx.0,
+            max: bx.1,
+        },
+        orientation: OrientParams {
+            mode,
+            scene,
+            ..OrientParams::default()
+        },
+        ..Params::default()
+    };
+    label_mesh(mesh, &params, "test mesh").expect("labels")
+}
+
+/// A cube around the mesh's bounds, 5% larger on each side: the same lattice for a mesh
+/// and its variants.
+fn box_around(mesh: &Mesh) -> ([f64; 3], [f64; 3]) {
+    let (lo, hi) = mesh.bounds().unwrap();
+    let c: Vec<f64> = (0..3).map(|a| 0.5 * (lo[a] + hi[a])).collect();
+    let h = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max) * 0.55;
+    (
+        [c[0] - h, c[1] - h, c[2] - h],
+        [c[0] + h, c[1] + h, c[2] + h],
+    )
+}
+
+/// Share of the signed corners of `reference` that `got` labels the same (a corner `got`
+/// does not have counts as different).
+fn label_agreement(reference: &Labels, got: &Labels) -> f64 {
+    let index: HashMap<[u32; 3], u8> = (0..got.len())
+        .map(|r| (corner(got, r), got.label[r]))
+        .collect();
+    let (mut signed, mut same) = (0usize, 0usize);
+    for r in 0..reference.len() {
+        if reference.label[r] == NULL {
+            continue;
+        }
+        signed += 1;
+        same += usize::from(index.get(&corner(reference, r)) == Some(&reference.label[r]));
+    }
+    same as f64 / signed.max(1) as f64
+}
+
+/// Orients a 30%-flipped copy (and, with `as_soup`, a soup) of `mesh` and returns the
+/// share of the authored mesh's signed corners it labels the same, at `depth`.
+fn restored_labels(mesh: &Mesh, as_soup: bool, depth: u8, seed: u64) -> f64 {
+    let bx = box_around(mesh);
+    let reference = labelled(mesh, depth, bx, OrientMode::None, false);
+    let variant = if as_soup { soup(mesh) } else { mesh.clone() };
+    let (flipped, n) = flip_some(&variant, 0.3, 0, seed);
+    assert!(n as f64 > 0.2 * mesh.triangles.len() as f64);
+    let got = labelled(&flipped, depth, bx, OrientMode::Visibility, false);
+    let a = label_agreement(&reference.labels, &got.labels);
+    eprintln!("agreement {a:.5} ({:?})", got.orient);
+    a
+}
+
 fn check_restores(rel: &str) {
     let (original, _) = clean(&load_fixture(rel)).unwrap();
     let (flipped, n) = flip_some(&original, 0.3, 0, 7);
     assert!(n as f64 > 0.25 * original.triangles.len() as f64);
-    let (oriented, stats, _) = orient(&flipped, &OrientParams::default());
+    let (oriented, stats, _) = orient(&flipped, &OrientParams::default(), false);
     let a = agreement(&original, &oriented, 0);
     assert!(
         a >= 0.995,
-        "{rel}: {:.4} of faces agree with the original ({stats:?})",
-        a
+        "{rel}: {a:.4} of faces agree with the original ({stats:?})"
     );
     assert!(stats.flipped > 0);
 }
@@ -80,6 +176,35 @@ fn truck_with_30_percent_flipped() {
 #[test]
 fn garment_with_30_percent_flipped() {
     check_restores("garments/makehuman/female_casualsuit01.obj");
+}
+
+#[test]
+fn soups_of_closed_shapes_with_30_percent_flipped_are_repaired() {
+    let (spot, _) = clean(&load_fixture("classic/spot_triangulated.obj")).unwrap();
+    let sphere = procedural::sphere(0.4, 48, 24);
+    let torus = procedural::torus(0.3, 0.1, 64, 24);
+    for (name, mesh) in [("spot", &spot), ("sphere", &sphere), ("torus", &torus)] {
+        let a = restored_labels(mesh, true, 7, 3);
+        assert!(
+            a >= 0.995,
+            "{name} as a soup: {a:.4} of signed corners agree"
+        );
+    }
+}
+
+#[test]
+fn nested_boxes_soup_with_a_flipped_inner_box_is_repaired() {
+    let mut mesh = cube(0.0, 1.0, false);
+    mesh.append(&cube(0.1, 0.4, false));
+    let bx = box_around(&mesh);
+    let reference = labelled(&mesh, 6, bx, OrientMode::None, false);
+    let mut variant = soup(&mesh);
+    for t in &mut variant.triangles[12..] {
+        t.swap(1, 2);
+    }
+    let got = labelled(&variant, 6, bx, OrientMode::Visibility, false);
+    let a = label_agreement(&reference.labels, &got.labels);
+    assert!(a >= 0.995, "{a:.4} ({:?})", got.orient);
 }
 
 /// Inside test that does not depend on winding: parity of crossings along three rays.
@@ -137,9 +262,7 @@ fn torus3_in_signs_agree_with_an_inside_test_after_orientation() {
 }
 
 fn cube(centre: f32, half: f32, flipped: bool) -> Mesh {
-    let mut m = gen_dataset::mesh::procedural::sphere(1.0, 4, 2);
-    m.positions.clear();
-    m.triangles.clear();
+    let mut m = Mesh::default();
     for i in 0..8u32 {
         let s = |b: u32| if i >> b & 1 == 1 { half } else { -half };
         m.positions
@@ -170,7 +293,7 @@ fn box_inside_a_box_is_consistent() {
     let mut mesh = cube(0.0, 1.0, false);
     mesh.append(&cube(0.1, 0.4, true));
     let (cleaned, _) = clean(&mesh).unwrap();
-    let (oriented, stats, _) = orient(&cleaned, &OrientParams::default());
+    let (oriented, stats, _) = orient(&cleaned, &OrientParams::default(), false);
     let part = |from: usize, to: usize| Mesh {
         positions: oriented.positions.clone(),
         triangles: oriented.triangles[from..to].to_vec(),
@@ -182,6 +305,7 @@ fn box_inside_a_box_is_consistent() {
         "inner box not outward: {stats:?}"
     );
     assert_eq!(stats.unseen, 12, "the inner box is enclosed: {stats:?}");
+    assert_eq!(stats.by_volume, 12, "{stats:?}");
 }
 
 #[test]
@@ -192,7 +316,7 @@ fn double_sided_faces_become_one() {
         doubled.triangles.push([t[0], t[2], t[1]]);
     }
     let extra = doubled.triangles.len() - original.triangles.len();
-    let (oriented, stats, _) = orient(&doubled, &OrientParams::default());
+    let (oriented, stats, _) = orient(&doubled, &OrientParams::default(), false);
     assert_eq!(stats.double_sided_removed as usize, extra);
     assert!(agreement(&original, &oriented, 0) >= 0.995);
 }
@@ -201,7 +325,7 @@ fn double_sided_faces_become_one() {
 fn non_orientable_inputs_do_not_crash() {
     // The shared non-manifold "nonoriented edge" plane pair.
     let (m, _) = clean(&load_fixture("topology/nonoriented_edge.obj")).unwrap();
-    let (o, _, _) = orient(&m, &OrientParams::default());
+    let (o, _, _) = orient(&m, &OrientParams::default(), false);
     assert_eq!(o.triangles.len(), m.triangles.len());
     // A Möbius strip: every face is decided once; one seam is necessarily inconsistent.
     let (n, w) = (48u32, 4u32);
@@ -230,7 +354,7 @@ fn non_orientable_inputs_do_not_crash() {
         }
     }
     let (m, _) = clean(&mobius).unwrap();
-    let (o, stats, _) = orient(&m, &OrientParams::default());
+    let (o, stats, _) = orient(&m, &OrientParams::default(), false);
     assert_eq!(o.triangles.len(), m.triangles.len());
     assert_eq!(stats.unseen, 0, "{stats:?}");
     // And the whole pipeline labels it.
@@ -238,61 +362,323 @@ fn non_orientable_inputs_do_not_crash() {
     assert!(l.labels.counts()[0] > 0 && l.labels.counts()[2] > 0);
 }
 
-/// Fraction of the faces of nearly closed parts (at most 10% boundary edges) that lie in
-/// parts of positive volume (measured from each part's centroid, holes closed by cones):
-/// outward-facing parts.
-fn outward_fraction(mesh: &Mesh) -> f64 {
-    let (mut outward, mut all) = (0usize, 0usize);
-    for part in gen_dataset::orient::parts::parts(&mesh.triangles) {
-        if part.boundary_fraction > 0.1 {
-            continue;
-        }
-        let pos: Vec<DVec3> = mesh
-            .positions
-            .iter()
-            .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-            .collect();
-        let v = gen_dataset::orient::parts::centred_volume(&pos, &mesh.triangles, &part.faces, &[]);
-        all += part.faces.len();
-        if v > 0.0 {
-            outward += part.faces.len();
+/// A sinusoidal sheet (a wavy cloth), `n` x `n` quads over [-0.4, 0.4]^2 at height `z`.
+fn wavy_sheet(n: u32, z: f32) -> Mesh {
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (
+                -0.4 + 0.8 * i as f32 / n as f32,
+                -0.4 + 0.8 * j as f32 / n as f32,
+            );
+            m.positions
+                .push([x, y, z + 0.06 * (9.0 * x).sin() * (7.0 * y).cos()]);
         }
     }
-    outward as f64 / all as f64
+    let id = |i: u32, j: u32| j * (n + 1) + i;
+    for j in 0..n {
+        for i in 0..n {
+            m.triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            m.triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    m
 }
 
 #[test]
-fn scene_furniture_is_restored_from_interior_viewpoints() {
-    // The assembled 3dfront_mini room: its first 10 faces are architecture, the rest
-    // furniture. Some of its furniture parts are modelled inside out, so "restored" means:
-    // flipped faces come back to the orientation the unflipped scene gets, and nearly
-    // closed furniture parts end up outward.
-    let (mut original, _) = clean(&load_fixture("3dfront_mini/assembled_reference.obj")).unwrap();
-    original.triangles = gen_dataset::orient::double_sided::merge(&original.triangles).0;
-    let arch = 10;
-    let (flipped, n) = flip_some(&original, 0.3, arch, 11);
-    assert!(n > 1000);
-    let (reference, _, _) = orient(&original, &OrientParams::default());
-    let (oriented, stats, _) = orient(&flipped, &OrientParams::default());
-    assert!(stats.interior_viewpoints > 0, "{stats:?}");
-    let back = agreement(&reference, &oriented, arch);
-    let source = outward_fraction(&original);
-    let after = outward_fraction(&oriented);
-    eprintln!(
-        "flipped faces back: {back:.4}; outward nearly-closed faces: source {source:.3}, \
-         oriented {after:.3} ({stats:?})"
-    );
-    assert!(back >= 0.99, "{back} ({stats:?})");
-    assert!(after >= 0.99, "{after}");
-    // The source's furniture is outward (all its votes are front votes), so the flipped
-    // faces must come back to the source's winding too.
-    let source_agreement = agreement(&original, &oriented, arch);
-    assert!(source_agreement >= 0.99, "{source_agreement}");
-    // The interior viewpoints see faces the exterior views cannot.
-    let exterior_only = OrientParams {
-        interior: false,
-        ..OrientParams::default()
+fn sheets_keep_their_winding_alone_and_beside_other_garments() {
+    let (cloth, _) = clean(&load_fixture("garments/cloth_z_up.obj")).unwrap();
+    let (o, stats, _) = orient(&cloth, &OrientParams::default(), false);
+    assert_eq!(stats.flipped, 0, "cloth_z_up alone: {stats:?}");
+    assert_eq!(agreement(&cloth, &o, 0), 1.0);
+    for down in [false, true] {
+        let mut sheet = wavy_sheet(29, 0.0);
+        if down {
+            for t in &mut sheet.triangles {
+                t.swap(1, 2);
+            }
+        }
+        let (alone, stats, _) = orient(&sheet, &OrientParams::default(), false);
+        assert_eq!(
+            stats.flipped, 0,
+            "wavy sheet alone (down: {down}): {stats:?}"
+        );
+        assert_eq!(agreement(&sheet, &alone, 0), 1.0);
+        // With the subject's other garment beside it, the sheet keeps its winding too.
+        let garment = load_fixture("garments/makehuman/male_casualsuit04.obj");
+        let mut subject = garment.clone();
+        let (lo, hi) = garment.bounds().unwrap();
+        let scale = (hi[1] - lo[1]) as f32;
+        let moved = Mesh {
+            positions: sheet
+                .positions
+                .iter()
+                .map(|p| {
+                    [
+                        p[0] * scale + (hi[0] as f32 + 0.1 * scale),
+                        p[2] * scale + 0.5 * (lo[1] + hi[1]) as f32,
+                        p[1] * scale + 0.5 * (lo[2] + hi[2]) as f32,
+                    ]
+                })
+                .collect(),
+            ..sheet.clone()
+        };
+        subject.append(&moved);
+        let (subject, _) = clean(&subject).unwrap();
+        let (with, stats, _) = orient(&subject, &OrientParams::default(), false);
+        let from = with.triangles.len() - sheet.triangles.len();
+        let kept = with.triangles[from..]
+            .iter()
+            .zip(&subject.triangles[from..])
+            .filter(|(a, b)| same_winding(**a, **b))
+            .count();
+        assert_eq!(
+            kept,
+            sheet.triangles.len(),
+            "wavy sheet with its subject (down: {down}): {stats:?}"
+        );
+    }
+}
+
+/// The shipped 3dfront_mini scene folder.
+fn front_mini() -> std::path::PathBuf {
+    fixture("3dfront_mini")
+}
+
+const SCENE_JSON: &str = "3D-FRONT/ea3c673c-9ad3-5240-a86f-ef02dbac040d.json";
+
+fn assemble_scene(root: &Path) -> Mesh {
+    let job = SceneJob {
+        json: root.join(SCENE_JSON),
+        models: root.join("3D-FUTURE-model"),
+        room: None,
+        mesh_types: Vec::new(),
+        strict: true,
     };
-    let (_, s2, _) = orient(&flipped, &exterior_only);
-    assert!(stats.unseen < s2.unseen, "{stats:?} vs {s2:?}");
+    let mut h = <sha2::Sha256 as sha2::Digest>::new();
+    assemble(&job, &mut h).expect("scene assembles").0
+}
+
+/// Faces of the architecture the scene's room uses (its first faces, the floor first) and
+/// the floor's height (Y up) and faces.
+fn architecture(root: &Path) -> (usize, (f64, usize)) {
+    let v: Value =
+        serde_json::from_str(&fs::read_to_string(root.join(SCENE_JSON)).unwrap()).unwrap();
+    let refs = v["scene"]["room"][0]["children"].as_array().unwrap();
+    let mut faces = 0;
+    let mut floor = (f64::NAN, 0);
+    for m in v["mesh"].as_array().unwrap() {
+        if !refs.iter().any(|c| c["ref"] == m["uid"]) {
+            continue;
+        }
+        let n = m["faces"].as_array().unwrap().len() / 3;
+        if m["type"] == "Floor" {
+            assert_eq!(faces, 0, "the floor comes first");
+            floor = (m["xyz"].as_array().unwrap()[1].as_f64().unwrap(), n);
+        }
+        faces += n;
+    }
+    (faces, floor)
+}
+
+/// A copy of the scene folder in `dir` with its furniture models written as soups with
+/// 30% of their faces flipped, the first wall's winding reversed (its stored normals
+/// kept), and, with `open`, the ceiling and all walls but the first removed.
+fn scene_variant(dir: &Path, open: bool) -> std::path::PathBuf {
+    let root = dir.join("scene");
+    fs::create_dir_all(root.join("3D-FRONT")).unwrap();
+    let src = front_mini();
+    let mut v: Value =
+        serde_json::from_str(&fs::read_to_string(src.join(SCENE_JSON)).unwrap()).unwrap();
+    let mut first_wall = None;
+    let mut removed = Vec::new();
+    for m in v["mesh"].as_array_mut().unwrap() {
+        let ty = m["type"].as_str().unwrap().to_string();
+        let uid = m["uid"].as_str().unwrap().to_string();
+        if ty.starts_with("Wall") && first_wall.is_none() {
+            first_wall = Some(uid);
+            let faces = m["faces"].as_array_mut().unwrap();
+            for t in faces.chunks_mut(3) {
+                t.swap(1, 2);
+            }
+        } else if open && (ty.starts_with("Wall") || ty == "Ceiling") {
+            removed.push(uid);
+        }
+    }
+    assert!(first_wall.is_some());
+    for room in v["scene"]["room"].as_array_mut().unwrap() {
+        let children = room["children"].as_array_mut().unwrap();
+        children.retain(|c| !removed.iter().any(|r| c["ref"] == r.as_str()));
+    }
+    fs::write(root.join(SCENE_JSON), serde_json::to_string(&v).unwrap()).unwrap();
+    let models = src.join("3D-FUTURE-model");
+    for (i, e) in fs::read_dir(&models).unwrap().enumerate() {
+        let e = e.unwrap();
+        let out = root.join("3D-FUTURE-model").join(e.file_name());
+        if !e.path().is_dir() {
+            fs::copy(e.path(), &out).unwrap();
+            continue;
+        }
+        fs::create_dir_all(&out).unwrap();
+        let model = gen_dataset::mesh::load::load_path(&e.path().join("raw_model.obj"))
+            .unwrap()
+            .mesh;
+        let (flipped, _) = flip_some(&soup(&model), 0.3, 0, 100 + i as u64);
+        let mut text = String::new();
+        for p in &flipped.positions {
+            text.push_str(&format!("v {} {} {}\n", p[0], p[1], p[2]));
+        }
+        for t in &flipped.triangles {
+            text.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+        }
+        fs::write(out.join("raw_model.obj"), text).unwrap();
+    }
+    root
+}
+
+/// Signed corners of the room air just above the floor (within two finest cells, the floor
+/// their closest face) and at least four cells from every furniture face: the share
+/// labelled outside.
+fn room_air_outside(
+    l: &Labelled,
+    arch_faces: usize,
+    (floor_y, floor_faces): (f64, usize),
+    depth: u8,
+) -> (f64, usize) {
+    use gen_dataset::geometry::bvh::ClosestBvh;
+    let t = &l.normalised.transform;
+    let floor = floor_y * t.scale + t.offset[1];
+    let h = 1.0 / (1u64 << depth) as f64;
+    let pos = &l.normalised.positions;
+    let all = &l.normalised.triangles;
+    fn distance<'a>(pos: &'a [DVec3], tris: &'a [[u32; 3]]) -> impl Fn(DVec3) -> f64 + 'a {
+        let bvh = ClosestBvh::build(pos, tris);
+        move |p| bvh.closest(p, pos, tris).map_or(f64::INFINITY, |c| c.2.sqrt())
+    }
+    let (to_furniture, to_floor, to_rest) = (
+        distance(pos, &all[arch_faces..]),
+        distance(pos, &all[..floor_faces]),
+        distance(pos, &all[floor_faces..]),
+    );
+    let (mut n, mut out) = (0usize, 0usize);
+    for r in 0..l.labels.len() {
+        if l.labels.label[r] == NULL {
+            continue;
+        }
+        let c = corner(&l.labels, r);
+        let p = lattice_point(c[0], c[1], c[2], depth);
+        if !(p.y > floor + 1e-9 && p.y <= floor + 2.0 * h + 1e-9) {
+            continue;
+        }
+        if to_furniture(p) < 4.0 * h || to_rest(p) < to_floor(p) {
+            continue;
+        }
+        n += 1;
+        out += usize::from(l.labels.label[r] == OUTSIDE);
+    }
+    (out as f64 / n.max(1) as f64, n)
+}
+
+#[test]
+fn the_shipped_room_keeps_its_air_outside() {
+    let depth = 8;
+    let root = front_mini();
+    let scene = assemble_scene(&root);
+    let (arch, floor) = architecture(&root);
+    let bx = box_around(&scene);
+    let authored = labelled(&scene, depth, bx, OrientMode::None, true);
+    let oriented = labelled(&scene, depth, bx, OrientMode::Visibility, true);
+    let (air, n) = room_air_outside(&oriented, arch, floor, depth);
+    let same = label_agreement(&authored.labels, &oriented.labels);
+    eprintln!(
+        "room air outside {air:.4} of {n}; same as authored {same:.5}; {:?}",
+        oriented.orient
+    );
+    assert!(n > 500, "{n} room-air corners");
+    assert!(
+        air >= 0.99,
+        "{air:.4} of the room air above the floor is outside"
+    );
+    assert!(
+        same >= 0.999,
+        "{same:.5} of signed corners equal the authored labels"
+    );
+}
+
+#[test]
+fn soup_furniture_and_a_reversed_wall_are_repaired_in_a_room_and_an_open_corner() {
+    let depth = 7;
+    let authored_root = front_mini();
+    for open in [false, true] {
+        let dir = tempfile::tempdir().unwrap();
+        let root = scene_variant(dir.path(), open);
+        let variant = assemble_scene(&root);
+        // The authored scene with the same architecture as the variant.
+        let mut reference = assemble_scene(&authored_root);
+        let (arch_all, _) = architecture(&authored_root);
+        let (arch, floor) = architecture(&root);
+        if open {
+            let v: Value =
+                serde_json::from_str(&fs::read_to_string(root.join(SCENE_JSON)).unwrap()).unwrap();
+            let refs = v["scene"]["room"][0]["children"].as_array().unwrap();
+            let arch_refs = refs
+                .iter()
+                .filter(|c| c["ref"].as_str().unwrap().starts_with("20"))
+                .count();
+            assert_eq!(arch_refs, 2, "floor and one wall");
+            // Architecture faces of the variant: the ones whose mesh is still referenced.
+            reference = Mesh {
+                triangles: variant_architecture(&reference, &authored_root, &root, arch_all),
+                ..reference
+            };
+        }
+        let bx = box_around(&reference);
+        let want = labelled(&reference, depth, bx, OrientMode::None, true);
+        let got = labelled(&variant, depth, bx, OrientMode::Visibility, true);
+        let same = label_agreement(&want.labels, &got.labels);
+        let (air, n) = room_air_outside(&got, arch, floor, depth);
+        eprintln!(
+            "open {open}: same {same:.5}, room air outside {air:.4} of {n}; {:?}",
+            got.orient
+        );
+        assert!(
+            same >= 0.995,
+            "open {open}: {same:.5} of signed corners agree"
+        );
+    }
+}
+
+/// The authored scene's triangles without the architecture the variant removed.
+fn variant_architecture(
+    reference: &Mesh,
+    authored: &Path,
+    variant: &Path,
+    arch: usize,
+) -> Vec<[u32; 3]> {
+    let read = |p: &Path| -> Value {
+        serde_json::from_str(&fs::read_to_string(p.join(SCENE_JSON)).unwrap()).unwrap()
+    };
+    let (a, v) = (read(authored), read(variant));
+    let refs: Vec<String> = v["scene"]["room"][0]["children"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["ref"].as_str().unwrap().to_string())
+        .collect();
+    let mut keep = Vec::new();
+    let mut f = 0;
+    for m in a["mesh"].as_array().unwrap() {
+        let n = m["faces"].as_array().unwrap().len() / 3;
+        let used = refs.iter().any(|r| m["uid"] == r.as_str());
+        keep.extend(std::iter::repeat_n(used, n));
+        f += n;
+    }
+    assert_eq!(f, arch);
+    reference
+        .triangles
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i >= arch || keep[*i])
+        .map(|(_, t)| *t)
+        .collect()
 }

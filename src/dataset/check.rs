@@ -28,7 +28,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// Schema versions this checker understands.
-pub const SUPPORTED_SCHEMAS: [&str; 2] = ["1.0.0", schema::SCHEMA_VERSION];
+pub const SUPPORTED_SCHEMAS: [&str; 3] = ["1.0.0", "1.1.0", schema::SCHEMA_VERSION];
 
 /// The kind of a problem (stable names, used in `--json`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]

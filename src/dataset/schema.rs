@@ -8,9 +8,9 @@ use serde::Serialize;
 use std::sync::Arc;
 
 /// Version of the Parquet schemas (points, shapes) and the manifest layout.
-pub const SCHEMA_VERSION: &str = "1.1.0";
+pub const SCHEMA_VERSION: &str = "1.2.0";
 /// Version of the label semantics (rules v1).
-pub const LABEL_SEMANTICS: &str = "1";
+pub const LABEL_SEMANTICS: &str = "2";
 /// Name and version of this generator.
 pub const GENERATOR: &str = concat!("gen-dataset ", env!("CARGO_PKG_VERSION"));
 
@@ -76,7 +76,9 @@ pub fn shapes_schema() -> Arc<Schema> {
         "faces_flipped",
         "faces_unseen",
         "faces_propagated",
-        "faces_looked_out",
+        "faces_by_normals",
+        "faces_by_volume",
+        "faces_ambiguous",
         "faces_double_sided_removed",
         "interior_viewpoints",
         "orient_rays",

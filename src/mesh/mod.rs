@@ -1,15 +1,19 @@
 //! Meshes: the triangle mesh every stage passes along (positions, triangles, and what the
-//! source says about each face), and what is done to one before it is labelled: [`load`] (OBJ, glTF/GLB, PLY),
-//! [`clean`], [`normalise`], [`topology`] counts, [`export`] and [`procedural`] shapes.
+//! source says about each face: [`faces`]), and what is done to one before it is labelled:
+//! [`load`] (OBJ, glTF/GLB, PLY), [`clean`], [`normalise`], [`topology`] counts, [`export`]
+//! and [`procedural`] shapes.
 //!
 //! May use: [`geometry`](crate::geometry).
 
 pub mod clean;
 pub mod export;
+pub mod faces;
 pub mod load;
 pub mod normalise;
 pub mod procedural;
 pub mod topology;
+
+pub use faces::{FaceData, Material, TextureRef, corner_normal_sum};
 
 /// An indexed triangle mesh in the coordinates of the stage that holds it.
 ///
@@ -25,51 +29,6 @@ pub struct Mesh {
     /// What the source says about each face beyond its corners, face-parallel to
     /// `triangles`; every stage that drops, reorders or flips faces keeps it in step.
     pub faces: FaceData,
-}
-
-/// Per-face data a source may carry. Each list is either empty (the source has none) or
-/// holds one entry per triangle of the mesh.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct FaceData {
-    /// The authored normal of each face (the mean of its corner normals as stored in the
-    /// file: OBJ `vn`, glTF `NORMAL`, 3D-FRONT `normal`), in the mesh's frame, not
-    /// normalised; `[0, 0, 0]` where the source gives none for that face.
-    pub normals: Vec<[f32; 3]>,
-}
-
-impl FaceData {
-    /// True when the source carried nothing per face.
-    pub fn is_empty(&self) -> bool {
-        self.normals.is_empty()
-    }
-
-    /// The data of the faces `kept` (indices into this data), in that order.
-    pub fn select(&self, kept: &[u32]) -> FaceData {
-        let pick = |v: &Vec<[f32; 3]>| -> Vec<[f32; 3]> {
-            if v.is_empty() {
-                Vec::new()
-            } else {
-                kept.iter().map(|&f| v[f as usize]).collect()
-            }
-        };
-        FaceData {
-            normals: pick(&self.normals),
-        }
-    }
-
-    /// Appends `other`'s data; `faces` and `other_faces` are the two meshes' face counts, so
-    /// a side without a list is padded with "none".
-    pub fn append(&mut self, faces: usize, other: &FaceData, other_faces: usize) {
-        if self.normals.is_empty() && other.normals.is_empty() {
-            return;
-        }
-        self.normals.resize(faces, [0.0; 3]);
-        if other.normals.is_empty() {
-            self.normals.resize(faces + other_faces, [0.0; 3]);
-        } else {
-            self.normals.extend_from_slice(&other.normals);
-        }
-    }
 }
 
 impl Mesh {
@@ -124,42 +83,5 @@ impl Mesh {
                 + a[2] * (b[0] * c[1] - b[1] * c[0]);
         }
         v / 6.0
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn tri(n: [f32; 3]) -> Mesh {
-        Mesh {
-            positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
-            triangles: vec![[0, 1, 2]],
-            faces: FaceData { normals: vec![n] },
-        }
-    }
-
-    #[test]
-    fn face_data_follows_append_and_select() {
-        let mut m = Mesh::default();
-        m.append(&tri([0.0, 0.0, 1.0]));
-        let bare = Mesh {
-            faces: FaceData::default(),
-            ..tri([0.0; 3])
-        };
-        m.append(&bare);
-        m.append(&tri([0.0, 0.0, -1.0]));
-        assert_eq!(m.triangles, vec![[0, 1, 2], [3, 4, 5], [6, 7, 8]]);
-        assert_eq!(
-            m.faces.normals,
-            vec![[0.0, 0.0, 1.0], [0.0; 3], [0.0, 0.0, -1.0]]
-        );
-        assert_eq!(
-            m.faces.select(&[2, 0]).normals,
-            vec![[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]
-        );
-        let mut plain = bare.clone();
-        plain.append(&bare);
-        assert!(plain.faces.is_empty());
     }
 }

@@ -1,27 +1,32 @@
-//! Re-orients faces by visibility: each face is turned to face the free space it is seen from.
+//! Re-orients faces by visibility: each face turns towards the free space an observer
+//! occupies (outside an object; the room air of a scene).
 //!
 //! Stages, one file each:
 //! 1. [`double_sided`]: exactly coincident faces with opposite winding become one face.
-//! 2. [`views`]: rays from many directions outside the bounding sphere (orthographic
-//!    grids), then from viewpoints inside free space (centres of large empty cells of a
-//!    coarse octree, accepted only where the faces already decided are seen from their
-//!    front); each first hit votes for the side of the face the ray arrives on.
-//! 3. [`parts`]: each connected part (faces joined across manifold edges) gets a
-//!    consistent winding ([`propagate`], from its most clearly seen face) and then faces
-//!    the way the sum of its votes says. So faces no ray saw follow their seen
-//!    neighbours. A part no ray saw is turned outwards if closed (enclosed inner
-//!    structure), else decided by [`local`] look-out rays from a sample of its faces, else
-//!    keeps its first face's winding.
+//! 2. [`adjacency`] and [`parts`]: faces joined across manifold edges, and across soup
+//!    edges that nearly coincide, form parts with one consistent winding each.
+//! 3. [`rays`]: every part casts rays from both sides of its faces (all of them, or a
+//!    sample of a large part), so evidence follows the geometry whatever a part's size; a
+//!    scene also casts rays from [`viewpoints`] in its room air.
+//! 4. [`decide`]: each part faces the side its evidence shows to be free space (rays that
+//!    leave an object, rays from the room air of a scene, rays that meet the free side of a
+//!    decided face), or its authored normals, or (closed parts no ray decides) outwards;
+//!    a part nothing decides keeps its authored winding.
+//!
+//! The rules, with the margins, are in `schemas/README.md` ("Orientation").
 
+pub mod adjacency;
+pub mod decide;
 pub mod double_sided;
-pub mod local;
 pub mod parts;
-pub mod propagate;
-pub mod views;
+pub mod rays;
+pub mod viewpoints;
 
 use crate::geometry::bvh::RayBvh;
 use crate::mesh::Mesh;
+use decide::How;
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -29,7 +34,7 @@ use std::time::Instant;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum OrientMode {
-    /// Visibility voting with propagation (the default).
+    /// Visibility evidence per part (the default).
     #[default]
     Visibility,
     /// Keep the winding as loaded.
@@ -42,27 +47,31 @@ pub enum OrientMode {
 pub struct OrientParams {
     /// The mode.
     pub mode: OrientMode,
-    /// View directions outside the bounding sphere (Fibonacci-spread over the sphere).
-    pub views: u32,
-    /// Rays per side of each exterior view's orthographic grid.
-    pub resolution: u32,
-    /// Also vote from viewpoints inside free space.
-    pub interior: bool,
-    /// At most this many interior viewpoints.
-    pub interior_viewpoints: u32,
-    /// Rays cast from each interior viewpoint.
-    pub interior_rays: u32,
+    /// Plain mesh files are scenes: the observer stands inside them (`--scene`). 3D-FRONT
+    /// shapes are scenes whatever this says.
+    pub scene: bool,
+    /// Rays from each side of each sampled face.
+    pub rays_per_side: u32,
+    /// Faces of one part that cast rays, at most (a larger part casts from a sample).
+    pub samples_per_part: u32,
+    /// Candidate viewpoints of a scene, at most.
+    pub viewpoints: u32,
+    /// Rays from each viewpoint.
+    pub viewpoint_rays: u32,
+    /// The lead a side needs, as a share of the rays that count, to decide a part.
+    pub margin: f64,
 }
 
 impl Default for OrientParams {
     fn default() -> Self {
         Self {
             mode: OrientMode::Visibility,
-            views: 64,
-            resolution: 160,
-            interior: true,
-            interior_viewpoints: 48,
-            interior_rays: 8192,
+            scene: false,
+            rays_per_side: 8,
+            samples_per_part: 512,
+            viewpoints: 48,
+            viewpoint_rays: 4096,
+            margin: 0.5,
         }
     }
 }
@@ -72,80 +81,98 @@ impl Default for OrientParams {
 pub struct OrientStats {
     /// Faces whose winding was reversed.
     pub flipped: u64,
-    /// Faces no ray saw (from outside or from an accepted interior viewpoint).
+    /// Faces of parts no ray gave evidence about (kept as loaded, or turned by their
+    /// authored normals or, when closed, outwards).
     pub unseen: u64,
-    /// Faces of unseen open parts decided by looking out from their faces.
-    pub looked_out: u64,
-    /// Unseen faces oriented with the part they belong to (from its seen faces, or as an
-    /// enclosed closed part turned outwards).
+    /// Faces decided by rays with their part without casting rays themselves (large parts
+    /// cast from a sample of their faces).
     pub propagated: u64,
+    /// Faces of parts decided by their authored normals.
+    pub by_normals: u64,
+    /// Faces of closed or nearly closed parts no ray decided, turned outwards.
+    pub by_volume: u64,
+    /// Faces of parts kept as loaded although rays reached them (the evidence was within
+    /// the margin: sheets seen alike from both sides).
+    pub ambiguous: u64,
     /// Faces removed because they coincide with another face of opposite winding.
     pub double_sided_removed: u64,
-    /// Interior viewpoints accepted.
+    /// Scene viewpoints accepted (0 for objects).
     pub interior_viewpoints: u64,
     /// Rays cast.
     pub rays: u64,
 }
 
-/// Orients `mesh` (cleaned: welded, no degenerate or repeated faces). Returns the new mesh,
-/// the counters and the seconds spent.
-pub fn orient(mesh: &Mesh, params: &OrientParams) -> (Mesh, OrientStats, f64) {
+/// Orients `mesh` (cleaned: welded, no degenerate or repeated faces), as a scene when
+/// `scene` (or `params.scene`). Returns the new mesh, the counters and the seconds spent.
+pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientStats, f64) {
     let t0 = Instant::now();
     let mut stats = OrientStats::default();
-    if params.mode == OrientMode::None || mesh.triangles.is_empty() {
+    if params.mode == OrientMode::None
+        || mesh.triangles.is_empty()
+        || mesh.triangles.len() > rays::MAX_FACES
+    {
         return (mesh.clone(), stats, t0.elapsed().as_secs_f64());
     }
     let (mut tris, kept) = double_sided::merge(&mesh.triangles);
     stats.double_sided_removed = (mesh.triangles.len() - tris.len()) as u64;
-
-    // Work in a unit frame: centre the bounding box, longest side 1.
-    let (lo, hi) = mesh.bounds().expect("non-empty");
-    let (lo, hi) = (DVec3::from_array(lo), DVec3::from_array(hi));
-    let scale = 1.0 / (hi - lo).max_element().max(f64::MIN_POSITIVE);
-    let centre = (lo + hi) * 0.5;
-    let pos: Vec<DVec3> = mesh
-        .positions
-        .iter()
-        .map(|p| (DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) - centre) * scale)
-        .collect();
-    let bvh = RayBvh::build(&pos, &tris);
-    let normals: Vec<DVec3> = tris
-        .iter()
+    let faces = mesh.faces.select(&kept);
+    let pos = unit_frame(mesh);
+    let geo: Vec<(DVec3, f64)> = tris
+        .par_iter()
         .map(|t| {
             let [a, b, c] = t.map(|v| pos[v as usize]);
-            (b - a).cross(c - a).normalize_or_zero()
+            let n = (b - a).cross(c - a);
+            (n.normalize_or_zero(), 0.5 * n.length())
         })
         .collect();
-    let parts = parts::parts(&tris);
-    let votes = views::vote(&pos, &tris, &normals, &bvh, &parts, params, &mut stats);
-
-    stats.unseen = votes.iter().filter(|v| v[0] + v[1] == 0).count() as u64;
-    let look_rays = std::sync::atomic::AtomicU64::new(0);
-    let (decision, how) = parts::decide(
-        &pos,
-        &tris,
-        &parts,
-        &votes,
-        |sample: &[(u32, i8)], decided: &[i8]| {
-            let (score, rays) = local::look_out(&pos, &tris, &normals, &bvh, sample, decided);
-            look_rays.fetch_add(rays, std::sync::atomic::Ordering::Relaxed);
-            score
-        },
-    );
-    stats.rays += look_rays.into_inner();
-    for (p, h) in parts.iter().zip(&how) {
-        let unseen = p.faces.iter().filter(|&&f| {
-            let v = votes[f as usize];
-            v[0] + v[1] == 0
-        });
-        match h {
-            parts::Decided::LookOut => stats.looked_out += p.faces.len() as u64,
-            _ => stats.propagated += unseen.count() as u64,
-        }
-    }
-    for (t, d) in tris.iter_mut().zip(&decision) {
-        if *d < 0 {
+    let normals: Vec<DVec3> = geo.iter().map(|g| g.0).collect();
+    let area: Vec<f64> = geo.iter().map(|g| g.1).collect();
+    let authored = authored_signs(&faces.normals, &normals);
+    let parts = parts::Parts::build(&adjacency::Adjacency::build(&pos, &tris), &pos, &tris);
+    let bvh = RayBvh::build(&pos, &tris);
+    let scene_rays = rays::Scene {
+        pos: &pos,
+        tris: &tris,
+        normals: &normals,
+        bvh: &bvh,
+    };
+    let sampled = sample(&parts, params.samples_per_part);
+    let k = params.rays_per_side.max(1) as usize;
+    let hits = rays::from_faces(&scene_rays, &sampled, k as u32);
+    stats.rays = hits.len() as u64;
+    let scene = scene || params.scene;
+    let seen = if scene {
+        viewpoints::observe(
+            &scene_rays,
+            &authored,
+            params.viewpoints,
+            params.viewpoint_rays,
+        )
+    } else {
+        viewpoints::Observed::default()
+    };
+    stats.interior_viewpoints = seen.hits.len() as u64;
+    stats.rays += seen.rays;
+    let decision = decide::decide(&decide::Inputs {
+        pos: &pos,
+        tris: &tris,
+        parts: &parts,
+        authored: &authored,
+        area: &area,
+        sampled: &sampled,
+        hits: &hits,
+        k,
+        viewpoint_hits: &seen.hits,
+        scene,
+        margin: params.margin,
+    });
+    count(&parts, &decision, params.samples_per_part, &mut stats);
+    let mut faces = faces;
+    for (f, t) in tris.iter_mut().enumerate() {
+        let turn = decision.turn[parts.part_of[f] as usize] * parts.relative[f];
+        if turn < 0 {
             t.swap(1, 2);
+            faces.flip(f);
             stats.flipped += 1;
         }
     }
@@ -153,9 +180,78 @@ pub fn orient(mesh: &Mesh, params: &OrientParams) -> (Mesh, OrientStats, f64) {
         Mesh {
             positions: mesh.positions.clone(),
             triangles: tris,
-            faces: mesh.faces.select(&kept),
+            faces,
         },
         stats,
         t0.elapsed().as_secs_f64(),
     )
+}
+
+/// The mesh's positions in a unit frame: bounding box centred, longest side 1.
+fn unit_frame(mesh: &Mesh) -> Vec<DVec3> {
+    let (lo, hi) = mesh.bounds().expect("non-empty");
+    let (lo, hi) = (DVec3::from_array(lo), DVec3::from_array(hi));
+    let scale = 1.0 / (hi - lo).max_element().max(f64::MIN_POSITIVE);
+    let centre = (lo + hi) * 0.5;
+    mesh.positions
+        .par_iter()
+        .map(|p| (DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) - centre) * scale)
+        .collect()
+}
+
+/// Per face: +1 when its authored normal agrees with its winding, -1 when it points the
+/// other way, 0 when it has none or one within about 73 degrees of the face's plane.
+fn authored_signs(authored: &[[f32; 3]], normals: &[DVec3]) -> Vec<i8> {
+    if authored.is_empty() {
+        return vec![0; normals.len()];
+    }
+    authored
+        .iter()
+        .zip(normals)
+        .map(|(a, n)| {
+            let a = DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64).normalize_or_zero();
+            let c = a.dot(*n);
+            if c > 0.3 {
+                1
+            } else if c < -0.3 {
+                -1
+            } else {
+                0
+            }
+        })
+        .collect()
+}
+
+/// The faces that cast rays: every face of a part of at most `per_part` faces, else
+/// `per_part` faces spread evenly over it.
+fn sample(parts: &parts::Parts, per_part: u32) -> Vec<u32> {
+    let per_part = per_part.max(1) as usize;
+    let mut out = Vec::new();
+    for p in &parts.parts {
+        if p.faces.len() <= per_part {
+            out.extend_from_slice(&p.faces);
+        } else {
+            let n = p.faces.len();
+            out.extend((0..per_part).map(|i| p.faces[i * n / per_part]));
+        }
+    }
+    out
+}
+
+/// The per-face counters of `decision`.
+fn count(parts: &parts::Parts, decision: &decide::Decision, per_part: u32, s: &mut OrientStats) {
+    for (k, p) in parts.parts.iter().enumerate() {
+        let n = p.faces.len() as u64;
+        let seen = decision.evidence[k] > 0;
+        if !seen {
+            s.unseen += n;
+        }
+        match decision.how[k] {
+            How::Rays => s.propagated += n - n.min(u64::from(per_part.max(1))),
+            How::Normals => s.by_normals += n,
+            How::Volume => s.by_volume += n,
+            How::Kept if seen => s.ambiguous += n,
+            How::Kept => {}
+        }
+    }
 }

@@ -106,16 +106,18 @@ pub struct OctreeSection {
 pub struct OrientSection {
     /// `visibility` or `none`.
     pub mode: Option<OrientMode>,
-    /// Exterior view directions.
-    pub views: Option<u32>,
-    /// Rays per side of each exterior view.
-    pub resolution: Option<u32>,
-    /// Vote from interior viewpoints too.
-    pub interior: Option<bool>,
-    /// At most this many interior viewpoints.
-    pub interior_viewpoints: Option<u32>,
-    /// Rays per interior viewpoint.
-    pub interior_rays: Option<u32>,
+    /// Plain files are scenes (the observer is inside).
+    pub scene: Option<bool>,
+    /// Rays from each side of each sampled face.
+    pub rays_per_side: Option<u32>,
+    /// Faces of one part that cast rays, at most.
+    pub samples_per_part: Option<u32>,
+    /// Candidate viewpoints of a scene.
+    pub viewpoints: Option<u32>,
+    /// Rays per viewpoint.
+    pub viewpoint_rays: Option<u32>,
+    /// The lead a side needs to decide a part (share of the rays that count).
+    pub margin: Option<f64>,
 }
 
 /// `[normalise]`.
@@ -319,6 +321,8 @@ pub struct Overrides {
     pub closest: Option<Closest>,
     /// `--orient`.
     pub orient: Option<OrientMode>,
+    /// `--scene`.
+    pub scene: bool,
     /// `--xyz`.
     pub xyz: bool,
     /// `--threads`.
@@ -346,6 +350,7 @@ impl Overrides {
             || self.box_.is_some()
             || self.closest.is_some()
             || self.orient.is_some()
+            || self.scene
             || self.xyz
     }
 }
@@ -420,17 +425,20 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
     let os = &file.orient;
     let orientation = OrientParams {
         mode: o.orient.or(os.mode).unwrap_or(d.mode),
-        views: os.views.unwrap_or(d.views),
-        resolution: os.resolution.unwrap_or(d.resolution),
-        interior: os.interior.unwrap_or(d.interior),
-        interior_viewpoints: os.interior_viewpoints.unwrap_or(d.interior_viewpoints),
-        interior_rays: os.interior_rays.unwrap_or(d.interior_rays),
+        scene: o.scene || os.scene.unwrap_or(d.scene),
+        rays_per_side: os.rays_per_side.unwrap_or(d.rays_per_side),
+        samples_per_part: os.samples_per_part.unwrap_or(d.samples_per_part),
+        viewpoints: os.viewpoints.unwrap_or(d.viewpoints),
+        viewpoint_rays: os.viewpoint_rays.unwrap_or(d.viewpoint_rays),
+        margin: os.margin.unwrap_or(d.margin),
     };
     if orientation.mode == OrientMode::Visibility
-        && (orientation.views == 0 || orientation.resolution == 0)
+        && (orientation.rays_per_side == 0
+            || orientation.samples_per_part == 0
+            || !(0.0..1.0).contains(&orientation.margin))
     {
         return Err(ConfigError::Invalid(
-            "[orient] views and resolution must be at least 1 (or mode = \"none\")".into(),
+            "[orient] rays_per_side and samples_per_part must be at least 1 and margin in [0, 1) (or mode = \"none\")".into(),
         ));
     }
     let params = Params {

@@ -179,7 +179,7 @@ pub fn label_mesh_planes(
         source,
     })?;
     times.clean = t1.elapsed().as_secs_f64();
-    let (mesh, orient_stats, orient_s) = crate::orient::orient(&mesh, &params.orientation);
+    let (mesh, orient_stats, orient_s) = crate::orient::orient(&mesh, &params.orientation, false);
     times.orient = orient_s;
     let t2 = Instant::now();
 
@@ -223,12 +223,21 @@ pub fn label_mesh_planes(
     })
 }
 
-/// Processes one shape.
+/// Processes one shape. A 3D-FRONT shape is oriented as a scene whatever `params` says.
 pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
     let file = job.origin.describe();
     let t0 = Instant::now();
     let (mesh, source_sha256, warnings) = load_job(job)?;
     let load = t0.elapsed().as_secs_f64();
+    let scene_params;
+    let params = if matches!(job.origin, Origin::Front3d(_)) && !params.orientation.scene {
+        let mut p = params.clone();
+        p.orientation.scene = true;
+        scene_params = p;
+        &scene_params
+    } else {
+        params
+    };
     let l = label_mesh_planes(&mesh, params, &file)?;
     let mut times = l.times;
     times.load = load;

@@ -73,6 +73,10 @@ pub struct SettingsArgs {
     /// loaded (none) [default: visibility].
     #[arg(long, value_enum, value_name = "MODE")]
     pub orient: Option<gen_dataset::orient::OrientMode>,
+    /// The input files are scenes (rooms seen from inside): faces turn towards the room air,
+    /// not towards the outside. 3D-FRONT shapes are always scenes.
+    #[arg(long)]
+    pub scene: bool,
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
@@ -98,6 +102,7 @@ impl SettingsArgs {
             box_: self.box_,
             closest: self.closest,
             orient: self.orient,
+            scene: self.scene,
             xyz: self.xyz,
             ..Overrides::default()
         }

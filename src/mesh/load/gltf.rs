@@ -20,7 +20,7 @@ use json::accessor::{ComponentType, GenericComponentType, Type};
 use json::mesh::{Mode, Semantic};
 
 use super::{LoadError, Loaded, index_base};
-use crate::mesh::Mesh;
+use crate::mesh::{FaceData, Mesh, corner_normal_sum};
 
 /// Extensions whose data this reader cannot decode; requiring one is an error.
 const COMPRESSION: &[(&str, &str)] = &[
@@ -343,7 +343,26 @@ impl<'a> Reader<'a> {
             let q = world.transform_point3(DVec3::from(p.map(f64::from)));
             [q.x as f32, q.y as f32, q.z as f32]
         }));
-        let mirror = DMat3::from_mat4(*world).determinant() < 0.0;
+        let linear = DMat3::from_mat4(*world);
+        let mirror = linear.determinant() < 0.0;
+        // Normals transform by the inverse transpose (a singular matrix leaves them as stored).
+        let normal_matrix = if linear.determinant() != 0.0 {
+            linear.inverse().transpose()
+        } else {
+            linear
+        };
+        let mut faces = local.faces.clone();
+        for n in &mut faces.normals {
+            let m = normal_matrix * DVec3::from(n.map(f64::from));
+            *n = [m.x as f32, m.y as f32, m.z as f32];
+        }
+        if mirror {
+            for f in 0..local.triangles.len() {
+                faces.flip(f);
+            }
+        }
+        out.faces
+            .append(out.triangles.len(), &faces, local.triangles.len());
         out.triangles.extend(local.triangles.iter().map(|t| {
             let [a, b, c] = t.map(|i| i + base);
             if mirror { [a, c, b] } else { [a, b, c] }
@@ -411,6 +430,7 @@ impl<'a> Reader<'a> {
                 .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
                 .collect();
             let n = positions.len();
+            let normals = self.vertex_normals(prim, n, &at)?;
             let indices: Vec<u32> = match prim.indices {
                 Some(acc) => {
                     let what = format!("{at} indices");
@@ -439,12 +459,62 @@ impl<'a> Reader<'a> {
             }
             let base = index_base(local.positions.len(), self.name)?;
             index_base(local.positions.len().saturating_add(n), self.name)?;
+            let faces = FaceData {
+                normals: match &normals {
+                    Some(v) => tris
+                        .iter()
+                        .map(|t| corner_normal_sum(t.map(|i| Some(v[i as usize]))))
+                        .collect(),
+                    None => Vec::new(),
+                },
+                ..FaceData::default()
+            };
+            local
+                .faces
+                .append(local.triangles.len(), &faces, tris.len());
             local.positions.extend(positions);
             local
                 .triangles
                 .extend(tris.into_iter().map(|t| t.map(|i| i + base)));
         }
         Ok(local)
+    }
+
+    /// A primitive's `NORMAL` attribute, one per position; `None` (with a warning when it is
+    /// unusable) when it has none.
+    fn vertex_normals(
+        &mut self,
+        prim: &json::mesh::Primitive,
+        n: usize,
+        at: &str,
+    ) -> Result<Option<Vec<[f32; 3]>>, LoadError> {
+        let Some(acc) = prim
+            .attributes
+            .get(&Checked::Valid(Semantic::Normals))
+            .map(|a| a.value())
+        else {
+            return Ok(None);
+        };
+        let flat = match self.read_accessor(acc, Type::Vec3, &format!("{at} NORMAL")) {
+            Ok(f) => f,
+            Err(e) => {
+                self.warnings.push(format!("{e}; normals ignored"));
+                return Ok(None);
+            }
+        };
+        if flat.len() != 3 * n {
+            self.warnings.push(format!(
+                "{}: {at}: NORMAL has {} entries for {n} positions, normals ignored",
+                self.name.display(),
+                flat.len() / 3
+            ));
+            return Ok(None);
+        }
+        Ok(Some(
+            flat.chunks_exact(3)
+                .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
+                .collect(),
+        ))
     }
 
     /// Reads accessor `index`, which must have type `ty`, as f64 components (normalised integers

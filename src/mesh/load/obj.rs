@@ -5,15 +5,17 @@
 //! (`FaceVertexOutOfBounds`), overflows and panics in debug builds on an out-of-range negative
 //! texture/normal reference such as `f 1/-5/1`, rejects files in which only some vertices carry
 //! colours, fails on a bare `usemtl`, and triangulates `l` polylines of three or more points as
-//! if they were faces. Positions are all this pipeline needs, so texture coordinates, normals,
-//! colours, materials, points and lines are dropped before tobj sees the text.
+//! if they were faces. Texture coordinates, colours, materials, points and lines are dropped
+//! before tobj sees the text; vertex normals (`vn`) are read by the pre-pass itself, which
+//! gives each triangle of tobj's fan triangulation the sum of its corner normals (the
+//! authored normals orientation weighs).
 
 use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{LoadError, Loaded, index_base};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, corner_normal_sum};
 
 /// Reads an OBJ from `bytes`. `dir` is where `mtllib` files are looked up (`None` for
 /// in-memory input: a `mtllib` then only gives a warning).
@@ -87,6 +89,16 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
             detail: "tobj produced no triangles".to_string(),
         });
     }
+    if clean.face_normals.len() == mesh.triangles.len() {
+        mesh.faces.normals = clean.face_normals;
+    } else if !clean.face_normals.is_empty() {
+        warnings.push(format!(
+            "{}: vertex normals ignored (tobj made {} triangles, the normals cover {})",
+            name.display(),
+            mesh.triangles.len(),
+            clean.face_normals.len()
+        ));
+    }
     Ok(Loaded {
         mesh,
         files: Vec::new(),
@@ -117,6 +129,9 @@ struct Clean {
     vertices: usize,
     /// Number of faces with at least three vertices.
     faces: usize,
+    /// Per triangle of the fan triangulation, the sum of its corner normals (`vn`); empty
+    /// when the file has none or they are unusable.
+    face_normals: Vec<[f32; 3]>,
 }
 
 /// Validates positions and face references (reporting face and line numbers) and rewrites the
@@ -124,10 +139,8 @@ struct Clean {
 fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean, LoadError> {
     let mut s = Sanitiser {
         name,
-        total_vertices: text
-            .lines()
-            .filter(|l| l.split_whitespace().next() == Some("v"))
-            .count(),
+        total_vertices: 0,
+        total_normals: 0,
         lines: text.lines().count(),
         ends_with_newline: text.ends_with('\n'),
         out: String::with_capacity(text.len() / 2),
@@ -140,7 +153,18 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
         truncated_face: None,
         refs: Vec::new(),
         non_finite: Vec::new(),
+        normals: Vec::new(),
+        normal_refs: Vec::new(),
+        corner_normals: Vec::new(),
+        bad_normals: None,
     };
+    for l in text.lines() {
+        match l.split_whitespace().next() {
+            Some("v") => s.total_vertices += 1,
+            Some("vn") => s.total_normals += 1,
+            _ => {}
+        }
+    }
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
         let line = raw.split('#').next().unwrap_or("");
@@ -148,6 +172,7 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
         let Some(key) = words.next() else { continue };
         match key {
             "v" => s.vertex(words, raw, line_no)?,
+            "vn" => s.normal(words, line_no),
             "f" => s.face(words, line_no)?,
             "l" | "p" => s.points_lines += 1,
             "o" | "g" | "mtllib" => {
@@ -156,15 +181,17 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
                     let _ = writeln!(s.out, "{key} {rest}");
                 }
             }
-            // vt, vn, vp, usemtl, s, and anything unknown: not needed for positions.
+            // vt, vp, usemtl, s, and anything unknown: not needed for positions.
             _ => {}
         }
     }
     s.warn(warnings);
+    let face_normals = s.face_normals(warnings);
     Ok(Clean {
         text: s.out,
         vertices: s.vertices,
         faces: s.faces,
+        face_normals,
     })
 }
 
@@ -190,6 +217,16 @@ struct Sanitiser<'a> {
     refs: Vec<usize>,
     /// Vertices (1-based number, line, text) with a NaN or infinite coordinate, in file order.
     non_finite: Vec<(usize, usize, String)>,
+    /// `vn` lines in the whole file.
+    total_normals: usize,
+    /// The `vn` vectors so far.
+    normals: Vec<[f32; 3]>,
+    /// The normal references of the current face (0-based, `u32::MAX`: none).
+    normal_refs: Vec<u32>,
+    /// Per triangle of the fan triangulation, its corners' normal references.
+    corner_normals: Vec<[u32; 3]>,
+    /// The first unusable `vn` line or reference, which turns the file's normals off.
+    bad_normals: Option<String>,
 }
 
 impl Sanitiser<'_> {
@@ -242,9 +279,12 @@ impl Sanitiser<'_> {
     ) -> Result<(), LoadError> {
         self.face_no += 1;
         self.refs.clear();
+        self.normal_refs.clear();
         for tok in words {
             let r = self.reference(tok, line_no)?;
             self.refs.push(r);
+            let n = self.normal_reference(tok, line_no);
+            self.normal_refs.push(n);
         }
         let face_no = self.face_no;
         if let Some((v, at, t)) = self.refs.iter().find_map(|r| {
@@ -272,7 +312,72 @@ impl Sanitiser<'_> {
         }
         self.out.push('\n');
         self.faces += 1;
+        // tobj's fan: (0, k, k + 1).
+        let n = &self.normal_refs;
+        for k in (1..n.len() - 1).filter(|_| self.total_normals > 0) {
+            self.corner_normals.push([n[0], n[k], n[k + 1]]);
+        }
         Ok(())
+    }
+
+    /// A `vn` line: three finite numbers, else the file's normals are not used.
+    fn normal<'w>(&mut self, words: impl Iterator<Item = &'w str>, line_no: usize) {
+        let c: Vec<f32> = words.take(3).filter_map(|s| s.parse().ok()).collect();
+        if c.len() == 3 && c.iter().all(|x| x.is_finite()) {
+            self.normals.push([c[0], c[1], c[2]]);
+        } else {
+            self.normals.push([0.0; 3]);
+            self.bad_normals
+                .get_or_insert_with(|| format!("line {line_no}: unreadable vertex normal"));
+        }
+    }
+
+    /// The normal reference of a face corner `v/vt/vn` (0-based), `u32::MAX` when it has
+    /// none; an unreadable or out-of-range one turns the file's normals off.
+    fn normal_reference(&mut self, tok: &str, line_no: usize) -> u32 {
+        let Some(vn) = tok.split('/').nth(2).filter(|s| !s.is_empty()) else {
+            return u32::MAX;
+        };
+        let resolved = match vn.parse::<i64>() {
+            Ok(i) if i > 0 && (i as usize) <= self.total_normals => Some(i as usize - 1),
+            Ok(i) if i < 0 && (i.unsigned_abs() as usize) <= self.normals.len() => {
+                Some(self.normals.len() - i.unsigned_abs() as usize)
+            }
+            _ => None,
+        };
+        match resolved.and_then(|r| u32::try_from(r).ok()) {
+            Some(r) => r,
+            None => {
+                self.bad_normals.get_or_insert_with(|| {
+                    format!(
+                        "face {} (line {line_no}): normal reference '{vn}' is invalid",
+                        self.face_no
+                    )
+                });
+                u32::MAX
+            }
+        }
+    }
+
+    /// Each triangle's authored normal (the sum of its corners' `vn`), or nothing when the
+    /// file has no normals or an unusable one (with a warning).
+    fn face_normals(&self, warnings: &mut Vec<String>) -> Vec<[f32; 3]> {
+        let any = self.corner_normals.iter().flatten().any(|&r| r != u32::MAX);
+        if !any {
+            return Vec::new();
+        }
+        if let Some(why) = &self.bad_normals {
+            warnings.push(format!(
+                "{}: vertex normals ignored ({why})",
+                self.name.display()
+            ));
+            return Vec::new();
+        }
+        let get = |r: u32| self.normals.get(r as usize).copied();
+        self.corner_normals
+            .iter()
+            .map(|c| corner_normal_sum(c.map(get)))
+            .collect()
     }
 
     /// One vertex reference of a face, resolved to a 1-based absolute index.

@@ -10,14 +10,19 @@ use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{ElementDef, Property, PropertyAccess, PropertyAccessResult, PropertyType};
 
 use super::{LoadError, Loaded, index_base};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, corner_normal_sum};
 
 /// Names accepted for the face index list, in order of preference.
 const FACE_LISTS: [&str; 2] = ["vertex_indices", "vertex_index"];
 
-/// One vertex: only the position.
+/// One vertex: its position and, when the file has `nx ny nz`, its normal.
 #[derive(Default)]
-struct Vertex([f64; 3]);
+struct Vertex {
+    position: [f64; 3],
+    normal: [f64; 3],
+    /// Which of `nx`, `ny`, `nz` were set (bits 0, 1, 2).
+    normal_set: u8,
+}
 
 impl PropertyAccess for Vertex {
     fn new() -> Self {
@@ -25,10 +30,13 @@ impl PropertyAccess for Vertex {
     }
 
     fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
-        let axis = match name {
-            "x" => 0,
-            "y" => 1,
-            "z" => 2,
+        let (axis, normal) = match name {
+            "x" => (0, false),
+            "y" => (1, false),
+            "z" => (2, false),
+            "nx" => (0, true),
+            "ny" => (1, true),
+            "nz" => (2, true),
             _ => return PropertyAccessResult::Ignored,
         };
         let v = match property {
@@ -42,7 +50,12 @@ impl PropertyAccess for Vertex {
             Property::Double(v) => v,
             _ => return PropertyAccessResult::Ignored,
         };
-        self.0[axis] = v;
+        if normal {
+            self.normal[axis] = v;
+            self.normal_set |= 1 << axis;
+        } else {
+            self.position[axis] = v;
+        }
         PropertyAccessResult::Set
     }
 }
@@ -151,7 +164,10 @@ pub(super) fn load(bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
 
     let n = vertices.len();
     let mut mesh = Mesh {
-        positions: vertices.iter().map(|v| v.0.map(|c| c as f32)).collect(),
+        positions: vertices
+            .iter()
+            .map(|v| v.position.map(|c| c as f32))
+            .collect(),
         triangles: Vec::new(),
         ..Default::default()
     };
@@ -187,6 +203,17 @@ pub(super) fn load(bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
         for k in 1..idx.len() - 1 {
             mesh.triangles.push([idx[0], idx[k], idx[k + 1]]);
         }
+    }
+    if vertices.iter().any(|v| v.normal_set == 7) {
+        let normal = |i: u32| {
+            let v = &vertices[i as usize];
+            (v.normal_set == 7).then(|| v.normal.map(|c| c as f32))
+        };
+        mesh.faces.normals = mesh
+            .triangles
+            .iter()
+            .map(|t| corner_normal_sum(t.map(normal)))
+            .collect();
     }
     let mut warnings = Vec::new();
     if short > 0 {

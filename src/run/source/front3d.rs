@@ -11,8 +11,8 @@
 //! shape and skipped, or fails the shape with `strict`.
 
 use super::{Jobs, Origin, ShapeJob, SourceError, sorted_entries};
-use crate::mesh::Mesh;
 use crate::mesh::load::{self, LoadError};
+use crate::mesh::{FaceData, Mesh, corner_normal_sum};
 use glam::{DQuat, DVec3};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -304,16 +304,33 @@ fn architecture_mesh(m: &Value, i: usize, uid: &str, path: &Path) -> Result<Mesh
             format!("mesh[{i}] ({uid}): face index {bad} but {n} vertices"),
         ));
     }
+    let triangles: Vec<[u32; 3]> = faces
+        .chunks(3)
+        .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
+        .collect();
+    // `normal` (one per vertex, as 3D-FRONT stores it) is optional; a list of another length
+    // or with non-numbers is not used.
+    let normal: Option<Vec<f32>> = m["normal"]
+        .as_array()
+        .filter(|a| a.len() == xyz.len())
+        .and_then(|a| a.iter().map(|x| x.as_f64().map(|v| v as f32)).collect());
+    let normals = match normal {
+        Some(n) => triangles
+            .iter()
+            .map(|t| corner_normal_sum(t.map(|v| Some([0, 1, 2].map(|a| n[3 * v as usize + a])))))
+            .collect(),
+        None => Vec::new(),
+    };
     Ok(Mesh {
         positions: xyz
             .chunks(3)
             .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
             .collect(),
-        triangles: faces
-            .chunks(3)
-            .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
-            .collect(),
-        ..Default::default()
+        triangles,
+        faces: FaceData {
+            normals,
+            ..FaceData::default()
+        },
     })
 }
 
@@ -326,15 +343,23 @@ struct Placement {
 
 impl Placement {
     /// Moves `m` into the scene; a mirroring scale reverses the winding to keep it outward.
+    /// Authored normals turn with it (`R(q)(n / s)`, the inverse transpose).
     fn apply(&self, m: &mut Mesh) {
         let (q, s, t) = (self.q, self.scale, self.pos);
         for p in &mut m.positions {
             let v = q * (DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * s) + t;
             *p = [v.x as f32, v.y as f32, v.z as f32];
         }
+        if s.x * s.y * s.z != 0.0 {
+            for n in &mut m.faces.normals {
+                let v = q * (DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64) / s);
+                *n = [v.x as f32, v.y as f32, v.z as f32];
+            }
+        }
         if s.x * s.y * s.z < 0.0 {
-            for t in &mut m.triangles {
+            for (f, t) in m.triangles.iter_mut().enumerate() {
                 t.swap(1, 2);
+                m.faces.flip(f);
             }
         }
     }
