@@ -430,7 +430,7 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
     match Tmpfs::mount(&mnt, "256k") {
         Some(_fs) => {
             let out = mnt.join("out");
-            let o = bin().args(full_disk_args(&out)).output().unwrap();
+            let o = common::output_within(bin().args(full_disk_args(&out)), LIMIT);
             assert_eq!(o.status.code(), Some(2), "{}", text(&o));
             let err = String::from_utf8_lossy(&o.stderr);
             assert!(
@@ -447,11 +447,12 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
     // for any user.
     let out = dir.path().join("limited");
     let cmd = "trap '' XFSZ; ulimit -f 256; exec \"$0\" \"$@\"; echo exec failed >&2; exit 99";
-    let o = Command::new("sh")
-        .args(["-c", cmd, env!("CARGO_BIN_EXE_gen-dataset")])
-        .args(full_disk_args(&out))
-        .output()
-        .unwrap();
+    let o = common::output_within(
+        Command::new("sh")
+            .args(["-c", cmd, env!("CARGO_BIN_EXE_gen-dataset")])
+            .args(full_disk_args(&out)),
+        LIMIT,
+    );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -463,6 +464,135 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
     let o = bin().args(full_disk_args(&out)).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert_eq!(shapes(&out).len(), 1);
+}
+
+/// 35 small shapes for runs with many shards: the topology fixtures, seven copies each.
+fn many_shapes(dir: &Path) -> PathBuf {
+    let inputs = dir.join("many");
+    fs::create_dir_all(&inputs).unwrap();
+    for e in fs::read_dir(common::fixture("topology")).unwrap() {
+        let p = e.unwrap().path();
+        let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
+        for k in 0..7 {
+            fs::copy(&p, inputs.join(format!("{stem}_{k}.obj"))).unwrap();
+        }
+    }
+    inputs
+}
+
+const LIMIT: std::time::Duration = std::time::Duration::from_secs(120);
+
+/// Plans `inputs` for 2 ranks into `out` and runs rank 1 on 2 threads with 200 KB shards
+/// (a dozen shard pairs), within [`LIMIT`]; `wrap` runs the binary under `sh -c`.
+fn rank_1_of_2(inputs: &Path, out: &Path, wrap: Option<&str>) -> Output {
+    let o = bin()
+        .args(["plan", "-i", inputs.to_str().unwrap(), "--depth", "7"])
+        .args(["--world", "2", "-o", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let args = [
+        "run",
+        "-o",
+        out.to_str().unwrap(),
+        "--rank",
+        "1",
+        "--threads",
+        "2",
+        "--shard-size",
+        "200KB",
+        "--progress",
+        "quiet",
+    ];
+    let mut cmd = match wrap {
+        Some(script) => {
+            let mut c = Command::new("sh");
+            c.args(["-c", script, env!("CARGO_BIN_EXE_gen-dataset")]);
+            c
+        }
+        None => bin(),
+    };
+    common::output_within(cmd.args(args), LIMIT)
+}
+
+/// What a rank that failed to write must leave: exit 2 with the cause and the file, the
+/// lock released, no temporary file, no uncommitted points shard, readable shapes files,
+/// and a status that does not say running.
+fn assert_failed_cleanly(out: &Path, o: &Output, cause: &str) {
+    assert_eq!(o.status.code(), Some(2), "{}", text(o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("writing the dataset failed")
+            && err.contains(cause)
+            && err.contains(&out.display().to_string()),
+        "{err}"
+    );
+    assert_eq!(
+        err.matches(cause).count(),
+        1,
+        "the cause is said once: {err}"
+    );
+    assert!(
+        fs::read_dir(out.join("locks")).unwrap().next().is_none(),
+        "the lock is released"
+    );
+    for d in ["points", "shapes", "failures", "stats", "completions"] {
+        for e in fs::read_dir(out.join(d)).unwrap() {
+            let name = e.unwrap().file_name().to_string_lossy().into_owned();
+            assert!(!name.ends_with(".tmp"), "{d}/{name} is left behind");
+            if d == "points" {
+                assert!(out.join("shapes").join(&name).exists(), "points/{name}");
+            } else if d == "shapes" {
+                read::read_shapes(&out.join(d).join(&name)).unwrap();
+            }
+        }
+    }
+    assert!(!out.join("completions/00001").exists());
+    let st = bin().args(["status", out.to_str().unwrap()]).output().unwrap();
+    let st = String::from_utf8_lossy(&st.stdout).into_owned();
+    assert!(st.contains("0 running"), "{st}");
+}
+
+/// Issue 22, case 1: a write that fails while every token is out (the feeder waiting for
+/// one) used to hang the rank forever, its lock's heartbeat going on. Now: exit 2, at any
+/// point of the run (tmpfs sizes that fill up in the first, a middle and a late shard).
+#[test]
+fn full_disk_in_a_rank_of_many_shapes_exits_2_instead_of_hanging() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = many_shapes(dir.path());
+    let mnt = dir.path().join("mnt");
+    for size in ["400k", "700k", "1000k", "1500k"] {
+        let Some(fs) = Tmpfs::mount(&mnt, size) else {
+            eprintln!("SKIPPED the tmpfs cases: mount is not permitted here");
+            break;
+        };
+        let out = mnt.join("out");
+        let o = rank_1_of_2(&inputs, &out, None);
+        assert_failed_cleanly(&out, &o, "No space left on device");
+        let committed = common::shard_files(&out, "shapes").len();
+        // With room again, the rerun resumes and completes.
+        let grown = Command::new("mount")
+            .args(["-o", "remount,size=64m"])
+            .arg(&mnt)
+            .status()
+            .unwrap();
+        assert!(grown.success());
+        let o = rank_1_of_2(&inputs, &out, None);
+        assert_eq!(o.status.code(), Some(0), "{size}: {}", text(&o));
+        assert!(out.join("completions/00001").is_file());
+        assert!(common::shard_files(&out, "shapes").len() > committed);
+        drop(fs);
+    }
+    // A file-size limit (RLIMIT_FSIZE with SIGXFSZ ignored: writes fail with EFBIG) below
+    // one shard's size.
+    let out = dir.path().join("limited");
+    let o = rank_1_of_2(
+        &inputs,
+        &out,
+        Some("trap '' XFSZ; ulimit -f 200; exec \"$0\" \"$@\"; exit 99"),
+    );
+    assert_failed_cleanly(&out, &o, "File too large");
 }
 
 /// Peak resident set of a running child, from /proc (VmHWM only grows, so the last value

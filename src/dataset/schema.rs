@@ -34,6 +34,8 @@ pub mod keys {
     pub const GENERATOR: &str = "gen_dataset.generator";
     /// Which table the file holds: `points` or `shapes`.
     pub const TABLE: &str = "gen_dataset.table";
+    /// Number of ranks of the run that wrote the shard, when more than 1 (absent: 1).
+    pub const WORLD: &str = "gen_dataset.world";
 }
 
 /// Columns of a points shard (one row per labelled corner, one row group per shape).

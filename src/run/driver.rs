@@ -16,10 +16,10 @@ use crate::dataset::read;
 use crate::dataset::schema::{self, keys};
 use crate::dataset::write::files::is_temp_name;
 use crate::dataset::write::{
-    Layout, RankStats, RankWriter, ShapeFailure, ShapeOutput, ShardInfo, Stage, WriteError,
-    WriterOptions, write_atomic,
+    Guard, Layout, RankStats, RankWriter, ShapeFailure, ShapeOutput, ShardInfo, Stage, WriteError,
+    WriterOptions, remove_manifest, write_atomic,
 };
-use crate::run::lock::{self, RankLock};
+use crate::run::lock::{self, LockWatch, RankLock};
 use crate::run::process;
 use crate::run::progress::{Progress, ProgressMode};
 use crate::run::source::ShapeJob;
@@ -103,9 +103,22 @@ pub enum RunError {
     /// The manifest could not be written.
     #[error(transparent)]
     Manifest(#[from] manifest::ManifestError),
-    /// Another live worker holds this rank, or the lock cannot be taken.
+    /// Another live worker holds this rank, the lock cannot be taken, or it was lost.
     #[error(transparent)]
     Lock(#[from] lock::LockError),
+    /// A bug (a panic outside a shape's processing).
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+impl RunError {
+    /// True when the run stopped because this worker lost the rank's lock.
+    pub fn lost_lock(&self) -> bool {
+        matches!(
+            self,
+            RunError::Lock(lock::LockError::Lost { .. }) | RunError::Write(WriteError::Stopped(_))
+        )
+    }
 }
 
 fn out_err(path: &Path, message: impl Into<String>) -> RunError {
@@ -190,70 +203,39 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
     let rank = opts.rank;
     // One live worker per rank: taken before anything of the rank is removed.
     let lock = lock::acquire(root, rank, opts.world)?;
-    let list = |dir: &str| -> Result<Vec<String>, RunError> {
-        let p = root.join(dir);
-        let mut v: Vec<String> = fs::read_dir(&p)
-            .map_err(|e| out_err(&p, format!("cannot read: {e}")))?
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        Ok(v)
-    };
+    let mut shapes_seqs: Vec<u32> = list_dir(&root.join("shapes"))?
+        .iter()
+        .filter_map(|n| seq_of(n, rank))
+        .collect();
+    shapes_seqs.sort_unstable();
+    // Other parameters or another world size are refused before anything is touched
+    // (with --overwrite the rank's output is replaced instead).
+    if !opts.overwrite {
+        refuse_other_work(layout, opts, params_hash, &shapes_seqs)?;
+    }
     let remove = |p: PathBuf| -> Result<(), RunError> {
         fs::remove_file(&p).map_err(|e| out_err(&p, format!("cannot remove: {e}")))
     };
     // Leftovers of an interrupted run: temporary files of this rank.
     for dir in ["points", "shapes", "failures", "stats", "completions"] {
-        for name in list(dir)? {
+        for name in list_dir(&root.join(dir))? {
             if is_temp_name(&name) && name.contains(&format!("{rank:05}")) {
                 remove(root.join(dir).join(&name))?;
             }
         }
     }
+    // The rank is no longer complete, and no manifest may describe the dataset as it was.
     let _ = fs::remove_file(layout.completion(rank));
-    let mut shapes_seqs: Vec<u32> = list("shapes")?
-        .iter()
-        .filter_map(|n| seq_of(n, rank))
-        .collect();
-    shapes_seqs.sort_unstable();
-    // A different parameter set is refused (or wiped with --overwrite).
-    let mut mismatch = None;
-    for &seq in &shapes_seqs {
-        let path = layout.shapes(rank, seq);
-        let found = read::file_meta(&path)
-            .ok()
-            .and_then(|m| m.kv.get(keys::PARAMS_HASH).cloned())
-            .unwrap_or_default();
-        if found != params_hash {
-            mismatch = Some((path, found));
-            break;
-        }
-    }
-    if let Some((path, found)) = mismatch
-        && !opts.overwrite
-    {
-        {
-            return Err(out_err(
-                &path,
-                format!(
-                    "was written with other parameters (hash {}…, this run {}…); \
-                     use --overwrite to replace rank {rank}'s output, or another --output",
-                    &found.get(..12).unwrap_or(&found),
-                    &params_hash[..12]
-                ),
-            ));
-        }
-    }
+    remove_manifest(layout)?;
     if opts.overwrite {
         for dir in ["points", "shapes"] {
-            for name in list(dir)? {
+            for name in list_dir(&root.join(dir))? {
                 if seq_of(&name, rank).is_some() {
                     remove(root.join(dir).join(&name))?;
                 }
             }
         }
-        for p in [layout.failures(rank), layout.stats(rank), layout.manifest()] {
+        for p in [layout.failures(rank), layout.stats(rank)] {
             if p.exists() {
                 remove(p)?;
             }
@@ -267,7 +249,7 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
     }
     // Points shards without their shapes file were never committed.
     let committed_seqs: HashSet<u32> = shapes_seqs.iter().copied().collect();
-    for name in list("points")? {
+    for name in list_dir(&root.join("points"))? {
         if let Some(seq) = seq_of(&name, rank)
             && !committed_seqs.contains(&seq)
         {
@@ -287,6 +269,62 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
         next_seq: shapes_seqs.last().map_or(0, |s| s + 1),
         lock,
     })
+}
+
+/// Sorted file names of `dir`.
+fn list_dir(dir: &Path) -> Result<Vec<String>, RunError> {
+    let mut v: Vec<String> = fs::read_dir(dir)
+        .map_err(|e| out_err(dir, format!("cannot read: {e}")))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Refuses a run whose parameters or world size differ from those the rank's committed
+/// shards were written with: resuming would mix two datasets (other rows, or another share
+/// of the plan, so shapes twice or never).
+fn refuse_other_work(
+    layout: &Layout,
+    opts: &RunOptions,
+    params_hash: &str,
+    shapes_seqs: &[u32],
+) -> Result<(), RunError> {
+    let rank = opts.rank;
+    for &seq in shapes_seqs {
+        let path = layout.shapes(rank, seq);
+        let kv = read::file_meta(&path).map(|m| m.kv).unwrap_or_default();
+        let found = kv.get(keys::PARAMS_HASH).cloned().unwrap_or_default();
+        if found != params_hash {
+            return Err(out_err(
+                &path,
+                format!(
+                    "was written with other parameters (hash {}…, this run {}…); \
+                     use --overwrite to replace rank {rank}'s output, or another --output",
+                    &found.get(..12).unwrap_or(&found),
+                    &params_hash[..12]
+                ),
+            ));
+        }
+        let world: u32 = kv
+            .get(keys::WORLD)
+            .and_then(|w| w.parse().ok())
+            .unwrap_or(1);
+        if world != opts.world {
+            return Err(out_err(
+                &path,
+                format!(
+                    "was written by rank {rank} of {world}, this worker is rank {rank} of {}; \
+                     a rank's share depends on the world size, so its committed shapes belong to \
+                     another share: rerun it with --world {world}, or use --overwrite to replace \
+                     rank {rank}'s output",
+                    opts.world
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Best-effort removal of what a failed write leaves: this rank's temporary files and its
@@ -309,9 +347,10 @@ fn discard_uncommitted(layout: &Layout, rank: u32) {
     }
 }
 
-/// The key-value metadata written into every shard.
-pub fn shard_metadata(params: &Params) -> Vec<(String, String)> {
-    vec![
+/// The key-value metadata written into every shard; `world` (the number of ranks) only
+/// when it is more than 1, so a single-process dataset's bytes do not depend on it.
+pub fn shard_metadata(params: &Params, world: u32) -> Vec<(String, String)> {
+    let mut kv = vec![
         (keys::SCHEMA_VERSION.into(), schema::SCHEMA_VERSION.into()),
         (keys::LABEL_SEMANTICS.into(), params.label_semantics.clone()),
         (keys::DEPTH.into(), params.depth.to_string()),
@@ -326,7 +365,11 @@ pub fn shard_metadata(params: &Params) -> Vec<(String, String)> {
         (keys::PARAMS.into(), params.to_json()),
         (keys::PARAMS_HASH.into(), params.hash()),
         (keys::GENERATOR.into(), schema::GENERATOR.into()),
-    ]
+    ];
+    if world > 1 {
+        kv.push((keys::WORLD.into(), world.to_string()));
+    }
+    kv
 }
 
 /// Runs `jobs` (this rank's share, in order) into `opts.output`. The jobs are pulled
@@ -358,25 +401,32 @@ pub fn run(
         known_total.map(|t| t.saturating_sub(existing.committed.len() as u64)),
     );
     announce(&progress, &existing, opts);
-    let writer = RankWriter::new(
+    let mut writer = RankWriter::new(
         layout.clone(),
         WriterOptions {
             rank: opts.rank,
             xyz: opts.params.xyz,
             zstd_level: opts.zstd_level,
             shard_size: opts.shard_size,
-            metadata: shard_metadata(&opts.params),
+            metadata: shard_metadata(&opts.params, opts.world),
             first_seq: existing.next_seq,
             threads,
         },
     )?;
+    let watch = existing.lock.watch();
+    let guard = watch.clone();
+    writer.set_guard(Guard::new(move || guard.check().map_err(|e| e.to_string())));
     let fed = feed(jobs, &existing.committed, opts, threads, writer, progress)?;
     let written = match fed.written {
         Ok(r) => r,
         Err(e) => {
             // Disk full or similar: nothing half-written may stay behind looking whole.
-            discard_uncommitted(&layout, opts.rank);
-            return Err(e.into());
+            // A worker that lost its lock touches nothing more: the rank's files may be
+            // another worker's now.
+            if !e.lost_lock() {
+                discard_uncommitted(&layout, opts.rank);
+            }
+            return Err(e);
         }
     };
     let counts = JobCounts {
@@ -392,6 +442,7 @@ pub fn run(
         existing.shards,
         written,
         counts,
+        &watch,
     )
 }
 
@@ -416,7 +467,7 @@ fn announce(progress: &Progress, existing: &Existing, opts: &RunOptions) {
 struct Fed {
     planned: u64,
     started: u64,
-    written: Result<WriterResult, WriteError>,
+    written: Result<WriterResult, RunError>,
 }
 
 /// Processes the jobs not yet committed on a pool of `threads`, at most `in_flight` at a
@@ -457,10 +508,12 @@ fn feed(
     let params = Arc::new(opts.params.clone());
     let mut started = 0u64;
     for (idx, job) in todo.enumerate() {
-        started += 1;
-        if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() {
+        // A closed token channel means the writer failed: stop feeding.
+        if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() || abort.load(Ordering::SeqCst)
+        {
             break;
         }
+        started += 1;
         let tx = res_tx.clone();
         let params = params.clone();
         let abort = abort.clone();
@@ -474,10 +527,13 @@ fn feed(
         });
     }
     drop(res_tx);
-    let written = writer_thread.join().map_err(|_| RunError::Pool {
-        threads: 1,
-        message: "the writer thread panicked".into(),
-    })?;
+    let written = match writer_thread.join() {
+        Ok(w) => w.map_err(RunError::from),
+        Err(panic) => Err(RunError::Internal(format!(
+            "the writer thread panicked (please report): {}",
+            panic_message(&*panic)
+        ))),
+    };
     Ok(Fed {
         planned: planned.get(),
         started,
@@ -506,9 +562,12 @@ fn spawn_writer(
             let mut pending: BTreeMap<usize, Outcome> = BTreeMap::new();
             let mut next = 0usize;
             let mut result = Ok(());
+            // Dropped at the first error: the feeder, waiting for a token, then stops at
+            // once instead of waiting for one that never comes.
+            let mut tokens = Some(tokens);
             for (idx, outcome) in results {
                 if result.is_err() {
-                    continue; // drain
+                    continue; // drain what is in flight
                 }
                 match &outcome {
                     Outcome::Done(s) => w.progress.shape_done(false, s.labels.len() as u64),
@@ -520,10 +579,14 @@ fn spawn_writer(
                     next += 1;
                     if let Err(e) = w.consume(o) {
                         abort.store(true, Ordering::SeqCst);
+                        tokens = None;
+                        pending.clear();
                         result = Err(e);
                         break;
                     }
-                    let _ = tokens.send(());
+                    if let Some(t) = &tokens {
+                        let _ = t.send(());
+                    }
                 }
             }
             drop(tokens);
@@ -559,13 +622,19 @@ fn commit(
     mut shards: Vec<ShardInfo>,
     written: WriterResult,
     counts: JobCounts,
+    watch: &LockWatch,
 ) -> Result<RunSummary, RunError> {
+    // Nothing more is written once the lock is no longer this worker's.
+    let guarded_write = |path: &Path, bytes: &[u8]| -> Result<(), RunError> {
+        watch.check()?;
+        write_file(path, bytes).map_err(RunError::from)
+    };
     let mut failures_text = String::new();
     for f in &written.failures {
         failures_text.push_str(&serde_json::to_string(f).expect("serialises"));
         failures_text.push('\n');
     }
-    write_file(&layout.failures(opts.rank), failures_text.as_bytes())?;
+    guarded_write(&layout.failures(opts.rank), failures_text.as_bytes())?;
     let mut stats = written.stats;
     stats.rank = opts.rank;
     stats.world = opts.world;
@@ -580,7 +649,7 @@ fn commit(
     } else {
         0.0
     };
-    write_file(&layout.stats(opts.rank), pretty_json(&stats).as_bytes())?;
+    guarded_write(&layout.stats(opts.rank), pretty_json(&stats).as_bytes())?;
     shards.extend(written.shards);
     let completion = manifest::Completion {
         rank: opts.rank,
@@ -590,10 +659,12 @@ fn commit(
         shapes_planned: counts.planned,
         shapes_failed: stats.shapes_failed,
     };
-    write_file(
+    guarded_write(
         &layout.completion(opts.rank),
         pretty_json(&completion).as_bytes(),
     )?;
+    // A manifest written while this rank ran (finalize) does not know its completion.
+    remove_manifest(layout)?;
     let manifest = if opts.world == 1 {
         Some(manifest::finalize(layout, &opts.params, &shards, false)?)
     } else {
@@ -666,18 +737,20 @@ fn run_one(job: &ShapeJob, params: &Params) -> Outcome {
             stage: e.stage(),
             error: e.to_string(),
         }),
-        Err(panic) => {
-            let msg = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown panic".into());
-            Outcome::Failed(ShapeFailure {
-                shape_id: job.id.clone(),
-                source,
-                stage: Stage::Internal,
-                error: format!("internal error (please report): {msg}"),
-            })
-        }
+        Err(panic) => Outcome::Failed(ShapeFailure {
+            shape_id: job.id.clone(),
+            source,
+            stage: Stage::Internal,
+            error: format!("internal error (please report): {}", panic_message(&*panic)),
+        }),
     }
+}
+
+/// The text of a caught panic.
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown panic".into())
 }

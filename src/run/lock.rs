@@ -1,19 +1,29 @@
-//! One live worker per rank: the lock file `OUT/locks/RRRRR.lock` with the holder's host and pid, and stale-lock detection.
+//! One live worker per rank: the lock file `OUT/locks/RRRRR.lock` with the holder's host and pid, stale-lock detection, and the holder's watch over its lock.
 //!
 //! A lock is created atomically with its content (written to a temporary file, then
-//! hard-linked to the lock name, which fails if the lock exists). The holder refreshes
-//! the file's modification time every [`HEARTBEAT`] and removes the file when done.
+//! hard-linked to the lock name, which fails if the lock exists). The holder keeps the file
+//! open and rewrites its (unchanged) content every [`HEARTBEAT`]: the write sets the
+//! file's modification time by the file system's clock (on NFS, the server's), never by
+//! the holder's. It removes the file when done.
+//!
 //! A lock is stale, and is taken over, when:
 //! - its host is this host and its pid is not running (or is a zombie, or is another
 //!   process that reused the pid: the start time differs); or
-//! - its host is another host and its heartbeat is older than [`STALE_AFTER`]
-//!   (the holder's node died or lost the file system).
+//! - its host is another host and its heartbeat is older than [`STALE_AFTER`] (the holder's
+//!   node died or lost the file system). The age is measured on the file system's clock
+//!   too: the modification time of a probe file just created next to the lock, minus the
+//!   lock's. Clock skew between nodes does not enter.
+//!
+//! The holder notices when the lock is no longer its own (removed, or replaced by another
+//! worker's: the path no longer names the file it created) at every heartbeat and every
+//! [`LockWatch::check`], which the run calls before each commit; it then stops.
 
 use serde::{Deserialize, Serialize};
 use std::fs;
 use std::io::{self, Write};
+use std::os::unix::fs::{FileExt, MetadataExt};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex, mpsc};
 use std::thread::JoinHandle;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -80,6 +90,20 @@ pub enum LockError {
         /// What failed.
         message: String,
     },
+    /// This worker's lock is no longer its own.
+    #[error(
+        "{path}: this worker lost the lock of rank {rank} ({why}); it stops without committing \
+         anything more, since another worker may be writing the rank now. See `gen-dataset status` \
+         and rerun the rank if no worker runs it"
+    )]
+    Lost {
+        /// The lock file.
+        path: PathBuf,
+        /// Rank.
+        rank: u32,
+        /// What happened to the lock.
+        why: String,
+    },
 }
 
 /// A held rank lock; released (the file removed) when dropped.
@@ -89,8 +113,73 @@ pub struct RankLock {
     holder: Holder,
     /// A stale lock that was replaced, with the reason.
     pub replaced: Option<(Holder, String)>,
+    watch: LockWatch,
     stop: Option<mpsc::Sender<()>>,
     heartbeat: Option<JoinHandle<()>>,
+}
+
+/// The holder's view of its lock: the file it created (kept open), and whether the lock is
+/// still that file. Cheap to clone; shared with the heartbeat thread and the writer.
+#[derive(Clone, Debug)]
+pub struct LockWatch(Arc<Watched>);
+
+#[derive(Debug)]
+struct Watched {
+    path: PathBuf,
+    rank: u32,
+    file: fs::File,
+    content: Vec<u8>,
+    /// (device, inode) of the file this worker created.
+    id: (u64, u64),
+    /// Why the lock was lost, once it was noticed.
+    lost: Mutex<Option<String>>,
+}
+
+impl LockWatch {
+    /// Ok while the lock file is still the one this worker created; otherwise (or once the
+    /// heartbeat noticed it) [`LockError::Lost`]. A file system error that leaves the
+    /// question open (a transient NFS error) is not a loss.
+    pub fn check(&self) -> Result<(), LockError> {
+        let w = &self.0;
+        let mut lost = w.lost.lock().expect("not poisoned");
+        if lost.is_none() {
+            *lost = self.why_lost();
+        }
+        match &*lost {
+            None => Ok(()),
+            Some(why) => Err(LockError::Lost {
+                path: w.path.clone(),
+                rank: w.rank,
+                why: why.clone(),
+            }),
+        }
+    }
+
+    fn why_lost(&self) -> Option<String> {
+        let w = &self.0;
+        match fs::metadata(&w.path) {
+            Ok(m) if (m.dev(), m.ino()) == w.id => None,
+            Ok(_) => Some(match inspect(&w.path) {
+                LockState::Live(h) | LockState::Stale(h, _) => {
+                    format!("it was taken over by pid {} on host {}", h.pid, h.host)
+                }
+                _ => "the lock file was replaced".to_string(),
+            }),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                Some("the lock file was removed".to_string())
+            }
+            Err(_) => None,
+        }
+    }
+
+    /// One heartbeat: unless the lock was lost, rewrites the file's unchanged content so
+    /// that the file system sets its modification time.
+    fn beat(&self) -> Result<(), LockError> {
+        self.check()?;
+        let w = &self.0;
+        let _ = w.file.write_all_at(&w.content, 0).and_then(|_| w.file.sync_data());
+        Ok(())
+    }
 }
 
 /// The lock file of `rank` in dataset `root`.
@@ -143,6 +232,22 @@ fn io_err(path: &Path, what: &str, e: io::Error) -> LockError {
     }
 }
 
+/// The file system's current time where `lock` lives: the modification time of a probe
+/// file created next to it (then removed). Falls back to this machine's clock when the
+/// probe cannot be made (a read-only folder).
+fn fs_now(lock: &Path) -> SystemTime {
+    let dir = lock.parent().unwrap_or(Path::new("."));
+    let nanos = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let probe = dir.join(format!(".clock.{}.{nanos}.tmp", std::process::id()));
+    let t = fs::File::create(&probe)
+        .and_then(|f| f.write_all_at(b"t", 0).and_then(|_| f.metadata()))
+        .and_then(|m| m.modified());
+    let _ = fs::remove_file(&probe);
+    t.unwrap_or_else(|_| SystemTime::now())
+}
+
 /// Reads a lock file and judges it.
 pub fn inspect(path: &Path) -> LockState {
     let text = match fs::read_to_string(path) {
@@ -173,7 +278,7 @@ pub fn inspect(path: &Path) -> LockState {
         let age = fs::metadata(path)
             .and_then(|m| m.modified())
             .ok()
-            .and_then(|t| SystemTime::now().duration_since(t).ok())
+            .and_then(|t| fs_now(path).duration_since(t).ok())
             .unwrap_or_default();
         if age > STALE_AFTER {
             let why = format!(
@@ -205,12 +310,15 @@ pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError
         since_unix: now_unix(),
     };
     let tmp = dir.join(format!(".{rank:05}.lock.{pid}.tmp"));
-    {
-        let mut f = fs::File::create(&tmp).map_err(|e| io_err(&tmp, "cannot create", e))?;
-        f.write_all((serde_json::to_string_pretty(&holder).expect("serialises") + "\n").as_bytes())
-            .and_then(|_| f.sync_all())
-            .map_err(|e| io_err(&tmp, "cannot write", e))?;
-    }
+    let content = (serde_json::to_string_pretty(&holder).expect("serialises") + "\n").into_bytes();
+    // Kept open: after the link below it is the lock file, and the heartbeat writes to it.
+    let mut file = fs::File::create(&tmp).map_err(|e| io_err(&tmp, "cannot create", e))?;
+    file.write_all(&content)
+        .and_then(|_| file.sync_all())
+        .map_err(|e| io_err(&tmp, "cannot write", e))?;
+    let meta = file
+        .metadata()
+        .map_err(|e| io_err(&tmp, "cannot read back", e))?;
     let mut replaced = None;
     let result = (|| {
         for _ in 0..5 {
@@ -263,14 +371,22 @@ pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError
     })();
     let _ = fs::remove_file(&tmp);
     result?;
+    let watch = LockWatch(Arc::new(Watched {
+        path: path.clone(),
+        rank,
+        file,
+        content,
+        id: (meta.dev(), meta.ino()),
+        lost: Mutex::new(None),
+    }));
     let (tx, rx) = mpsc::channel::<()>();
-    let beat_path = path.clone();
+    let beating = watch.clone();
     let heartbeat = std::thread::Builder::new()
         .name("gen-dataset-lock".into())
         .spawn(move || {
             while let Err(mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(HEARTBEAT) {
-                if let Ok(f) = fs::File::options().append(true).open(&beat_path) {
-                    let _ = f.set_modified(SystemTime::now());
+                if beating.beat().is_err() {
+                    break; // lost: the run finds out at its next check
                 }
             }
         })
@@ -279,6 +395,7 @@ pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError
         path,
         holder,
         replaced,
+        watch,
         stop: Some(tx),
         heartbeat,
     })
@@ -294,6 +411,11 @@ impl RankLock {
     pub fn holder(&self) -> &Holder {
         &self.holder
     }
+
+    /// The watch over this lock, for checks before commits ([`LockWatch::check`]).
+    pub fn watch(&self) -> LockWatch {
+        self.watch.clone()
+    }
 }
 
 impl Drop for RankLock {
@@ -303,7 +425,8 @@ impl Drop for RankLock {
             let _ = h.join();
         }
         // Remove the file only while it is still ours.
-        if let Ok(text) = fs::read_to_string(&self.path)
+        if self.watch.check().is_ok()
+            && let Ok(text) = fs::read_to_string(&self.path)
             && serde_json::from_str::<Holder>(&text).is_ok_and(|h| h == self.holder)
         {
             let _ = fs::remove_file(&self.path);

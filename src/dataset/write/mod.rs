@@ -18,4 +18,4 @@ pub mod shard;
 
 pub use files::{Layout, write_atomic};
 pub use record::{RankStats, ShapeFailure, ShapeOutput, ShapeRecord, Stage, StageTimes};
-pub use shard::{RankWriter, ShardInfo, WriteError, WriterOptions};
+pub use shard::{Guard, RankWriter, ShardInfo, WriteError, WriterOptions, remove_manifest};

@@ -54,6 +54,32 @@ pub enum WriteError {
     /// A bad option.
     #[error("{0}")]
     Option(String),
+    /// The writer's [`Guard`] refused to go on (the worker lost the rank's lock).
+    #[error("{0}")]
+    Stopped(String),
+}
+
+/// A check the writer runs before it creates a file and before it commits a shard pair
+/// (the run's: this worker still holds the rank's lock). An error stops the writer: nothing
+/// more is created or committed, and the error is [`WriteError::Stopped`].
+#[derive(Clone)]
+pub struct Guard(Arc<dyn Fn() -> Result<(), String> + Send + Sync>);
+
+impl Guard {
+    /// A guard running `check`.
+    pub fn new(check: impl Fn() -> Result<(), String> + Send + Sync + 'static) -> Self {
+        Guard(Arc::new(check))
+    }
+
+    fn check(&self) -> Result<(), WriteError> {
+        (self.0)().map_err(WriteError::Stopped)
+    }
+}
+
+impl std::fmt::Debug for Guard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Guard")
+    }
 }
 
 /// Options of the writer.
@@ -115,6 +141,7 @@ pub struct RankWriter {
     next_seq: u32,
     closed: Vec<ShardInfo>,
     pool: Option<rayon::ThreadPool>,
+    guard: Option<Guard>,
 }
 
 impl RankWriter {
@@ -149,7 +176,17 @@ impl RankWriter {
             next_seq,
             closed: Vec::new(),
             pool,
+            guard: None,
         })
+    }
+
+    /// Runs `guard` before every file this writer creates and every shard pair it commits.
+    pub fn set_guard(&mut self, guard: Guard) {
+        self.guard = Some(guard);
+    }
+
+    fn check_guard(&self) -> Result<(), WriteError> {
+        self.guard.as_ref().map_or(Ok(()), Guard::check)
     }
 
     fn properties(&self, table: &str) -> WriterProperties {
@@ -211,6 +248,7 @@ impl RankWriter {
     /// shape's per-plane runs, then written in schema order: the bytes do not depend on
     /// the thread count.
     pub fn write_shape(&mut self, shape: ShapeOutput) -> Result<(), WriteError> {
+        self.check_guard()?;
         if self.open.is_none() {
             self.open_shard()?;
         }
@@ -258,7 +296,8 @@ impl RankWriter {
     }
 
     /// Closes the open shard pair: points file, then shapes file, each renamed when
-    /// complete.
+    /// complete. The commit invalidates the dataset's `manifest.json` (it is removed): a
+    /// manifest describes the shards committed before it, and `finalize` writes a new one.
     pub fn close_shard(&mut self) -> Result<(), WriteError> {
         let Some(open) = self.open.take() else {
             return Ok(());
@@ -284,6 +323,7 @@ impl RankWriter {
         };
         file.sync_all().map_err(io(&points_tmp))?;
         drop(file);
+        self.check_guard()?;
         fs::rename(&points_tmp, &points_path).map_err(io(&points_path))?;
 
         let shard_name = Layout::shard_name(rank, open.seq);
@@ -313,7 +353,9 @@ impl RankWriter {
         })?;
         file.sync_all().map_err(io(&shapes_tmp))?;
         drop(file);
+        self.check_guard()?;
         fs::rename(&shapes_tmp, &shapes_path).map_err(io(&shapes_path))?;
+        remove_manifest(&self.layout)?;
 
         self.closed.push(ShardInfo {
             points: format!("points/{shard_name}"),
@@ -338,6 +380,22 @@ impl RankWriter {
     /// Shard pairs closed so far.
     pub fn closed(&self) -> &[ShardInfo] {
         &self.closed
+    }
+}
+
+/// Removes the dataset's `manifest.json`, if there is one: called after every commit, so
+/// no manifest outlives a change of what is committed.
+pub fn remove_manifest(layout: &Layout) -> Result<(), WriteError> {
+    let path = layout.manifest();
+    match fs::remove_file(&path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(WriteError::Io {
+            path,
+            source: std::io::Error::new(
+                e.kind(),
+                format!("cannot remove the now stale manifest: {e}"),
+            ),
+        }),
+        _ => Ok(()),
     }
 }
 
