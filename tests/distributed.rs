@@ -628,3 +628,162 @@ fn thread_count_does_not_change_the_fixture_dataset() {
     }
     assert_same_dataset(&files[0].2, reference());
 }
+
+fn installed(tool: &str) -> bool {
+    std::process::Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// A lock of rank `rank` held by a live worker on another node (fresh heartbeat).
+fn remote_lock(out: &Path, rank: u32, world: u32) -> String {
+    fs::create_dir_all(out.join("locks")).unwrap();
+    let held = serde_json::json!({
+        "host": "some-other-node", "pid": 4242, "start_ticks": null,
+        "rank": rank, "world": world, "since_unix": 1
+    })
+    .to_string();
+    fs::write(out.join(format!("locks/{rank:05}.lock")), &held).unwrap();
+    held
+}
+
+/// Issue 22, case 6: a worker whose clock is 15 minutes ahead saw a fresh lock of another
+/// node as 15 minutes old and took it over while its holder was alive. The age is now
+/// measured on the file system's clock. (The skewed clock comes from libfaketime.)
+#[test]
+fn a_live_lock_of_another_node_is_not_taken_over_by_a_worker_with_a_skewed_clock() {
+    if !installed("faketime") {
+        eprintln!(
+            "\n*** SKIPPED the clock-skew lock test: faketime is not installed \
+             (apt-get install faketime; .ci/run does it) ***\n"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    let held = remote_lock(&out, 0, 2);
+    for skew in ["+15m", "-15m", "+2d"] {
+        let mut c = std::process::Command::new("faketime");
+        c.args(["-f", skew, env!("CARGO_BIN_EXE_gen-dataset")])
+            .args(["-o", o, "--rank", "0", "--progress", "quiet"]);
+        let e = common::output_within(&mut c, Duration::from_secs(120));
+        assert_eq!(e.status.code(), Some(2), "{skew}: {}", text(&e));
+        let err = String::from_utf8_lossy(&e.stderr);
+        assert!(
+            err.contains("rank 0 is already being processed by pid 4242 on host some-other-node"),
+            "{skew}: {err}"
+        );
+        assert_eq!(fs::read_to_string(out.join("locks/00000.lock")).unwrap(), held);
+    }
+    assert!(names(&out.join("points")).is_empty(), "nothing was written");
+}
+
+/// Issue 22, case 6: a worker that finds its lock taken over (another worker replaced it)
+/// stops: exit 2 with the reason, nothing committed after it noticed, no completion marker,
+/// and the other worker's lock untouched.
+#[test]
+fn a_worker_that_lost_its_lock_stops_without_committing_more() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    let mut child = bin()
+        .args(["-o", o, "--rank", "1", "--threads", "1", "--shard-size", "1"])
+        .args(["--progress", "quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = out.join("shapes/part-00001-000.parquet");
+    assert!(
+        wait_for(&mut child, || first.exists()),
+        "rank 1 ended before its first shard was committed"
+    );
+    // Another worker takes the rank over (as after a 10-minute silence).
+    fs::remove_file(out.join("locks/00001.lock")).unwrap();
+    let held = remote_lock(&out, 1, 2);
+    let committed = names(&out.join("shapes")).len();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(120) {
+            child.kill().unwrap();
+            panic!("the worker went on after losing its lock");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let e = child.wait_with_output().unwrap();
+    assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        err.contains("lost the lock of rank 1")
+            && err.contains("taken over by pid 4242 on host some-other-node")
+            && err.contains("00001.lock"),
+        "{err}"
+    );
+    // At most the shard pair being committed at the moment of the takeover.
+    assert!(
+        names(&out.join("shapes")).len() <= committed + 1,
+        "{committed} then {:?}",
+        names(&out.join("shapes"))
+    );
+    assert!(!out.join("completions/00001").exists());
+    assert_eq!(fs::read_to_string(out.join("locks/00001.lock")).unwrap(), held);
+    // Once the other worker is gone, a rerun resumes and the dataset is whole.
+    fs::remove_file(out.join("locks/00001.lock")).unwrap();
+    ok(run(&["-o", o, "--rank", "1", "--progress", "quiet"], &[]));
+    ok(run(&["-o", o, "--rank", "0", "--progress", "quiet"], &[]));
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+}
+
+/// Issue 22, case 5: a rank rerun under another world size than its committed shards were
+/// made with (the plan does not fix the world) was accepted and kept shapes of its old share;
+/// finalize failed only at the end. Now it is refused before anything is touched.
+#[test]
+fn a_rank_rerun_under_another_world_size_is_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, None);
+    ok(run(
+        &["-o", o, "--rank", "0", "--world", "2", "--progress", "quiet"],
+        &[],
+    ));
+    // As if killed before its completion marker: shards, no marker.
+    fs::remove_file(out.join("completions/00000")).unwrap();
+    let shards = names(&out.join("shapes"));
+    assert!(!shards.is_empty());
+    for world in ["3", "1"] {
+        let e = run(
+            &["-o", o, "--rank", "0", "--world", world, "--progress", "quiet"],
+            &[],
+        );
+        assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+        let err = String::from_utf8_lossy(&e.stderr);
+        assert!(
+            err.contains(&format!(
+                "was written by rank 0 of 2, this worker is rank 0 of {world}"
+            )) && err.contains("--world 2")
+                && err.contains("part-00000-000.parquet"),
+            "{err}"
+        );
+        assert_eq!(names(&out.join("shapes")), shards, "nothing was removed");
+        assert!(!out.join("completions/00000").exists());
+        assert!(names(&out.join("locks")).is_empty());
+    }
+    // Under its own world size it resumes.
+    let again = ok(run(
+        &["-o", o, "--rank", "0", "--world", "2", "--progress", "log"],
+        &[],
+    ));
+    assert!(text(&again).contains("already committed"), "{}", text(&again));
+    ok(run(
+        &["-o", o, "--rank", "1", "--world", "2", "--progress", "quiet"],
+        &[],
+    ));
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+}

@@ -507,4 +507,61 @@ mod tests {
         fs::write(&path, "{not json").unwrap();
         assert!(acquire(dir.path(), 0, 1).is_err());
     }
+
+    #[test]
+    fn the_holder_notices_a_removed_or_replaced_lock() {
+        let dir = tempfile::tempdir().unwrap();
+        let l = acquire(dir.path(), 1, 2).unwrap();
+        let watch = l.watch();
+        assert!(watch.check().is_ok());
+        let path = lock_path(dir.path(), 1);
+        // Taken over: removed and created again by another worker.
+        fs::remove_file(&path).unwrap();
+        let other = Holder {
+            host: "some-other-node".into(),
+            pid: 4242,
+            ..l.holder().clone()
+        };
+        let text = serde_json::to_string(&other).unwrap();
+        fs::write(&path, &text).unwrap();
+        let e = watch.check().unwrap_err().to_string();
+        assert!(e.contains("lost the lock of rank 1"), "{e}");
+        assert!(e.contains("taken over by pid 4242 on host some-other-node"), "{e}");
+        // The heartbeat stops and leaves the other worker's file alone, and so does the
+        // release.
+        assert!(watch.beat().is_err());
+        drop(l);
+        assert_eq!(fs::read_to_string(&path).unwrap(), text);
+        // Removed: lost too.
+        let dir = tempfile::tempdir().unwrap();
+        let l = acquire(dir.path(), 0, 1).unwrap();
+        fs::remove_file(lock_path(dir.path(), 0)).unwrap();
+        let e = l.watch().check().unwrap_err().to_string();
+        assert!(e.contains("the lock file was removed"), "{e}");
+    }
+
+    #[test]
+    fn the_heartbeat_takes_the_file_systems_time_and_keeps_the_content() {
+        let dir = tempfile::tempdir().unwrap();
+        let l = acquire(dir.path(), 0, 1).unwrap();
+        let path = lock_path(dir.path(), 0);
+        let before = fs::read(&path).unwrap();
+        let long_ago = UNIX_EPOCH + Duration::from_secs(1_000_000_000);
+        fs::File::options()
+            .append(true)
+            .open(&path)
+            .unwrap()
+            .set_modified(long_ago)
+            .unwrap();
+        l.watch().beat().unwrap();
+        let beat = fs::metadata(&path).unwrap().modified().unwrap();
+        let now = fs_now(&path);
+        assert!(beat > long_ago);
+        let lag = now.duration_since(beat).unwrap_or_default();
+        assert!(lag < Duration::from_secs(60), "{lag:?}");
+        assert_eq!(fs::read(&path).unwrap(), before);
+        // No probe file is left in the locks folder.
+        let names: Vec<_> = fs::read_dir(path.parent().unwrap()).unwrap().collect();
+        assert_eq!(names.len(), 1);
+    }
 }
