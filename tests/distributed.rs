@@ -787,3 +787,97 @@ fn a_rank_rerun_under_another_world_size_is_refused_up_front() {
     ok(run(&["finalize", o], &[]));
     assert_same_dataset(&out, reference());
 }
+
+/// Issue 22, case 6: a planned file whose size changed was processed silently. A planned
+/// file whose size or modification time differs from the plan's now fails its shape (stage
+/// load, naming the file and both states); restored, it is done by the next run.
+#[test]
+fn a_planned_file_that_changed_since_planning_fails_its_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    fs::create_dir(&inputs).unwrap();
+    for f in ["cube_soup", "disk", "hemisphere"] {
+        fs::copy(
+            common::fixture(&format!("topology/{f}.obj")),
+            inputs.join(format!("{f}.obj")),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    ok(run(
+        &["plan", "-i", inputs.to_str().unwrap(), "--depth", "5", "-o", o],
+        &[],
+    ));
+    let grown = inputs.join("disk.obj");
+    let touched = inputs.join("hemisphere.obj");
+    let original = fs::read(&grown).unwrap();
+    let planned_mtime = fs::metadata(&touched).unwrap().modified().unwrap();
+    fs::write(&grown, [original.as_slice(), b"# one more line\n"].concat()).unwrap();
+    let set_mtime = |t: std::time::SystemTime| {
+        fs::File::options()
+            .append(true)
+            .open(&touched)
+            .unwrap()
+            .set_modified(t)
+            .unwrap()
+    };
+    set_mtime(planned_mtime + Duration::from_secs(3600));
+    let r = run(&["-o", o, "--progress", "quiet"], &[]);
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r));
+    let fails: Vec<serde_json::Value> = fs::read_to_string(out.join("failures/00000.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(fails.len(), 2, "{fails:?}");
+    let n = original.len();
+    for (f, file, want) in [
+        (&fails[0], &grown, format!("plan.json: {n} bytes")),
+        (&fails[1], &touched, "now: ".to_string()),
+    ] {
+        assert_eq!(f["stage"], "load");
+        let e = f["error"].as_str().unwrap();
+        assert!(
+            e.starts_with(&format!("{}: changed since it was planned", file.display()))
+                && e.contains(&want)
+                && e.contains("plan the changed inputs again"),
+            "{e}"
+        );
+    }
+    assert!(
+        fails[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("now: {} bytes", n + 16)),
+        "{fails:?}"
+    );
+    assert_eq!(
+        dataset_shapes(&out).keys().collect::<Vec<_>>(),
+        ["cube_soup.obj"]
+    );
+    // Restored (content and modification time), both are done by the next run.
+    fs::write(&grown, &original).unwrap();
+    fs::File::options()
+        .append(true)
+        .open(&grown)
+        .unwrap()
+        .set_modified(planned_mtime_of(&out, "disk.obj"))
+        .unwrap();
+    set_mtime(planned_mtime);
+    ok(run(&["-o", o, "--progress", "quiet"], &[]));
+    assert_eq!(dataset_shapes(&out).len(), 3);
+}
+
+/// The modification time plan.json recorded for shape `id`.
+fn planned_mtime_of(out: &Path, id: &str) -> std::time::SystemTime {
+    let p: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let s = p["shapes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == id)
+        .unwrap();
+    std::time::UNIX_EPOCH + Duration::from_nanos(s["mtime_ns"].as_u64().unwrap())
+}

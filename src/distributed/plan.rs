@@ -9,6 +9,7 @@ use crate::dataset::schema;
 use crate::dataset::write::write_atomic;
 use crate::run::source::demo;
 use crate::run::source::{Origin, ShapeJob};
+use crate::run::stamp::{self, Stamp};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fs;
@@ -49,6 +50,11 @@ pub struct PlannedShape {
     pub bytes: u64,
     /// Estimated cost: [`SHAPE_BASE_COST`] + `bytes`.
     pub cost: u64,
+    /// The newest modification time of the shape's files at planning, in nanoseconds since
+    /// 1970: a worker fails the shape when its files no longer have this time and `bytes`
+    /// ([`crate::run::stamp`]). Absent for the demo set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mtime_ns: Option<u64>,
     /// Dataset layout name.
     pub dataset: String,
     /// Category, when the layout has one.
@@ -184,35 +190,9 @@ fn invalid(path: &Path, message: impl ToString) -> PlanError {
 
 /// Bytes of a mesh file; for `.gltf`, plus the external buffers it names.
 pub fn mesh_bytes(path: &Path) -> Result<u64, PlanError> {
-    let stat = |p: &Path| {
-        fs::metadata(p)
-            .map(|m| m.len())
-            .map_err(|source| PlanError::Stat {
-                path: p.to_path_buf(),
-                source,
-            })
-    };
-    let mut n = stat(path)?;
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("gltf"))
-    {
-        // External buffers carry the geometry; a broken file is the loader's business.
-        if let Ok(text) = fs::read_to_string(path)
-            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
-            && let Some(buffers) = v.get("buffers").and_then(|b| b.as_array())
-        {
-            let dir = path.parent().unwrap_or(Path::new(""));
-            for b in buffers {
-                if let Some(uri) = b.get("uri").and_then(|u| u.as_str())
-                    && !uri.starts_with("data:")
-                {
-                    n += fs::metadata(dir.join(uri)).map(|m| m.len()).unwrap_or(0);
-                }
-            }
-        }
-    }
-    Ok(n)
+    stamp::stamp(&[path.to_path_buf()])
+        .map(|s| s.bytes)
+        .map_err(|(path, source)| PlanError::Stat { path, source })
 }
 
 impl Plan {
@@ -280,11 +260,20 @@ impl Plan {
                     (job.origin.describe(), 0)
                 }
             };
+            let files = match &origin {
+                Some(PlannedOrigin::Files { paths }) => paths.clone(),
+                Some(PlannedOrigin::Front3d(scene)) => vec![scene.json.clone()],
+                Some(PlannedOrigin::Unusable { .. }) => Vec::new(),
+                None if source == PlanSource::Files => vec![PathBuf::from(&src)],
+                None => Vec::new(),
+            };
+            let mtime_ns = stamp::stamp(&files).ok().and_then(|s| s.mtime_ns);
             shapes.push(PlannedShape {
                 id: job.id.clone(),
                 source: src,
                 bytes,
                 cost: SHAPE_BASE_COST + bytes,
+                mtime_ns,
                 dataset: job.dataset.clone(),
                 category: job.category.clone(),
                 origin,
@@ -465,6 +454,27 @@ impl Plan {
             }
         }
         Ok(())
+    }
+
+    /// What the files of the shapes at `indices` were at planning, by shape id, for the
+    /// worker to check ([`crate::run::stamp::check`]). Shapes without files (the demo set, an
+    /// unusable entry) have none.
+    pub fn stamps(&self, indices: &[usize]) -> HashMap<String, Stamp> {
+        indices
+            .iter()
+            .map(|&i| &self.shapes[i])
+            .filter(|s| s.mtime_ns.is_some() || self.source == PlanSource::Files)
+            .filter(|s| !matches!(s.origin, Some(PlannedOrigin::Unusable { .. })))
+            .map(|s| {
+                (
+                    s.id.clone(),
+                    Stamp {
+                        bytes: s.bytes,
+                        mtime_ns: s.mtime_ns,
+                    },
+                )
+            })
+            .collect()
     }
 
     /// The estimated costs, in plan order.

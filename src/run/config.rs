@@ -456,6 +456,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         in_flight: o.in_flight.or(file.run.in_flight).unwrap_or(0),
         progress: o.progress,
         overwrite: o.overwrite,
+        planned: None,
     };
     Ok(Resolved { inputs, run })
 }

@@ -23,7 +23,8 @@ use crate::run::lock::{self, LockWatch, RankLock};
 use crate::run::process;
 use crate::run::progress::{Progress, ProgressMode};
 use crate::run::source::ShapeJob;
-use std::collections::{BTreeMap, HashSet};
+use crate::run::stamp::{self, Stamp};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fs;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -59,6 +60,9 @@ pub struct RunOptions {
     pub progress: ProgressMode,
     /// Delete this rank's earlier output instead of resuming or refusing.
     pub overwrite: bool,
+    /// What each planned shape's files were at planning, by shape id (from `plan.json`): a
+    /// shape whose files changed since fails ([`stamp::check`]). None without a plan.
+    pub planned: Option<Arc<HashMap<String, Stamp>>>,
 }
 
 impl Default for RunOptions {
@@ -74,6 +78,7 @@ impl Default for RunOptions {
             in_flight: 0,
             progress: ProgressMode::Auto,
             overwrite: false,
+            planned: None,
         }
     }
 }
@@ -517,11 +522,12 @@ fn feed(
         let tx = res_tx.clone();
         let params = params.clone();
         let abort = abort.clone();
+        let planned = opts.planned.as_ref().and_then(|m| m.get(&job.id)).copied();
         pool.spawn(move || {
             let outcome = if abort.load(Ordering::SeqCst) {
                 Outcome::Aborted
             } else {
-                run_one(&job, &params)
+                run_one(&job, &params, planned.as_ref())
             };
             let _ = tx.send((idx, outcome));
         });
@@ -727,9 +733,27 @@ impl WriterState {
     }
 }
 
-fn run_one(job: &ShapeJob, params: &Params) -> Outcome {
+/// Processes one job; a planned job whose files changed since planning (checked before and
+/// after, so a file rewritten while it is read is caught too) fails at stage load.
+fn run_one(job: &ShapeJob, params: &Params, planned: Option<&Stamp>) -> Outcome {
     let source = job.origin.describe();
-    match catch_unwind(AssertUnwindSafe(|| process::process(job, params))) {
+    let changed = |error: String| {
+        Outcome::Failed(ShapeFailure {
+            shape_id: job.id.clone(),
+            source: source.clone(),
+            stage: Stage::Load,
+            error,
+        })
+    };
+    let check = || planned.map_or(Ok(()), |p| stamp::check(job, p));
+    if let Err(e) = check() {
+        return changed(e);
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| process::process(job, params)));
+    if let Err(e) = check() {
+        return changed(e);
+    }
+    match result {
         Ok(Ok(out)) => Outcome::Done(Box::new(out)),
         Ok(Err(e)) => Outcome::Failed(ShapeFailure {
             shape_id: job.id.clone(),

@@ -1,7 +1,8 @@
 //! Running: the [`source`] layouts that list shapes (files, ShapeNet, MGN, 3D-FRONT, the
 //! demo set), [`process`]ing one shape through every stage, the rank [`driver`] (shapes in
-//! parallel, one writer), its [`lock`], pipeline [`config`] files, [`progress`], and the
-//! [`rebuild`] of a shape's input from its recorded source.
+//! parallel, one writer), its [`lock`], pipeline [`config`] files, [`progress`], the
+//! [`rebuild`] of a shape's input from its recorded source, and the [`stamp`] a planned
+//! shape's files must still have.
 //!
 //! May use every lower part: [`geometry`](crate::geometry), [`mesh`](crate::mesh),
 //! [`field`](crate::field), [`orient`](crate::orient), [`dataset`](crate::dataset).
@@ -13,3 +14,4 @@ pub mod process;
 pub mod progress;
 pub mod rebuild;
 pub mod source;
+pub mod stamp;

@@ -194,6 +194,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         );
         resolved.run.rank = rw.rank;
         resolved.run.world = rw.world;
+        resolved.run.planned = Some(std::sync::Arc::new(plan.stamps(&indices)));
         Box::new(plan.jobs(&indices, &plan_path)?.into_iter())
     } else {
         if detected.world > 1 {
