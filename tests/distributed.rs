@@ -881,3 +881,106 @@ fn planned_mtime_of(out: &Path, id: &str) -> std::time::SystemTime {
         .unwrap();
     std::time::UNIX_EPOCH + Duration::from_nanos(s["mtime_ns"].as_u64().unwrap())
 }
+
+/// Issue 22, case 2: a shape that failed (its file missing), retried by a rank run after
+/// `finalize`, landed in a new shard while `manifest.json` kept saying `"failed": 1` and
+/// status said finalized. A run now removes the manifest; status says so; finalize again
+/// folds the late shape in. A stale manifest (older generator) is reported as stale, and
+/// finalize refuses while a rank is running, also with --allow-partial.
+#[test]
+fn a_rank_run_after_finalize_invalidates_the_manifest_and_finalize_folds_it_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    fs::create_dir(&inputs).unwrap();
+    let names_in = ["cube_soup", "disk", "hemisphere", "torus3_in"];
+    for f in names_in {
+        fs::copy(
+            common::fixture(&format!("topology/{f}.obj")),
+            inputs.join(format!("{f}.obj")),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    ok(run(
+        &["plan", "-i", inputs.to_str().unwrap(), "--depth", "5", "--world", "2", "-o", o],
+        &[],
+    ));
+    let gone = inputs.join("disk.obj");
+    let kept = fs::read(&gone).unwrap();
+    fs::remove_file(&gone).unwrap();
+    let mut owner = None;
+    for r in ["0", "1"] {
+        let e = run(&["-o", o, "--rank", r, "--progress", "quiet"], &[]);
+        match e.status.code() {
+            Some(1) => owner = Some(r),
+            Some(0) => {}
+            _ => panic!("{}", text(&e)),
+        }
+    }
+    let owner = owner.expect("one rank failed the missing file");
+    ok(run(&["finalize", o], &[]));
+    assert_eq!(manifest(&out)["totals"]["failed"], 1);
+    let status = |args: &[&str]| {
+        let mut a = vec!["status", o];
+        a.extend(args);
+        String::from_utf8_lossy(&ok(run(&a, &[])).stdout).into_owned()
+    };
+    assert!(status(&[]).contains("2 done, 0 running, 0 interrupted, 0 not started; finalized"));
+    // The file is back (as planned: same bytes and time); its rank is run again after
+    // finalize.
+    fs::write(&gone, &kept).unwrap();
+    fs::File::options()
+        .append(true)
+        .open(&gone)
+        .unwrap()
+        .set_modified(planned_mtime_of(&out, "disk.obj"))
+        .unwrap();
+    ok(run(&["-o", o, "--rank", owner, "--progress", "quiet"], &[]));
+    assert!(!out.join("manifest.json").exists(), "the run removed it");
+    let st = status(&[]);
+    assert!(st.contains("2 done") && !st.contains("finalized"), "{st}");
+    assert!(status(&["--json"]).contains("\"manifest\": \"none\""));
+    ok(run(&["finalize", o], &[]));
+    let m = manifest(&out);
+    assert_eq!(m["totals"]["failed"], 0);
+    assert_eq!(m["totals"]["shapes"], names_in.len());
+    let c = run(&["check", o], &[]);
+    assert_eq!(c.status.code(), Some(0), "{}", text(&c));
+    assert!(status(&[]).contains("; finalized"));
+
+    // A manifest that does not match the ranks (as an older gen-dataset left it): stale.
+    let current = fs::read(out.join("manifest.json")).unwrap();
+    let mut old = manifest(&out);
+    old["shards"].as_array_mut().unwrap().pop();
+    fs::write(out.join("manifest.json"), old.to_string()).unwrap();
+    let st = status(&[]);
+    assert!(
+        st.contains("manifest.json is STALE (it does not list the committed shard pair points/part-")
+            && st.contains("run finalize again"),
+        "{st}"
+    );
+    assert!(status(&["--json"]).contains("\"manifest\": \"stale\""));
+    fs::write(out.join("manifest.json"), &current).unwrap();
+
+    // While a rank is running, finalize is refused, with --allow-partial too.
+    fs::remove_file(out.join("completions/00000")).unwrap();
+    let held = serde_json::json!({
+        "host": gen_dataset::run::lock::host_name(), "pid": std::process::id(),
+        "start_ticks": null, "rank": 0, "world": 2, "since_unix": 1
+    })
+    .to_string();
+    fs::write(out.join("locks/00000.lock"), held).unwrap();
+    fs::remove_file(out.join("manifest.json")).unwrap();
+    for args in [vec!["finalize", o], vec!["finalize", o, "--allow-partial"]] {
+        let e = run(&args, &[]);
+        assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+        let err = String::from_utf8_lossy(&e.stderr);
+        assert!(
+            err.contains("rank(s) 0 are running")
+                && err.contains(&format!("pid {}", std::process::id())),
+            "{err}"
+        );
+        assert!(!out.join("manifest.json").exists());
+    }
+}

@@ -292,8 +292,40 @@ pub struct Gathered<'a> {
     pub completions: &'a BTreeMap<u32, Completion>,
 }
 
+/// What is committed in a dataset: the shapes files (name and size) and the completion
+/// markers (name and content). A manifest is only valid for the state it was made from.
+fn committed_state(layout: &Layout) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for dir in ["shapes", "completions"] {
+        let Ok(rd) = fs::read_dir(layout.root.join(dir)) else {
+            continue;
+        };
+        for e in rd.filter_map(|e| e.ok()) {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') {
+                continue;
+            }
+            let value = if dir == "shapes" {
+                e.metadata()
+                    .map(|m| m.len().to_le_bytes().to_vec())
+                    .unwrap_or_default()
+            } else {
+                fs::read(e.path()).unwrap_or_default()
+            };
+            out.push((format!("{dir}/{name}"), value));
+        }
+    }
+    out.sort();
+    out
+}
+
 /// Shard infos of the completed ranks, totals, each shape once, the caller's `check`, then
 /// `manifest.json`.
+///
+/// A rank that commits or completes while this runs would make the manifest stale: the
+/// committed state is compared before and after, and if it changed the new manifest is
+/// removed again and the call fails (ranks remove the manifest after each commit too, so
+/// whichever comes last, no stale manifest stays).
 pub fn write_manifest(
     layout: &Layout,
     params: &Params,
@@ -303,6 +335,7 @@ pub fn write_manifest(
     allow_partial: bool,
     check: impl FnOnce(&Gathered) -> Result<(), ManifestError>,
 ) -> Result<(PathBuf, Manifest), ManifestError> {
+    let before = committed_state(layout);
     let missing: Vec<u32> = (0..world).filter(|r| !comps.contains_key(r)).collect();
     if !missing.is_empty() && !allow_partial {
         return Err(ManifestError::Incomplete(missing));
@@ -403,5 +436,42 @@ pub fn write_manifest(
         (serde_json::to_string_pretty(&m).expect("serialises") + "\n").as_bytes(),
     )
     .map_err(|e| file_err(&path, e))?;
+    if committed_state(layout) != before {
+        let _ = fs::remove_file(&path);
+        return Err(inconsistent(
+            &layout.root,
+            "a rank committed shards or completed while the manifest was being written, so it \
+             would be stale and was removed; run finalize again once the ranks have ended",
+        ));
+    }
     Ok((path, m))
+}
+
+/// Whether `manifest.json` still describes dataset `layout`: `Ok(())`, or what it
+/// contradicts. It must list exactly the completion markers there are (its world minus its
+/// missing ranks) and exactly their shards.
+pub fn manifest_is_current(layout: &Layout, m: &Manifest) -> Result<(), String> {
+    let comps = completions(layout).map_err(|e| e.to_string())?;
+    let listed: std::collections::BTreeSet<u32> = (0..m.world)
+        .filter(|r| !m.missing_ranks.contains(r))
+        .collect();
+    let done: std::collections::BTreeSet<u32> = comps.keys().copied().collect();
+    if listed != done {
+        return Err(format!(
+            "it lists ranks {listed:?} as complete, but ranks {done:?} are"
+        ));
+    }
+    let want: std::collections::BTreeSet<&str> = comps
+        .values()
+        .flat_map(|c| c.shards.iter().map(String::as_str))
+        .collect();
+    let have: std::collections::BTreeSet<&str> =
+        m.shards.iter().map(|s| s.points.as_str()).collect();
+    if let Some(p) = want.difference(&have).next() {
+        return Err(format!("it does not list the committed shard pair {p}"));
+    }
+    if let Some(p) = have.difference(&want).next() {
+        return Err(format!("it lists {p}, which no completed rank has"));
+    }
+    Ok(())
 }

@@ -12,6 +12,7 @@ use crate::dataset::schema::keys;
 use crate::dataset::write::Layout;
 use crate::distributed::plan::Plan;
 use crate::distributed::rank;
+use crate::run::lock::{self, LockState};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -31,7 +32,9 @@ pub struct Finalized {
 /// a rank without a completion marker (unless `allow_partial`), ranks that ran with
 /// another world size or other parameters, a shape in two shards, a shape in a rank's
 /// shards that is not in that rank's share of the plan, or a planned shape of a
-/// completed rank that is neither in a shard nor in the failure list.
+/// completed rank that is neither in a shard nor in the failure list. Refused too while a
+/// rank is running (a live lock), with or without `allow_partial`: its next commit would
+/// make the manifest stale (and remove it).
 pub fn finalize_dataset(root: &Path, allow_partial: bool) -> Result<Finalized, DistributedError> {
     let layout = Layout::new(root);
     if !root.is_dir() {
@@ -43,6 +46,7 @@ pub fn finalize_dataset(root: &Path, allow_partial: bool) -> Result<Finalized, D
     } else {
         None
     };
+    refuse_running(root)?;
     let comps = completions(&layout)?;
     let worlds: std::collections::BTreeSet<u32> = comps.values().map(|c| c.world).collect();
     if worlds.len() > 1 {
@@ -104,6 +108,36 @@ pub fn finalize_dataset(root: &Path, allow_partial: bool) -> Result<Finalized, D
         },
     )?;
     Ok(Finalized { path, manifest })
+}
+
+/// Refuses while a live worker holds a rank's lock.
+fn refuse_running(root: &Path) -> Result<(), DistributedError> {
+    let mut ranks = Vec::new();
+    let mut holders = Vec::new();
+    let names = std::fs::read_dir(root.join("locks"))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok());
+    for e in names {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(r) = name.strip_suffix(".lock").and_then(|n| n.parse::<u32>().ok()) else {
+            continue;
+        };
+        if let LockState::Live(h) = lock::inspect(&e.path()) {
+            ranks.push(r);
+            holders.push(format!("rank {r}: pid {} on {}", h.pid, h.host));
+        }
+    }
+    if ranks.is_empty() {
+        return Ok(());
+    }
+    ranks.sort_unstable();
+    holders.sort();
+    Err(DistributedError::Running {
+        path: root.to_path_buf(),
+        ranks: super::status::ranges(&ranks),
+        holders: holders.join(", "),
+    })
 }
 
 fn params_from_shards(

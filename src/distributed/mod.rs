@@ -20,4 +20,17 @@ pub enum DistributedError {
     /// The plan cannot be read, or the dataset contradicts it.
     #[error(transparent)]
     Plan(#[from] PlanError),
+    /// Ranks are running: a manifest written now would be stale at their next commit.
+    #[error(
+        "{path}: rank(s) {ranks} are running ({holders}); finalize once they have ended \
+         (a manifest written now, even with --allow-partial, would be stale at their next commit)"
+    )]
+    Running {
+        /// The dataset directory.
+        path: std::path::PathBuf,
+        /// The running ranks, e.g. `1,3`.
+        ranks: String,
+        /// Their lock holders, e.g. `rank 1: pid 12 on node3`.
+        holders: String,
+    },
 }

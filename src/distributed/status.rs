@@ -71,8 +71,30 @@ pub struct Status {
     pub shapes_failed: u64,
     /// Rows in committed shards.
     pub points: u64,
-    /// Whether `manifest.json` exists.
+    /// Whether a `manifest.json` that still describes the dataset exists (complete or
+    /// partial).
     pub finalized: bool,
+    /// What `manifest.json` is.
+    pub manifest: ManifestState,
+    /// Why the manifest is stale, when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub manifest_stale: Option<String>,
+}
+
+/// What a dataset's `manifest.json` is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ManifestState {
+    /// There is none.
+    None,
+    /// It lists every rank, and exactly what they committed.
+    Complete,
+    /// Written with `--allow-partial`: it lists exactly what the completed ranks committed,
+    /// and names the missing ranks.
+    Partial,
+    /// It no longer matches the completion markers and their shards (written by an older
+    /// gen-dataset, or files were changed by hand): run finalize again.
+    Stale,
 }
 
 impl Status {
@@ -227,6 +249,7 @@ pub fn status(root: &Path, world: Option<u32>) -> Result<Status, DistributedErro
             shards: files.len() as u64,
         });
     }
+    let (manifest, manifest_stale) = manifest_state(&layout);
     Ok(Status {
         world,
         shapes_planned: plan.as_ref().map(|p| p.shapes.len() as u64),
@@ -234,8 +257,29 @@ pub fn status(root: &Path, world: Option<u32>) -> Result<Status, DistributedErro
         shapes_failed: out.iter().map(|r| r.shapes_failed).sum(),
         points: out.iter().map(|r| r.points).sum(),
         ranks: out,
-        finalized: layout.manifest().exists(),
+        finalized: matches!(manifest, ManifestState::Complete | ManifestState::Partial),
+        manifest,
+        manifest_stale,
     })
+}
+
+/// Reads `manifest.json` and tells whether it still describes the dataset.
+fn manifest_state(layout: &Layout) -> (ManifestState, Option<String>) {
+    let path = layout.manifest();
+    let text = match fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (ManifestState::None, None),
+        Err(e) => return (ManifestState::Stale, Some(format!("cannot be read: {e}"))),
+    };
+    let m: manifest::Manifest = match serde_json::from_str(&text) {
+        Ok(m) => m,
+        Err(e) => return (ManifestState::Stale, Some(format!("cannot be read: {e}"))),
+    };
+    match manifest::manifest_is_current(layout, &m) {
+        Ok(()) if m.partial => (ManifestState::Partial, None),
+        Ok(()) => (ManifestState::Complete, None),
+        Err(why) => (ManifestState::Stale, Some(why)),
+    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! The status verb: ranks done, running and not started, shapes done and failed, points so far.
 
 use clap::Args;
-use gen_dataset::distributed::status::{self, RankState};
+use gen_dataset::distributed::status::{self, ManifestState, RankState};
 use gen_dataset::run::progress::human_count;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -51,7 +51,15 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
         s.count(RankState::Running),
         s.count(RankState::Interrupted),
         s.count(RankState::NotStarted),
-        if s.finalized { "; finalized" } else { "" }
+        match s.manifest {
+            ManifestState::None => String::new(),
+            ManifestState::Complete => "; finalized".into(),
+            ManifestState::Partial => "; finalized (partial)".into(),
+            ManifestState::Stale => format!(
+                "; manifest.json is STALE ({}): run finalize again",
+                s.manifest_stale.as_deref().unwrap_or("it does not match the ranks")
+            ),
+        }
     );
     println!(
         "shapes: {} done{}, {} failed; points so far: {}",
