@@ -1,5 +1,14 @@
 //! Progress reporting: an indicatif bar on a terminal, periodic log lines otherwise.
 
+/// `eprintln!` that ignores write errors: a worker whose log reader went away (a closed
+/// pipe) goes on with its work.
+macro_rules! log_line {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr().lock(), $($t)*);
+    }};
+}
+
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
@@ -81,7 +90,7 @@ impl Progress {
             && (self.last_log.elapsed() >= every || Some(self.done) == self.total)
         {
             self.last_log = Instant::now();
-            eprintln!(
+            log_line!(
                 "[{:>7.1}s] {}/{} shapes, {} points, {} failed",
                 self.start.elapsed().as_secs_f64(),
                 self.done,
@@ -96,7 +105,7 @@ impl Progress {
     pub fn println(&self, line: &str) {
         match &self.bar {
             Some(b) => b.println(line),
-            None => eprintln!("{line}"),
+            None => log_line!("{line}"),
         }
     }
 
@@ -106,7 +115,7 @@ impl Progress {
             b.finish_and_clear();
         }
         if self.log_every.is_some() && self.done > 0 && Some(self.done) != self.total {
-            eprintln!(
+            log_line!(
                 "[{:>7.1}s] {} shapes, {} points, {} failed",
                 self.start.elapsed().as_secs_f64(),
                 self.done,

@@ -20,15 +20,15 @@ pub struct CheckArgs {
 pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     let rep = check::check(&a.out)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rep)?);
+        outln!("{}", serde_json::to_string_pretty(&rep)?);
     } else {
         for p in &rep.problems {
-            println!("{p}");
+            outln!("{p}");
         }
         for n in &rep.notes {
-            println!("note: {n}");
+            outln!("note: {n}");
         }
-        println!(
+        outln!(
             "gen-dataset check: {}: {} ({} shard pairs, {} shapes, {} rows checked{})",
             a.out.display(),
             if rep.is_clean() {

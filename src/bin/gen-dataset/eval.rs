@@ -47,7 +47,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let tau = a.tau.unwrap_or(eval::DEFAULT_TAU);
     let mut results: Vec<ShapeEval> = Vec::new();
     let mut failed = 0;
-    println!(
+    outln!(
         "{:<28} {:>5} {:>9} {:>11} {:>11} {:>8} {:>7}",
         "shape", "depth", "faces", "Chamfer-L2", "sampled", "F@tau", "NC"
     );
@@ -55,7 +55,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         match eval::evaluate_shape(&a.out, row, a.field, a.samples, tau) {
             Ok(e) => {
                 let m = &e.metrics;
-                println!(
+                outln!(
                     "{:<28} {:>5} {:>9} {:>11.3e} {:>11.3e} {:>8.4} {:>7.4}",
                     e.shape_id,
                     e.depth,
@@ -69,14 +69,14 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             }
             Err(err) => {
                 failed += 1;
-                println!("{:<28} error: {err}", row.shape_id);
+                outln!("{:<28} error: {err}", row.shape_id);
             }
         }
     }
-    println!("tau = {tau:.5} (cube units); Chamfer-L2 in cube units squared");
+    outln!("tau = {tau:.5} (cube units); Chamfer-L2 in cube units squared");
     let path = a.output.unwrap_or_else(|| a.out.join("eval.json"));
     write_results(&path, &results).with_context(|| format!("writing {}", path.display()))?;
-    println!("results: {}", path.display());
+    outln!("results: {}", path.display());
     Ok(if failed > 0 {
         ExitCode::from(1)
     } else {

@@ -22,7 +22,7 @@ pub struct FinalizeArgs {
 pub fn finalize(a: FinalizeArgs) -> anyhow::Result<ExitCode> {
     let f = finalize::finalize_dataset(&a.output, a.allow_partial)?;
     let m = &f.manifest;
-    println!(
+    outln!(
         "gen-dataset: {} written: {} ranks{}, {} shard pairs, {} shapes, {} failed, {} points",
         f.path.display(),
         m.world,

@@ -187,7 +187,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         }
         plan.check_world(rw.world, &output)?;
         let indices = rank::share(&plan.costs(), rw.rank, rw.world);
-        eprintln!(
+        errln!(
             "gen-dataset: {rw}: {} of the plan's {} shapes",
             indices.len(),
             plan.shapes.len()
@@ -206,7 +206,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if matches!(resolved.inputs, SourceSpec::Demo) {
-            eprintln!(
+            errln!(
                 "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
                 gen_dataset::run::source::demo::jobs().len()
             );
@@ -230,7 +230,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     }
     print_summary(&summary, &resolved.run.output);
     if resolved.run.world > 1 {
-        println!(
+        outln!(
             "rank {} of {} complete; when every rank is, run `gen-dataset finalize {}`",
             resolved.run.rank,
             resolved.run.world,
@@ -253,7 +253,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             100.0 * n as f64 / st.points as f64
         }
     };
-    println!(
+    outln!(
         "gen-dataset: {} shapes done, {} failed{} in {:.2} s",
         st.shapes_done,
         st.shapes_failed,
@@ -264,7 +264,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         },
         st.wall_seconds
     );
-    println!(
+    outln!(
         "points: {} (inside {:.1}%, outside {:.1}%, null {:.1}%), {} points/s",
         human_count(st.points),
         pct(st.counts[0]),
@@ -273,7 +273,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         human_count(st.points_per_second as u64)
     );
     let t = &st.stage_seconds;
-    println!(
+    outln!(
         "stage seconds (summed over shapes): load {:.2}, clean {:.2}, orient {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
         t.load, t.clean, t.orient, t.normalise, t.octree, t.label, st.write_seconds
     );
@@ -282,7 +282,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         .iter()
         .map(|x| x.points_bytes + x.shapes_bytes)
         .sum();
-    println!(
+    outln!(
         "output: {} ({} shard pairs, {:.1} MB){}",
         out.display(),
         s.shards.len(),
@@ -293,9 +293,9 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             .unwrap_or_default()
     );
     for f in &s.failures {
-        println!("failed: {f}");
+        outln!("failed: {f}");
     }
     if !s.failures.is_empty() {
-        println!("failures are listed in {}", out.join("failures").display());
+        outln!("failures are listed in {}", out.join("failures").display());
     }
 }

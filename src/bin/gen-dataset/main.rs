@@ -1,5 +1,8 @@
 //! The `gen-dataset` command line: parses flags, calls the library, prints results, sets the exit code.
 
+#[macro_use]
+mod out;
+
 mod check;
 mod eval;
 mod finalize;
@@ -71,7 +74,7 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("gen-dataset: error: {}", message(&e));
+            errln!("gen-dataset: error: {}", message(&e));
             ExitCode::from(2)
         }
     }

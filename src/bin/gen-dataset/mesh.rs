@@ -71,7 +71,7 @@ pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
     let t1 = Instant::now();
     export::write_mesh(&path, &mesh, &comment).with_context(|| "writing the mesh")?;
     let write_seconds = t1.elapsed().as_secs_f64();
-    println!(
+    outln!(
         "{}: {} vertices, {} faces",
         path.display(),
         mesh.positions.len(),
@@ -79,12 +79,12 @@ pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
     );
     if a.stats {
         let t = topology::topology(&mesh);
-        println!(
+        outln!(
             "topology: {} components, {} boundary loops, {} non-manifold edges, {} misoriented edges, Euler characteristic {}",
             t.components, t.boundary_loops, t.nonmanifold_edges, t.misoriented_edges, t.euler
         );
     }
-    println!(
+    outln!(
         "seconds: read {:.3}, marching cubes {:.3}, write {:.3}, total {:.3}",
         rec.read_seconds,
         rec.mesh_seconds,

@@ -48,7 +48,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         if let Ok(old) = &old
             && old.same_work(&plan)
         {
-            println!(
+            outln!(
                 "gen-dataset: {} is unchanged ({} shapes, parameters {}…)",
                 path.display(),
                 plan.shapes.len(),
@@ -74,7 +74,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         .map_err(|e| anyhow::anyhow!("{}: cannot create the folder: {e}", out.display()))?;
     plan.write(&path)?;
     let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-    println!(
+    outln!(
         "gen-dataset: planned {} shapes (estimated cost {:.1} MB-equivalent{}) into {} ({:.1} MB) in {:.2} s",
         plan.shapes.len(),
         plan.total_cost as f64 / 1e6,
@@ -83,7 +83,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         bytes as f64 / 1e6,
         start.elapsed().as_secs_f64()
     );
-    println!(
+    outln!(
         "next: run every rank, e.g. `gen-dataset run --output {} --rank R --world N`, then `gen-dataset finalize {}`",
         out.display(),
         out.display()

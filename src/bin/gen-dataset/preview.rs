@@ -68,7 +68,7 @@ pub fn run(a: PreviewArgs) -> anyhow::Result<ExitCode> {
         };
         let files = preview::write_previews(&rec, &dir, a.size)?;
         for f in &files {
-            println!("{}", f.display());
+            outln!("{}", f.display());
         }
         if a.report {
             let metrics = eval::evaluate_shape(&a.out, row, a.field, a.samples, eval::DEFAULT_TAU)
@@ -93,7 +93,7 @@ pub fn run(a: PreviewArgs) -> anyhow::Result<ExitCode> {
     if a.report {
         let path = report::write_report(&a.output, &a.out.display().to_string(), &entries)
             .with_context(|| format!("writing the report into {}", a.output.display()))?;
-        println!("report: {}", path.display());
+        outln!("report: {}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

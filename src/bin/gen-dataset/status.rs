@@ -34,14 +34,14 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
                 a.output.display()
             );
         }
-        println!("{}", s.incomplete_spec());
+        outln!("{}", s.incomplete_spec());
         return Ok(ExitCode::SUCCESS);
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        outln!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    outln!(
         "{}: {} ranks: {} done, {} running, {} interrupted, {} not started{}",
         a.output.display(),
         s.world
@@ -61,7 +61,7 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
             ),
         }
     );
-    println!(
+    outln!(
         "shapes: {} done{}, {} failed; points so far: {}",
         s.shapes_done,
         s.shapes_planned
@@ -77,7 +77,7 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
             RankState::Interrupted => "interrupted",
             RankState::NotStarted => "not started",
         };
-        println!(
+        outln!(
             "  rank {:>5}: {:<11} shapes {}{} done, {} failed, {} points, {} shards{}",
             r.rank,
             state,
