@@ -132,12 +132,24 @@ impl Drop for Cluster {
 
 /// Runs scripts/slurm/submit.sh and returns its `key=value` lines.
 fn submit(c: &Cluster, cwd: &Path, out: &Path, args: &[&str]) -> Vec<(String, String)> {
+    submit_with(c, cwd, out, args, &[])
+}
+
+/// [`submit`] with extra environment variables (`SBATCH_HOLD=1`: every job held).
+fn submit_with(
+    c: &Cluster,
+    cwd: &Path,
+    out: &Path,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> Vec<(String, String)> {
     let o = c
         .cmd(repo().join("scripts/slurm/submit.sh"))
         .arg(out)
         .arg("4")
         .args(args)
         .env("GEN_DATASET_BIN", env!("CARGO_BIN_EXE_gen-dataset"))
+        .envs(env.iter().copied())
         .current_dir(cwd)
         .output()
         .unwrap();
@@ -156,15 +168,26 @@ fn get<'a>(kv: &'a [(String, String)], k: &str) -> &'a str {
         .unwrap_or_else(|| panic!("submit.sh printed no {k}= line: {kv:?}"))
 }
 
-#[test]
-fn four_task_array_on_a_real_slurm_cluster_equals_a_single_process_run() {
-    if !installed("sinfo") || !installed("slurmctld") || !installed("munged") {
+/// One cluster at a time: the tests of this file share the machine's two CPUs.
+static ONE_CLUSTER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn slurm_installed(test: &str) -> bool {
+    let ok = installed("sinfo") && installed("slurmctld") && installed("munged");
+    if !ok {
         eprintln!(
-            "\n*** SKIPPED four_task_array_on_a_real_slurm_cluster: Slurm is not installed \
+            "\n*** SKIPPED {test}: Slurm is not installed \
              (apt-get install slurmctld slurmd slurm-client munge; .ci/run does it) ***\n"
         );
+    }
+    ok
+}
+
+#[test]
+fn four_task_array_on_a_real_slurm_cluster_equals_a_single_process_run() {
+    if !slurm_installed("four_task_array_on_a_real_slurm_cluster") {
         return;
     }
+    let _one = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let cluster = Cluster::start(&dir.path().join("slurm"));
     let input = common::small_fixture_set();
@@ -273,5 +296,137 @@ fn four_task_array_on_a_real_slurm_cluster_equals_a_single_process_run() {
     let m2: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m2["totals"], want["totals"]);
+    drop(cluster);
+}
+
+/// `key=value` of every line of OUT/slurm/jobs (kind, job id, ranks, time).
+fn recorded_jobs(out: &Path) -> Vec<String> {
+    fs::read_to_string(out.join("slurm/jobs"))
+        .unwrap_or_default()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+/// The tasks of `job` that squeue lists as `state`.
+fn tasks_in(c: &Cluster, job: &str, state: &str) -> usize {
+    let o = c
+        .cmd("squeue")
+        .args(["-h", "-r", "-j", job, "-o", "%T"])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter(|l| l.trim() == state)
+        .count()
+}
+
+/// Issue 22, cases 3 and 4: `submit.sh` called again while tasks were pending (or running
+/// but not yet holding their locks) resubmitted them, and it could not resume once a file
+/// had been added to the input folder (it re-planned and was refused). Now it records its
+/// jobs in OUT/slurm/jobs, asks squeue about them and submits nothing Slurm already has;
+/// the plan on disk is reused.
+#[test]
+fn a_second_submit_while_tasks_are_pending_or_running_submits_nothing() {
+    if !slurm_installed("a_second_submit_while_tasks_are_pending_or_running") {
+        return;
+    }
+    let _one = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let cluster = Cluster::start(&dir.path().join("slurm"));
+    // A private copy of the fixture set, so that a file can be added to it later.
+    let input_root = dir.path().join("in");
+    fs::create_dir_all(&input_root).unwrap();
+    for sub in ["classic", "garments", "gltf", "topology"] {
+        let o = Command::new("cp")
+            .arg("-r")
+            .arg(common::fixture(sub))
+            .arg(input_root.join(sub))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let input = format!("{}/[cgt]*/**/*", input_root.display());
+    let input = input.as_str();
+    let bin = env!("CARGO_BIN_EXE_gen-dataset");
+    let reference = dir.path().join("reference");
+    let o = Command::new(bin)
+        .args(["-i", input, "--depth", "5", "--progress", "quiet", "-o"])
+        .arg(&reference)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("dataset");
+    let args = ["--input", input, "--depth", "5"];
+
+    // 1. Every job held: all four tasks and the finalize job are pending.
+    let kv = submit_with(&cluster, dir.path(), &out, &args, &[("SBATCH_HOLD", "1")]);
+    let (array, fin) = (get(&kv, "array_job").to_string(), get(&kv, "finalize_job").to_string());
+    assert_eq!(get(&kv, "array"), "0-3");
+    assert_eq!(tasks_in(&cluster, &array, "PENDING"), 4);
+    assert_eq!(recorded_jobs(&out).len(), 2, "{:?}", recorded_jobs(&out));
+    // 2. Called again while they are pending: nothing is submitted.
+    let kv = submit(&cluster, dir.path(), &out, &args);
+    assert_eq!(get(&kv, "nothing_to_do"), "1", "{kv:?}");
+    assert_eq!(get(&kv, "active"), "0-3");
+    assert!(kv.iter().all(|(k, _)| k != "array_job"), "{kv:?}");
+    assert_eq!(recorded_jobs(&out).len(), 2, "{:?}", recorded_jobs(&out));
+    // 3. Released; called again as soon as a task runs (before or after it took its lock).
+    for job in [&array, &fin] {
+        let o = cluster.cmd("scontrol").args(["release", job]).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let start = Instant::now();
+    while tasks_in(&cluster, &array, "RUNNING") == 0 && tasks_in(&cluster, &array, "PENDING") > 0 {
+        assert!(start.elapsed() < Duration::from_secs(120), "no task started");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let kv = submit(&cluster, dir.path(), &out, &args);
+    assert!(kv.iter().all(|(k, _)| k != "array_job"), "{kv:?}");
+    assert_eq!(recorded_jobs(&out).len(), 2, "{:?}", recorded_jobs(&out));
+    cluster.wait(&[&array, &fin]);
+    // Every rank ran exactly once, in the first array; the finalize job ran once.
+    let tasks = cluster.states(&array);
+    assert_eq!(tasks.len(), 4, "{tasks:?}");
+    assert!(tasks.iter().all(|(_, s)| s == "COMPLETED"), "{tasks:?}");
+    assert_eq!(cluster.states(&fin)[0].1, "COMPLETED");
+    let logs: Vec<String> = fs::read_dir(format!("{}.logs", out.display()))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.contains("finalize"))
+        .collect();
+    assert_eq!(logs.len(), 4, "{logs:?}");
+    assert_same_dataset(&out, &reference);
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["partial"], false);
+
+    // 4. A file added to the input folder after planning: the plan on disk is reused, and
+    // an interrupted rank is resumed under it.
+    fs::copy(
+        input_root.join("topology/disk.obj"),
+        input_root.join("topology/added_later.obj"),
+    )
+    .unwrap();
+    let plan_before = fs::read(out.join("plan.json")).unwrap();
+    let shard = m["shards"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["shapes"].as_str().unwrap().to_string())
+        .find(|s| s.contains("part-00001-"))
+        .unwrap();
+    fs::remove_file(out.join(&shard)).unwrap();
+    fs::remove_file(out.join("completions/00001")).unwrap();
+    let kv = submit(&cluster, dir.path(), &out, &args);
+    assert_eq!(get(&kv, "array"), "1");
+    let (array, fin) = (get(&kv, "array_job").to_string(), get(&kv, "finalize_job").to_string());
+    cluster.wait(&[&array, &fin]);
+    assert_eq!(cluster.states(&fin)[0].1, "COMPLETED");
+    assert_eq!(fs::read(out.join("plan.json")).unwrap(), plan_before);
+    assert_same_dataset(&out, &reference);
+    // And once everything is done, a further call has nothing to do.
+    let kv = submit(&cluster, dir.path(), &out, &args);
+    assert_eq!(get(&kv, "nothing_to_do"), "1");
     drop(cluster);
 }
