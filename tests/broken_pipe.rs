@@ -94,17 +94,26 @@ fn generate_with_stdout_and_stderr_closed_completes_its_dataset() {
     assert_eq!(o.status.code(), Some(0), "{:?}", o.status);
     let c = bin().args(["check", s(&ds)]).output().unwrap();
     assert!(c.status.success(), "{}", common::text(&c));
-    quiet(&[&["--depth", "5", "-o", "{tmp}/again", "--progress", "log"]], 0);
+    quiet(
+        &[&["--depth", "5", "-o", "{tmp}/again", "--progress", "log"]],
+        0,
+    );
 }
 
 #[test]
 fn run_on_a_closed_pipe() {
-    quiet(&[&["run", "--depth", "5", "-o", "{tmp}/ds", "--progress", "log"]], 0);
+    quiet(
+        &[&["run", "--depth", "5", "-o", "{tmp}/ds", "--progress", "log"]],
+        0,
+    );
 }
 
 #[test]
 fn plan_on_a_closed_pipe() {
-    quiet(&[&["plan", "--depth", "5", "--world", "2", "-o", "{tmp}/p"]], 0);
+    quiet(
+        &[&["plan", "--depth", "5", "--world", "2", "-o", "{tmp}/p"]],
+        0,
+    );
 }
 
 #[test]
@@ -137,20 +146,40 @@ fn check_on_a_closed_pipe() {
 #[test]
 fn mesh_on_a_closed_pipe() {
     quiet(
-        &[&["mesh", "{ds}", "--shape", "{id}", "-o", "{tmp}/m.obj", "--stats"]],
+        &[&[
+            "mesh",
+            "{ds}",
+            "--shape",
+            "{id}",
+            "-o",
+            "{tmp}/m.obj",
+            "--stats",
+        ]],
         0,
     );
 }
 
 #[test]
 fn eval_on_a_closed_pipe() {
-    quiet(&[&["eval", "{ds}", "--shape", "{id}", "--samples", "2000"]], 0);
+    quiet(
+        &[&["eval", "{ds}", "--shape", "{id}", "--samples", "2000"]],
+        0,
+    );
 }
 
 #[test]
 fn preview_on_a_closed_pipe() {
     quiet(
-        &[&["preview", "{ds}", "--shape", "{id}", "-o", "{tmp}/pics", "--size", "32"]],
+        &[&[
+            "preview",
+            "{ds}",
+            "--shape",
+            "{id}",
+            "-o",
+            "{tmp}/pics",
+            "--size",
+            "32",
+        ]],
         0,
     );
 }

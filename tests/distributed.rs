@@ -676,7 +676,10 @@ fn a_live_lock_of_another_node_is_not_taken_over_by_a_worker_with_a_skewed_clock
             err.contains("rank 0 is already being processed by pid 4242 on host some-other-node"),
             "{skew}: {err}"
         );
-        assert_eq!(fs::read_to_string(out.join("locks/00000.lock")).unwrap(), held);
+        assert_eq!(
+            fs::read_to_string(out.join("locks/00000.lock")).unwrap(),
+            held
+        );
     }
     assert!(names(&out.join("points")).is_empty(), "nothing was written");
 }
@@ -691,7 +694,16 @@ fn a_worker_that_lost_its_lock_stops_without_committing_more() {
     let o = out.to_str().unwrap();
     plan(&out, Some(2));
     let mut child = bin()
-        .args(["-o", o, "--rank", "1", "--threads", "1", "--shard-size", "1"])
+        .args([
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--threads",
+            "1",
+            "--shard-size",
+            "1",
+        ])
         .args(["--progress", "quiet"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -730,7 +742,10 @@ fn a_worker_that_lost_its_lock_stops_without_committing_more() {
         names(&out.join("shapes"))
     );
     assert!(!out.join("completions/00001").exists());
-    assert_eq!(fs::read_to_string(out.join("locks/00001.lock")).unwrap(), held);
+    assert_eq!(
+        fs::read_to_string(out.join("locks/00001.lock")).unwrap(),
+        held
+    );
     // Once the other worker is gone, a rerun resumes and the dataset is whole.
     fs::remove_file(out.join("locks/00001.lock")).unwrap();
     ok(run(&["-o", o, "--rank", "1", "--progress", "quiet"], &[]));
@@ -749,7 +764,16 @@ fn a_rank_rerun_under_another_world_size_is_refused_up_front() {
     let o = out.to_str().unwrap();
     plan(&out, None);
     ok(run(
-        &["-o", o, "--rank", "0", "--world", "2", "--progress", "quiet"],
+        &[
+            "-o",
+            o,
+            "--rank",
+            "0",
+            "--world",
+            "2",
+            "--progress",
+            "quiet",
+        ],
         &[],
     ));
     // As if killed before its completion marker: shards, no marker.
@@ -758,7 +782,16 @@ fn a_rank_rerun_under_another_world_size_is_refused_up_front() {
     assert!(!shards.is_empty());
     for world in ["3", "1"] {
         let e = run(
-            &["-o", o, "--rank", "0", "--world", world, "--progress", "quiet"],
+            &[
+                "-o",
+                o,
+                "--rank",
+                "0",
+                "--world",
+                world,
+                "--progress",
+                "quiet",
+            ],
             &[],
         );
         assert_eq!(e.status.code(), Some(2), "{}", text(&e));
@@ -779,9 +812,22 @@ fn a_rank_rerun_under_another_world_size_is_refused_up_front() {
         &["-o", o, "--rank", "0", "--world", "2", "--progress", "log"],
         &[],
     ));
-    assert!(text(&again).contains("already committed"), "{}", text(&again));
+    assert!(
+        text(&again).contains("already committed"),
+        "{}",
+        text(&again)
+    );
     ok(run(
-        &["-o", o, "--rank", "1", "--world", "2", "--progress", "quiet"],
+        &[
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--world",
+            "2",
+            "--progress",
+            "quiet",
+        ],
         &[],
     ));
     ok(run(&["finalize", o], &[]));
@@ -806,7 +852,15 @@ fn a_planned_file_that_changed_since_planning_fails_its_shape() {
     let out = dir.path().join("out");
     let o = out.to_str().unwrap();
     ok(run(
-        &["plan", "-i", inputs.to_str().unwrap(), "--depth", "5", "-o", o],
+        &[
+            "plan",
+            "-i",
+            inputs.to_str().unwrap(),
+            "--depth",
+            "5",
+            "-o",
+            o,
+        ],
         &[],
     ));
     let grown = inputs.join("disk.obj");
@@ -903,7 +957,17 @@ fn a_rank_run_after_finalize_invalidates_the_manifest_and_finalize_folds_it_in()
     let out = dir.path().join("out");
     let o = out.to_str().unwrap();
     ok(run(
-        &["plan", "-i", inputs.to_str().unwrap(), "--depth", "5", "--world", "2", "-o", o],
+        &[
+            "plan",
+            "-i",
+            inputs.to_str().unwrap(),
+            "--depth",
+            "5",
+            "--world",
+            "2",
+            "-o",
+            o,
+        ],
         &[],
     ));
     let gone = inputs.join("disk.obj");
@@ -956,8 +1020,9 @@ fn a_rank_run_after_finalize_invalidates_the_manifest_and_finalize_folds_it_in()
     fs::write(out.join("manifest.json"), old.to_string()).unwrap();
     let st = status(&[]);
     assert!(
-        st.contains("manifest.json is STALE (it does not list the committed shard pair points/part-")
-            && st.contains("run finalize again"),
+        st.contains(
+            "manifest.json is STALE (it does not list the committed shard pair points/part-"
+        ) && st.contains("run finalize again"),
         "{st}"
     );
     assert!(status(&["--json"]).contains("\"manifest\": \"stale\""));

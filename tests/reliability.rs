@@ -549,7 +549,10 @@ fn assert_failed_cleanly(out: &Path, o: &Output, cause: &str) {
         }
     }
     assert!(!out.join("completions/00001").exists());
-    let st = bin().args(["status", out.to_str().unwrap()]).output().unwrap();
+    let st = bin()
+        .args(["status", out.to_str().unwrap()])
+        .output()
+        .unwrap();
     let st = String::from_utf8_lossy(&st.stdout).into_owned();
     assert!(st.contains("0 running"), "{st}");
 }

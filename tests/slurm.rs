@@ -361,7 +361,10 @@ fn a_second_submit_while_tasks_are_pending_or_running_submits_nothing() {
 
     // 1. Every job held: all four tasks and the finalize job are pending.
     let kv = submit_with(&cluster, dir.path(), &out, &args, &[("SBATCH_HOLD", "1")]);
-    let (array, fin) = (get(&kv, "array_job").to_string(), get(&kv, "finalize_job").to_string());
+    let (array, fin) = (
+        get(&kv, "array_job").to_string(),
+        get(&kv, "finalize_job").to_string(),
+    );
     assert_eq!(get(&kv, "array"), "0-3");
     assert_eq!(tasks_in(&cluster, &array, "PENDING"), 4);
     assert_eq!(recorded_jobs(&out).len(), 2, "{:?}", recorded_jobs(&out));
@@ -373,12 +376,19 @@ fn a_second_submit_while_tasks_are_pending_or_running_submits_nothing() {
     assert_eq!(recorded_jobs(&out).len(), 2, "{:?}", recorded_jobs(&out));
     // 3. Released; called again as soon as a task runs (before or after it took its lock).
     for job in [&array, &fin] {
-        let o = cluster.cmd("scontrol").args(["release", job]).output().unwrap();
+        let o = cluster
+            .cmd("scontrol")
+            .args(["release", job])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", text(&o));
     }
     let start = Instant::now();
     while tasks_in(&cluster, &array, "RUNNING") == 0 && tasks_in(&cluster, &array, "PENDING") > 0 {
-        assert!(start.elapsed() < Duration::from_secs(120), "no task started");
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no task started"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     let kv = submit(&cluster, dir.path(), &out, &args);
@@ -420,7 +430,10 @@ fn a_second_submit_while_tasks_are_pending_or_running_submits_nothing() {
     fs::remove_file(out.join("completions/00001")).unwrap();
     let kv = submit(&cluster, dir.path(), &out, &args);
     assert_eq!(get(&kv, "array"), "1");
-    let (array, fin) = (get(&kv, "array_job").to_string(), get(&kv, "finalize_job").to_string());
+    let (array, fin) = (
+        get(&kv, "array_job").to_string(),
+        get(&kv, "finalize_job").to_string(),
+    );
     cluster.wait(&[&array, &fin]);
     assert_eq!(cluster.states(&fin)[0].1, "COMPLETED");
     assert_eq!(fs::read(out.join("plan.json")).unwrap(), plan_before);

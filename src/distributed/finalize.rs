@@ -120,7 +120,10 @@ fn refuse_running(root: &Path) -> Result<(), DistributedError> {
         .filter_map(|e| e.ok());
     for e in names {
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(r) = name.strip_suffix(".lock").and_then(|n| n.parse::<u32>().ok()) else {
+        let Some(r) = name
+            .strip_suffix(".lock")
+            .and_then(|n| n.parse::<u32>().ok())
+        else {
             continue;
         };
         if let LockState::Live(h) = lock::inspect(&e.path()) {

@@ -514,8 +514,7 @@ fn feed(
     let mut started = 0u64;
     for (idx, job) in todo.enumerate() {
         // A closed token channel means the writer failed: stop feeding.
-        if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() || abort.load(Ordering::SeqCst)
-        {
+        if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() || abort.load(Ordering::SeqCst) {
             break;
         }
         started += 1;

@@ -177,7 +177,10 @@ impl LockWatch {
     fn beat(&self) -> Result<(), LockError> {
         self.check()?;
         let w = &self.0;
-        let _ = w.file.write_all_at(&w.content, 0).and_then(|_| w.file.sync_data());
+        let _ = w
+            .file
+            .write_all_at(&w.content, 0)
+            .and_then(|_| w.file.sync_data());
         Ok(())
     }
 }
@@ -526,7 +529,10 @@ mod tests {
         fs::write(&path, &text).unwrap();
         let e = watch.check().unwrap_err().to_string();
         assert!(e.contains("lost the lock of rank 1"), "{e}");
-        assert!(e.contains("taken over by pid 4242 on host some-other-node"), "{e}");
+        assert!(
+            e.contains("taken over by pid 4242 on host some-other-node"),
+            "{e}"
+        );
         // The heartbeat stops and leaves the other worker's file alone, and so does the
         // release.
         assert!(watch.beat().is_err());

@@ -27,9 +27,7 @@ pub fn files_of(origin: &Origin) -> Vec<PathBuf> {
         Origin::File(p) => vec![p.clone()],
         Origin::Files(ps) => ps.clone(),
         Origin::Front3d(scene) => vec![scene.json.clone()],
-        Origin::Embedded { .. } | Origin::Unusable { .. } | Origin::Procedural { .. } => {
-            Vec::new()
-        }
+        Origin::Embedded { .. } | Origin::Unusable { .. } | Origin::Procedural { .. } => Vec::new(),
     }
 }
 

@@ -49,7 +49,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let mut failed = 0;
     outln!(
         "{:<28} {:>5} {:>9} {:>11} {:>11} {:>8} {:>7}",
-        "shape", "depth", "faces", "Chamfer-L2", "sampled", "F@tau", "NC"
+        "shape",
+        "depth",
+        "faces",
+        "Chamfer-L2",
+        "sampled",
+        "F@tau",
+        "NC"
     );
     for row in &rows {
         match eval::evaluate_shape(&a.out, row, a.field, a.samples, tau) {

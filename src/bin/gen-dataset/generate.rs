@@ -275,7 +275,13 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
     let t = &st.stage_seconds;
     outln!(
         "stage seconds (summed over shapes): load {:.2}, clean {:.2}, orient {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
-        t.load, t.clean, t.orient, t.normalise, t.octree, t.label, st.write_seconds
+        t.load,
+        t.clean,
+        t.orient,
+        t.normalise,
+        t.octree,
+        t.label,
+        st.write_seconds
     );
     let bytes: u64 = s
         .shards

@@ -81,7 +81,11 @@ pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
         let t = topology::topology(&mesh);
         outln!(
             "topology: {} components, {} boundary loops, {} non-manifold edges, {} misoriented edges, Euler characteristic {}",
-            t.components, t.boundary_loops, t.nonmanifold_edges, t.misoriented_edges, t.euler
+            t.components,
+            t.boundary_loops,
+            t.nonmanifold_edges,
+            t.misoriented_edges,
+            t.euler
         );
     }
     outln!(

@@ -57,7 +57,9 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
             ManifestState::Partial => "; finalized (partial)".into(),
             ManifestState::Stale => format!(
                 "; manifest.json is STALE ({}): run finalize again",
-                s.manifest_stale.as_deref().unwrap_or("it does not match the ranks")
+                s.manifest_stale
+                    .as_deref()
+                    .unwrap_or("it does not match the ranks")
             ),
         }
     );
