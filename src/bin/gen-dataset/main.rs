@@ -1,5 +1,8 @@
 //! The `gen-dataset` command line: parses flags, calls the library, prints results, sets the exit code.
 
+#[macro_use]
+mod out;
+
 mod check;
 mod eval;
 mod finalize;
@@ -81,10 +84,27 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("gen-dataset: error: {e:#}");
+            errln!("gen-dataset: error: {}", message(&e));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes, each once: a cause whose text its parent already shows (an
+/// error that prints its source) is not repeated.
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 #[cfg(test)]
