@@ -305,7 +305,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             .unwrap_or_default()
     );
     if st.shapes_outside_box > 0 {
-        println!(
+        outln!(
             "warning: {} {} vertices outside the box ({} vertices in all), cut off by the cube: \
              see the warnings and vertices_outside_box columns of the shapes table",
             st.shapes_outside_box,
@@ -318,7 +318,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         );
     }
     if st.shapes_empty > 0 {
-        println!(
+        outln!(
             "warning: {} {} no surface cell (every corner null), kept by --allow-empty",
             st.shapes_empty,
             if st.shapes_empty == 1 {
