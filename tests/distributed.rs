@@ -628,3 +628,424 @@ fn thread_count_does_not_change_the_fixture_dataset() {
     }
     assert_same_dataset(&files[0].2, reference());
 }
+
+fn installed(tool: &str) -> bool {
+    std::process::Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// A lock of rank `rank` held by a live worker on another node (fresh heartbeat).
+fn remote_lock(out: &Path, rank: u32, world: u32) -> String {
+    fs::create_dir_all(out.join("locks")).unwrap();
+    let held = serde_json::json!({
+        "host": "some-other-node", "pid": 4242, "start_ticks": null,
+        "rank": rank, "world": world, "since_unix": 1
+    })
+    .to_string();
+    fs::write(out.join(format!("locks/{rank:05}.lock")), &held).unwrap();
+    held
+}
+
+/// Issue 22, case 6: a worker whose clock is 15 minutes ahead saw a fresh lock of another
+/// node as 15 minutes old and took it over while its holder was alive. The age is now
+/// measured on the file system's clock. (The skewed clock comes from libfaketime.)
+#[test]
+fn a_live_lock_of_another_node_is_not_taken_over_by_a_worker_with_a_skewed_clock() {
+    if !installed("faketime") {
+        eprintln!(
+            "\n*** SKIPPED the clock-skew lock test: faketime is not installed \
+             (apt-get install faketime; .ci/run does it) ***\n"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    let held = remote_lock(&out, 0, 2);
+    for skew in ["+15m", "-15m", "+2d"] {
+        let mut c = std::process::Command::new("faketime");
+        c.args(["-f", skew, env!("CARGO_BIN_EXE_gen-dataset")])
+            .args(["-o", o, "--rank", "0", "--progress", "quiet"]);
+        let e = common::output_within(&mut c, Duration::from_secs(120));
+        assert_eq!(e.status.code(), Some(2), "{skew}: {}", text(&e));
+        let err = String::from_utf8_lossy(&e.stderr);
+        assert!(
+            err.contains("rank 0 is already being processed by pid 4242 on host some-other-node"),
+            "{skew}: {err}"
+        );
+        assert_eq!(
+            fs::read_to_string(out.join("locks/00000.lock")).unwrap(),
+            held
+        );
+    }
+    assert!(names(&out.join("points")).is_empty(), "nothing was written");
+}
+
+/// Issue 22, case 6: a worker that finds its lock taken over (another worker replaced it)
+/// stops: exit 2 with the reason, nothing committed after it noticed, no completion marker,
+/// and the other worker's lock untouched.
+#[test]
+fn a_worker_that_lost_its_lock_stops_without_committing_more() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, Some(2));
+    let mut child = bin()
+        .args([
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--threads",
+            "1",
+            "--shard-size",
+            "1",
+        ])
+        .args(["--progress", "quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = out.join("shapes/part-00001-000.parquet");
+    assert!(
+        wait_for(&mut child, || first.exists()),
+        "rank 1 ended before its first shard was committed"
+    );
+    // Another worker takes the rank over (as after a 10-minute silence).
+    fs::remove_file(out.join("locks/00001.lock")).unwrap();
+    let held = remote_lock(&out, 1, 2);
+    let committed = names(&out.join("shapes")).len();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(120) {
+            child.kill().unwrap();
+            panic!("the worker went on after losing its lock");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let e = child.wait_with_output().unwrap();
+    assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        err.contains("lost the lock of rank 1")
+            && err.contains("taken over by pid 4242 on host some-other-node")
+            && err.contains("00001.lock"),
+        "{err}"
+    );
+    // At most the shard pair being committed at the moment of the takeover.
+    assert!(
+        names(&out.join("shapes")).len() <= committed + 1,
+        "{committed} then {:?}",
+        names(&out.join("shapes"))
+    );
+    assert!(!out.join("completions/00001").exists());
+    assert_eq!(
+        fs::read_to_string(out.join("locks/00001.lock")).unwrap(),
+        held
+    );
+    // Once the other worker is gone, a rerun resumes and the dataset is whole.
+    fs::remove_file(out.join("locks/00001.lock")).unwrap();
+    ok(run(&["-o", o, "--rank", "1", "--progress", "quiet"], &[]));
+    ok(run(&["-o", o, "--rank", "0", "--progress", "quiet"], &[]));
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+}
+
+/// Issue 22, case 5: a rank rerun under another world size than its committed shards were
+/// made with (the plan does not fix the world) was accepted and kept shapes of its old share;
+/// finalize failed only at the end. Now it is refused before anything is touched.
+#[test]
+fn a_rank_rerun_under_another_world_size_is_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    plan(&out, None);
+    ok(run(
+        &[
+            "-o",
+            o,
+            "--rank",
+            "0",
+            "--world",
+            "2",
+            "--progress",
+            "quiet",
+        ],
+        &[],
+    ));
+    // As if killed before its completion marker: shards, no marker.
+    fs::remove_file(out.join("completions/00000")).unwrap();
+    let shards = names(&out.join("shapes"));
+    assert!(!shards.is_empty());
+    for world in ["3", "1"] {
+        let e = run(
+            &[
+                "-o",
+                o,
+                "--rank",
+                "0",
+                "--world",
+                world,
+                "--progress",
+                "quiet",
+            ],
+            &[],
+        );
+        assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+        let err = String::from_utf8_lossy(&e.stderr);
+        assert!(
+            err.contains(&format!(
+                "was written by rank 0 of 2, this worker is rank 0 of {world}"
+            )) && err.contains("--world 2")
+                && err.contains("part-00000-000.parquet"),
+            "{err}"
+        );
+        assert_eq!(names(&out.join("shapes")), shards, "nothing was removed");
+        assert!(!out.join("completions/00000").exists());
+        assert!(names(&out.join("locks")).is_empty());
+    }
+    // Under its own world size it resumes.
+    let again = ok(run(
+        &["-o", o, "--rank", "0", "--world", "2", "--progress", "log"],
+        &[],
+    ));
+    assert!(
+        text(&again).contains("already committed"),
+        "{}",
+        text(&again)
+    );
+    ok(run(
+        &[
+            "-o",
+            o,
+            "--rank",
+            "1",
+            "--world",
+            "2",
+            "--progress",
+            "quiet",
+        ],
+        &[],
+    ));
+    ok(run(&["finalize", o], &[]));
+    assert_same_dataset(&out, reference());
+}
+
+/// Issue 22, case 6: a planned file whose size changed was processed silently. A planned
+/// file whose size or modification time differs from the plan's now fails its shape (stage
+/// load, naming the file and both states); restored, it is done by the next run.
+#[test]
+fn a_planned_file_that_changed_since_planning_fails_its_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    fs::create_dir(&inputs).unwrap();
+    for f in ["cube_soup", "disk", "hemisphere"] {
+        fs::copy(
+            common::fixture(&format!("topology/{f}.obj")),
+            inputs.join(format!("{f}.obj")),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    ok(run(
+        &[
+            "plan",
+            "-i",
+            inputs.to_str().unwrap(),
+            "--depth",
+            "5",
+            "-o",
+            o,
+        ],
+        &[],
+    ));
+    let grown = inputs.join("disk.obj");
+    let touched = inputs.join("hemisphere.obj");
+    let original = fs::read(&grown).unwrap();
+    let planned_mtime = fs::metadata(&touched).unwrap().modified().unwrap();
+    fs::write(&grown, [original.as_slice(), b"# one more line\n"].concat()).unwrap();
+    let set_mtime = |t: std::time::SystemTime| {
+        fs::File::options()
+            .append(true)
+            .open(&touched)
+            .unwrap()
+            .set_modified(t)
+            .unwrap()
+    };
+    set_mtime(planned_mtime + Duration::from_secs(3600));
+    let r = run(&["-o", o, "--progress", "quiet"], &[]);
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r));
+    let fails: Vec<serde_json::Value> = fs::read_to_string(out.join("failures/00000.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(fails.len(), 2, "{fails:?}");
+    let n = original.len();
+    for (f, file, want) in [
+        (&fails[0], &grown, format!("plan.json: {n} bytes")),
+        (&fails[1], &touched, "now: ".to_string()),
+    ] {
+        assert_eq!(f["stage"], "load");
+        let e = f["error"].as_str().unwrap();
+        assert!(
+            e.starts_with(&format!("{}: changed since it was planned", file.display()))
+                && e.contains(&want)
+                && e.contains("plan the changed inputs again"),
+            "{e}"
+        );
+    }
+    assert!(
+        fails[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("now: {} bytes", n + 16)),
+        "{fails:?}"
+    );
+    assert_eq!(
+        dataset_shapes(&out).keys().collect::<Vec<_>>(),
+        ["cube_soup.obj"]
+    );
+    // Restored (content and modification time), both are done by the next run.
+    fs::write(&grown, &original).unwrap();
+    fs::File::options()
+        .append(true)
+        .open(&grown)
+        .unwrap()
+        .set_modified(planned_mtime_of(&out, "disk.obj"))
+        .unwrap();
+    set_mtime(planned_mtime);
+    ok(run(&["-o", o, "--progress", "quiet"], &[]));
+    assert_eq!(dataset_shapes(&out).len(), 3);
+}
+
+/// The modification time plan.json recorded for shape `id`.
+fn planned_mtime_of(out: &Path, id: &str) -> std::time::SystemTime {
+    let p: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let s = p["shapes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == id)
+        .unwrap();
+    std::time::UNIX_EPOCH + Duration::from_nanos(s["mtime_ns"].as_u64().unwrap())
+}
+
+/// Issue 22, case 2: a shape that failed (its file missing), retried by a rank run after
+/// `finalize`, landed in a new shard while `manifest.json` kept saying `"failed": 1` and
+/// status said finalized. A run now removes the manifest; status says so; finalize again
+/// folds the late shape in. A stale manifest (older generator) is reported as stale, and
+/// finalize refuses while a rank is running, also with --allow-partial.
+#[test]
+fn a_rank_run_after_finalize_invalidates_the_manifest_and_finalize_folds_it_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    fs::create_dir(&inputs).unwrap();
+    let names_in = ["cube_soup", "disk", "hemisphere", "torus3_in"];
+    for f in names_in {
+        fs::copy(
+            common::fixture(&format!("topology/{f}.obj")),
+            inputs.join(format!("{f}.obj")),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    ok(run(
+        &[
+            "plan",
+            "-i",
+            inputs.to_str().unwrap(),
+            "--depth",
+            "5",
+            "--world",
+            "2",
+            "-o",
+            o,
+        ],
+        &[],
+    ));
+    let gone = inputs.join("disk.obj");
+    let kept = fs::read(&gone).unwrap();
+    fs::remove_file(&gone).unwrap();
+    let mut owner = None;
+    for r in ["0", "1"] {
+        let e = run(&["-o", o, "--rank", r, "--progress", "quiet"], &[]);
+        match e.status.code() {
+            Some(1) => owner = Some(r),
+            Some(0) => {}
+            _ => panic!("{}", text(&e)),
+        }
+    }
+    let owner = owner.expect("one rank failed the missing file");
+    ok(run(&["finalize", o], &[]));
+    assert_eq!(manifest(&out)["totals"]["failed"], 1);
+    let status = |args: &[&str]| {
+        let mut a = vec!["status", o];
+        a.extend(args);
+        String::from_utf8_lossy(&ok(run(&a, &[])).stdout).into_owned()
+    };
+    assert!(status(&[]).contains("2 done, 0 running, 0 interrupted, 0 not started; finalized"));
+    // The file is back (as planned: same bytes and time); its rank is run again after
+    // finalize.
+    fs::write(&gone, &kept).unwrap();
+    fs::File::options()
+        .append(true)
+        .open(&gone)
+        .unwrap()
+        .set_modified(planned_mtime_of(&out, "disk.obj"))
+        .unwrap();
+    ok(run(&["-o", o, "--rank", owner, "--progress", "quiet"], &[]));
+    assert!(!out.join("manifest.json").exists(), "the run removed it");
+    let st = status(&[]);
+    assert!(st.contains("2 done") && !st.contains("finalized"), "{st}");
+    assert!(status(&["--json"]).contains("\"manifest\": \"none\""));
+    ok(run(&["finalize", o], &[]));
+    let m = manifest(&out);
+    assert_eq!(m["totals"]["failed"], 0);
+    assert_eq!(m["totals"]["shapes"], names_in.len());
+    let c = run(&["check", o], &[]);
+    assert_eq!(c.status.code(), Some(0), "{}", text(&c));
+    assert!(status(&[]).contains("; finalized"));
+
+    // A manifest that does not match the ranks (as an older gen-dataset left it): stale.
+    let current = fs::read(out.join("manifest.json")).unwrap();
+    let mut old = manifest(&out);
+    old["shards"].as_array_mut().unwrap().pop();
+    fs::write(out.join("manifest.json"), old.to_string()).unwrap();
+    let st = status(&[]);
+    assert!(
+        st.contains(
+            "manifest.json is STALE (it does not list the committed shard pair points/part-"
+        ) && st.contains("run finalize again"),
+        "{st}"
+    );
+    assert!(status(&["--json"]).contains("\"manifest\": \"stale\""));
+    fs::write(out.join("manifest.json"), &current).unwrap();
+
+    // While a rank is running, finalize is refused, with --allow-partial too.
+    fs::remove_file(out.join("completions/00000")).unwrap();
+    let held = serde_json::json!({
+        "host": gen_dataset::run::lock::host_name(), "pid": std::process::id(),
+        "start_ticks": null, "rank": 0, "world": 2, "since_unix": 1
+    })
+    .to_string();
+    fs::write(out.join("locks/00000.lock"), held).unwrap();
+    fs::remove_file(out.join("manifest.json")).unwrap();
+    for args in [vec!["finalize", o], vec!["finalize", o, "--allow-partial"]] {
+        let e = run(&args, &[]);
+        assert_eq!(e.status.code(), Some(2), "{}", text(&e));
+        let err = String::from_utf8_lossy(&e.stderr);
+        assert!(
+            err.contains("rank(s) 0 are running")
+                && err.contains(&format!("pid {}", std::process::id())),
+            "{err}"
+        );
+        assert!(!out.join("manifest.json").exists());
+    }
+}

@@ -14,6 +14,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+pub mod examples;
+pub mod layouts;
+
 /// Path of a fixture under tests/fixtures.
 pub fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -35,21 +38,24 @@ pub fn small_fixture_set() -> String {
 /// environment (a scheduler's rank must not leak into the workers).
 pub fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_gen-dataset"));
-    for k in [
-        "SLURM_ARRAY_TASK_ID",
-        "SLURM_ARRAY_TASK_MIN",
-        "SLURM_ARRAY_TASK_COUNT",
-        "SLURM_NTASKS",
-        "SLURM_PROCID",
-        "JOB_COMPLETION_INDEX",
-        "RANK",
-        "WORLD_SIZE",
-        "GEN_DATASET_ARRAY_BASE",
-    ] {
+    for k in RANK_VARIABLES {
         c.env_remove(k);
     }
     c
 }
+
+/// The environment variables a worker takes its rank and world size from.
+pub const RANK_VARIABLES: [&str; 9] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_NTASKS",
+    "SLURM_PROCID",
+    "JOB_COMPLETION_INDEX",
+    "RANK",
+    "WORLD_SIZE",
+    "GEN_DATASET_ARRAY_BASE",
+];
 
 /// Runs the binary with `args` in `cwd` and waits for it.
 pub fn run_in(cwd: &Path, args: &[&str]) -> Output {
@@ -73,6 +79,49 @@ pub fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     )
+}
+
+/// Runs `cmd` to its end with its output captured, but at most `limit`: a child still
+/// running then is killed and the test fails saying it hung (a hang must fail a test, not
+/// stall CI).
+pub fn output_within(cmd: &mut Command, limit: std::time::Duration) -> Output {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            v
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().unwrap()));
+    let err = drain(Box::new(child.stderr.take().unwrap()));
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "{cmd:?} did not end within {} s: it hangs\nstderr so far:\n{}",
+                limit.as_secs(),
+                String::from_utf8_lossy(&err.join().unwrap())
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    Output {
+        status,
+        stdout: out.join().unwrap(),
+        stderr: err.join().unwrap(),
+    }
 }
 
 /// Panics with the run's output unless it exited 0.
