@@ -553,7 +553,10 @@ fn room_air_outside(
     let all = &l.normalised.triangles;
     fn distance<'a>(pos: &'a [DVec3], tris: &'a [[u32; 3]]) -> impl Fn(DVec3) -> f64 + 'a {
         let bvh = ClosestBvh::build(pos, tris);
-        move |p| bvh.closest(p, pos, tris).map_or(f64::INFINITY, |c| c.2.sqrt())
+        move |p| {
+            bvh.closest(p, pos, tris)
+                .map_or(f64::INFINITY, |c| c.2.sqrt())
+        }
     }
     let (to_furniture, to_floor, to_rest) = (
         distance(pos, &all[arch_faces..]),
@@ -681,4 +684,159 @@ fn variant_architecture(
         .filter(|(i, _)| *i >= arch || keep[*i])
         .map(|(_, t)| *t)
         .collect()
+}
+
+#[test]
+fn authored_normals_decide_a_sheet_that_rays_leave_ambiguous() {
+    // A wavy sheet alone is seen alike from both sides; normals stored against its winding
+    // turn it, normals along it keep it.
+    for against in [true, false] {
+        let mut sheet = wavy_sheet(29, 0.0);
+        let up = if against { -1.0 } else { 1.0 };
+        sheet.faces.normals = vec![[0.0, 0.0, 3.0 * up]; sheet.triangles.len()];
+        let (o, stats, _) = orient(&sheet, &OrientParams::default(), false);
+        let n = sheet.triangles.len() as u64;
+        assert_eq!(stats.by_normals, n, "against {against}: {stats:?}");
+        assert_eq!(stats.flipped, if against { n } else { 0 }, "{stats:?}");
+        assert_eq!(
+            o.faces.normals, sheet.faces.normals,
+            "the normals stay as stored"
+        );
+    }
+}
+
+/// A closed box room [-2, 2] x [0, 3] x [-2, 2] facing inwards (one welded part, no stored
+/// normals) with a box of furniture on its floor, as OBJ text.
+fn box_room_obj(soup_flipped: bool) -> String {
+    let mut room = cube(0.0, 1.0, true);
+    for p in &mut room.positions {
+        *p = [2.0 * p[0], 1.5 * p[1] + 1.5, 2.0 * p[2]];
+    }
+    let mut chair = cube(0.0, 0.4, false);
+    for p in &mut chair.positions {
+        *p = [p[0] + 0.5, p[1] + 0.4, p[2] - 0.3];
+    }
+    let mut scene = room.clone();
+    scene.append(&chair);
+    if soup_flipped {
+        scene = flip_some(&soup(&scene), 0.3, 0, 5).0;
+    }
+    let mut text = String::new();
+    for p in &scene.positions {
+        text.push_str(&format!("v {} {} {}\n", p[0], p[1], p[2]));
+    }
+    for t in &scene.triangles {
+        text.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+    }
+    text
+}
+
+#[test]
+fn scene_flag_turns_a_plain_room_file_towards_its_air() {
+    let dir = tempfile::tempdir().unwrap();
+    for soup in [false, true] {
+        let input = dir.path().join(format!("room-{soup}.obj"));
+        fs::write(&input, box_room_obj(soup)).unwrap();
+        let depth = 6;
+        let mut outside_ok = [0usize; 2];
+        for scene in [true, false] {
+            let out = dir.path().join(format!("out-{soup}-{scene}"));
+            let d = depth.to_string();
+            let mut args = vec![
+                "-i",
+                input.to_str().unwrap(),
+                "--depth",
+                &d,
+                "-o",
+                out.to_str().unwrap(),
+                "--progress",
+                "quiet",
+            ];
+            if scene {
+                args.push("--scene");
+            }
+            assert_ok(&run(&args));
+            let row = &shape_rows(&out)[0];
+            let shapes = dataset_shapes(&out);
+            let l = &shapes.values().next().unwrap().labels;
+            // Every signed corner within the room's walls, two cells from the chair.
+            let h = 1.0 / (1u64 << depth) as f64;
+            let (mut n, mut out_air) = (0usize, 0usize);
+            for r in 0..l.len() {
+                if l.label[r] == NULL {
+                    continue;
+                }
+                let c = corner(l, r);
+                let p = lattice_point(c[0], c[1], c[2], depth);
+                let s = (p - DVec3::from(row.offset)) / row.scale;
+                let inside_room = s.x.abs() < 2.0 - 1e-6
+                    && s.z.abs() < 2.0 - 1e-6
+                    && s.y > 1e-6
+                    && s.y < 3.0 - 1e-6;
+                let chair = (s - DVec3::new(0.5, 0.4, -0.3)).abs().max_element();
+                if !inside_room || chair < 0.4 + 2.0 * h / row.scale {
+                    continue;
+                }
+                n += 1;
+                out_air += usize::from(l.label[r] == OUTSIDE);
+            }
+            assert!(n > 1000, "{n}");
+            outside_ok[usize::from(scene)] = out_air * 1000 / n;
+        }
+        assert!(
+            outside_ok[1] >= 995,
+            "soup {soup}: with --scene only {}‰ of the room air is outside",
+            outside_ok[1]
+        );
+        assert!(
+            outside_ok[0] <= 100,
+            "soup {soup}: as an object the room turns outwards ({}‰ of its air outside)",
+            outside_ok[0]
+        );
+    }
+}
+
+#[test]
+fn at_most_one_percent_of_the_faces_of_the_fixtures_are_unseen() {
+    let mut all = vec![
+        "classic/spot_triangulated.obj",
+        "classic/blub_open.obj",
+        "gltf/CesiumMilkTruck.glb",
+        "garments/makehuman/female_casualsuit01.obj",
+        "garments/makehuman/male_casualsuit04.obj",
+        "garments/cloth_z_up.obj",
+    ];
+    let shapenet: Vec<String> = fs::read_dir(fixture("shapenet_v2"))
+        .unwrap()
+        .map(|s| s.unwrap().path())
+        .filter(|s| s.is_dir())
+        .flat_map(|s| fs::read_dir(s).unwrap())
+        .map(|m| {
+            let p = m.unwrap().path().join("models/model_normalized.obj");
+            p.strip_prefix(fixture(""))
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    all.extend(shapenet.iter().map(String::as_str));
+    for rel in all {
+        let (m, _) = clean(&load_fixture(rel)).unwrap();
+        let (_, s, _) = orient(&m, &OrientParams::default(), false);
+        assert!(
+            s.unseen as f64 <= 0.01 * m.triangles.len() as f64,
+            "{rel}: {} of {} faces unseen ({s:?})",
+            s.unseen,
+            m.triangles.len()
+        );
+    }
+    let scene = assemble_scene(&front_mini());
+    let (m, _) = clean(&scene).unwrap();
+    let (_, s, _) = orient(&m, &OrientParams::default(), true);
+    assert!(
+        s.unseen as f64 <= 0.01 * m.triangles.len() as f64,
+        "3dfront_mini: {} of {} faces unseen ({s:?})",
+        s.unseen,
+        m.triangles.len()
+    );
 }
