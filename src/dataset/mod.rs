@@ -1,10 +1,12 @@
 //! A dataset on disk: the output [`schema`], the row-affecting [`params`], the shard
 //! [`write`](mod@write)r and its records, [`read`]ing shards back, [`lookup`] of a dataset's
-//! shapes, the [`manifest`] and completion markers, and [`check`].
+//! shapes, the [`manifest`] and completion markers, the dataset [`card`] (`README.md`), and
+//! [`check`].
 //!
 //! May use: [`geometry`](crate::geometry), [`mesh`](crate::mesh), [`field`](crate::field),
 //! [`orient`](crate::orient) (their statistics are columns of the shapes table).
 
+pub mod card;
 pub mod check;
 pub mod lookup;
 pub mod manifest;

@@ -103,6 +103,7 @@ pub fn finalize_dataset(root: &Path, allow_partial: bool) -> Result<Finalized, D
             None => Ok(()),
         },
     )?;
+    crate::dataset::card::write(&layout)?;
     Ok(Finalized { path, manifest })
 }
 

@@ -595,7 +595,9 @@ fn commit(
         pretty_json(&completion).as_bytes(),
     )?;
     let manifest = if opts.world == 1 {
-        Some(manifest::finalize(layout, &opts.params, &shards, false)?)
+        let path = manifest::finalize(layout, &opts.params, &shards, false)?;
+        crate::dataset::card::write(layout)?;
+        Some(path)
     } else {
         None
     };
