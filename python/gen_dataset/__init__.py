@@ -3,12 +3,15 @@
     import gen_dataset as gd
     ds = gd.open("dataset")                        # manifest.json, else the shard folders
     ds.shapes[0].shape_id, ds.shapes[0].counts     # the shapes table, one Shape per row
+    train = ds.subset(split=("all.csv", "train"))  # a view: shapes keep their global index
     batch = ds.sample(0, 16384, balance="label", seed=0)
     batch["xyz"].shape, batch["xyz"].dtype         # (16384, 3) float32 in the cube
 
-``gen_dataset.torch.ShapePoints`` is the PyTorch iterable dataset (needs torch).
+``gen_dataset.loader`` holds the torch-free training loaders (sharding over ranks and
+workers, epochs, a per-worker cache); ``gen_dataset.torch`` wraps them as PyTorch datasets.
 """
 
+from .arrays import FIELDS, ShapeArrays
 from .dataset import (
     DEFAULT_CUBE,
     INSIDE,
@@ -16,19 +19,21 @@ from .dataset import (
     NULL,
     OUTSIDE,
     Dataset,
-    DatasetError,
-    Shape,
     open_dataset,
 )
+from .errors import DatasetError
 from .sampling import sample, sample_indices
+from .shapes import Shape, Shapes
+from .subsets import Split, read_split
 
 #: Opens a dataset folder; the same as :func:`open_dataset`.
 open = open_dataset
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "DEFAULT_CUBE",
+    "FIELDS",
     "INSIDE",
     "LABEL_NAMES",
     "NULL",
@@ -36,8 +41,12 @@ __all__ = [
     "Dataset",
     "DatasetError",
     "Shape",
+    "ShapeArrays",
+    "Shapes",
+    "Split",
     "open",
     "open_dataset",
+    "read_split",
     "sample",
     "sample_indices",
 ]

@@ -1,17 +1,22 @@
-"""Opens a gen-dataset output folder: its shards, its shapes table, one shape's rows."""
+"""Opens a gen-dataset output folder: its shards, its shapes (a view that subsets narrow), and
+one shape's rows (one row group of one shard, read alone)."""
 
 from __future__ import annotations
 
+import copy
 import glob
 import hashlib
 import json
 import os
-from dataclasses import dataclass, field
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from .arrays import FIELDS, ShapeArrays, check_fields, columns_for, positions
+from .errors import DatasetError
+from .shapes import Key, Shape, Shapes
 
 #: Label values of the points table.
 INSIDE, OUTSIDE, NULL = 0, 1, 2
@@ -27,85 +32,51 @@ DEFAULT_CUBE = ((-0.5, -0.5, -0.5), (0.5, 0.5, 0.5))
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-class DatasetError(Exception):
-    """A dataset folder, shard or shape that cannot be read; the message names the file."""
-
-
-@dataclass(frozen=True)
-class Shape:
-    """One row of the shapes table: where a shape's points are and how it was normalised.
-
-    ``p_cube = scale * p_source + offset``; its rows are row group ``row_group`` of
-    ``points_shard`` (relative to the dataset root).
-    """
-
-    shape_id: str
-    source: str
-    dataset: str
-    category: Optional[str]
-    points_shard: str
-    row_group: int
-    depth: int
-    scale: float
-    offset: Tuple[float, float, float]
-    points: int
-    inside: int
-    outside: int
-    null: int
-    #: Every column of the shapes-table row (timings, cleaning counters, hash, warnings ...).
-    row: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
-
-    @property
-    def counts(self) -> Tuple[int, int, int]:
-        """Rows per label: (inside, outside, null)."""
-        return (self.inside, self.outside, self.null)
-
-    def to_source(self, p: np.ndarray) -> np.ndarray:
-        """Maps cube positions (``(..., 3)``) back to the source mesh frame (float64)."""
-        p = np.asarray(p, dtype=np.float64)
-        return (p - np.asarray(self.offset, dtype=np.float64)) / self.scale
-
-    def sdf_to_source(self, sdf: np.ndarray) -> np.ndarray:
-        """Converts signed distances from cube units to source units (float64)."""
-        return np.asarray(sdf, dtype=np.float64) / self.scale
-
-
 def _kv(md: pq.FileMetaData) -> Dict[str, str]:
     raw = md.metadata or {}
     return {k.decode(): v.decode() for k, v in raw.items()}
 
 
+
+def _shard_pairs(root: str) -> Tuple[Optional[Dict[str, Any]], List[Tuple[str, str]]]:
+    """The manifest (if any) and the (points, shapes) shard pairs of a dataset folder."""
+    mpath = os.path.join(root, "manifest.json")
+    if os.path.exists(mpath):
+        try:
+            with open(mpath, "r", encoding="utf-8") as f:
+                manifest = json.load(f)
+            return manifest, [(s["points"], s["shapes"]) for s in manifest["shards"]]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise DatasetError(f"{mpath}: not a readable manifest: {e}") from e
+    pairs = []
+    for shapes in sorted(glob.glob(os.path.join(root, "shapes", "part-*.parquet"))):
+        name = os.path.basename(shapes)
+        pairs.append((f"points/{name}", f"shapes/{name}"))
+    if not pairs:
+        raise DatasetError(
+            f"{root}: no manifest.json and no shard in shapes/ (is this a gen-dataset output "
+            "folder?)")
+    return None, pairs
+
+
 class Dataset:
-    """A gen-dataset output folder, opened for reading.
+    """A gen-dataset output folder, opened for reading; or a subset of one (:meth:`subset`).
 
     Shards are listed from ``manifest.json`` when it exists, else from the committed shard
     pairs in ``shapes/`` (a points shard without its shapes file is not committed and is
     ignored). Nothing but the shapes tables and footers is read when opening.
+
+    ``ds.shapes`` is an immutable :class:`~gen_dataset.shapes.Shapes` view, sorted by id in
+    the full dataset; every shape keeps its global ``index`` and ``category_index`` in every
+    subset (see :mod:`gen_dataset.shapes`). ``len(ds)``, ``ds[i]``, ``ds["id"]``,
+    ``"id" in ds`` and iteration are those of ``ds.shapes``.
     """
 
     def __init__(self, root: PathLike):
         self.root = os.fspath(root)
         if not os.path.isdir(self.root):
             raise DatasetError(f"{self.root}: not a directory")
-        self.manifest: Optional[Dict[str, Any]] = None
-        mpath = os.path.join(self.root, "manifest.json")
-        if os.path.exists(mpath):
-            try:
-                with open(mpath, "r", encoding="utf-8") as f:
-                    self.manifest = json.load(f)
-                pairs = [(s["points"], s["shapes"]) for s in self.manifest["shards"]]
-            except (OSError, ValueError, KeyError, TypeError) as e:
-                raise DatasetError(f"{mpath}: not a readable manifest: {e}") from e
-        else:
-            pairs = []
-            for shapes in sorted(glob.glob(os.path.join(self.root, "shapes", "part-*.parquet"))):
-                name = os.path.basename(shapes)
-                pairs.append((f"points/{name}", f"shapes/{name}"))
-            if not pairs:
-                raise DatasetError(
-                    f"{self.root}: no manifest.json and no shard in shapes/ (is this a "
-                    "gen-dataset output folder?)"
-                )
+        self.manifest, pairs = _shard_pairs(self.root)
         #: Points shards, relative to the root, in dataset order.
         self.points_shards: List[str] = [p for p, _ in pairs]
         #: Shapes shards, relative to the root, in the same order.
@@ -122,16 +93,19 @@ class Dataset:
             if not self._meta:
                 self._meta = _kv(pf.metadata)
         self._check_version()
-        if tables:
-            self.shapes_table: pa.Table = pa.concat_tables(tables, promote_options="default")
-        else:
-            self.shapes_table = pa.table({})
-        self.shapes: List[Shape] = [self._shape(r) for r in self.shapes_table.to_pylist()]
-        self._by_id: Dict[str, int] = {}
-        for n, s in enumerate(self.shapes):
-            if s.shape_id in self._by_id:
-                raise DatasetError(f"{self.root}: shape id {s.shape_id!r} appears twice")
-            self._by_id[s.shape_id] = n
+        table = pa.concat_tables(tables, promote_options="default") if tables else pa.table({})
+        rows = table.to_pylist()
+        order = sorted(range(len(rows)), key=lambda n: rows[n]["shape_id"])
+        for a, b in zip(order, order[1:]):
+            if rows[a]["shape_id"] == rows[b]["shape_id"]:
+                raise DatasetError(f"{self.root}: shape id {rows[a]['shape_id']!r} appears twice")
+        self._table: pa.Table = table.take(order) if rows else table
+        self._categories = tuple(sorted({r["category"] for r in rows
+                                         if r.get("category") is not None}))
+        cat = {c: n for n, c in enumerate(self._categories)}
+        everything = Shapes.full(self._shape(rows[n], g, cat) for g, n in enumerate(order))
+        self._all: Shapes = everything
+        self._view: Shapes = everything
         self._files: Dict[str, pq.ParquetFile] = {}
 
     # -- metadata -------------------------------------------------------------------------
@@ -170,7 +144,7 @@ class Dataset:
         return self.manifest is None or bool(self.manifest.get("partial", False))
 
     @staticmethod
-    def _shape(r: Dict[str, Any]) -> Shape:
+    def _shape(r: Dict[str, Any], index: int, categories: Dict[str, int]) -> Shape:
         return Shape(
             shape_id=r["shape_id"],
             source=r["source"],
@@ -185,48 +159,110 @@ class Dataset:
             inside=int(r["inside"]),
             outside=int(r["outside"]),
             null=int(r["null"]),
+            index=index,
+            category_index=categories.get(r.get("category"), -1),
             row=r,
         )
 
-    # -- shapes ---------------------------------------------------------------------------
+    # -- shapes and subsets ---------------------------------------------------------------
+
+    @property
+    def shapes(self) -> Shapes:
+        """The shapes of this dataset (or subset), an immutable view."""
+        return self._view
+
+    @shapes.setter
+    def shapes(self, value: Any) -> None:
+        raise AttributeError("ds.shapes cannot be assigned (lookups would go stale): "
+                             "use ds.subset(ids=...) for a consistent view")
+
+    @property
+    def shapes_table(self) -> pa.Table:
+        """This view's rows of the shapes table as one ``pyarrow.Table``, in ``shapes`` order."""
+        if self._view is self._all:
+            return self._table
+        return self._table.take(pa.array(self._view.indices))
+
+    @property
+    def full(self) -> "Dataset":
+        """The whole dataset this view is part of (itself when it is whole)."""
+        return self._with_view(self._all)
+
+    @property
+    def is_subset(self) -> bool:
+        """True for a view of only some of the dataset's shapes."""
+        return len(self._view) != len(self._all)
+
+    @property
+    def categories(self) -> Tuple[str, ...]:
+        """Category names of the full dataset, sorted: ``shape.category_index`` indexes it."""
+        return self._categories
+
+    def _with_view(self, view: Shapes) -> "Dataset":
+        if view is self._view:
+            return self
+        other = copy.copy(self)           # shares the shapes, metadata and open files
+        other._view = view
+        return other
+
+    def subset(self, ids: Any = None, categories: Any = None, split: Any = None,
+               fraction: Optional[float] = None, seed: Any = 0,
+               exclude: Any = None) -> "Dataset":
+        """A view of the shapes of this view that pass every filter given.
+
+        - ``ids``: shape ids, global indices or Shapes (each must be in this view);
+        - ``categories``: names or category numbers (``ds.categories``);
+        - ``split``: a split file: ``"train.lst"``, ``("all.csv", "train")`` (ShapeNet's
+          split CSV), ``("data/ShapeNet", "train")`` (occupancy_networks' ``*/train.lst``) or
+          a :class:`~gen_dataset.subsets.Split` (see :mod:`gen_dataset.subsets`);
+        - ``exclude``: ids, Shapes, a Split or another view to leave out;
+        - ``fraction`` (with ``seed``): that share of what is left, chosen by a hash of the id
+          and the seed, so the same ids and seed give the same shapes however the dataset
+          was sharded; ``subset(exclude=part)`` is the rest.
+
+        Shapes keep their order, global index and category number.
+        """
+        from .subsets import select
+
+        keep = select(self._view, self._categories, ids=ids, categories=categories,
+                      split=split, fraction=fraction, seed=seed, exclude=exclude)
+        return self._with_view(self._all.view(keep))
 
     def __len__(self) -> int:
-        return len(self.shapes)
+        return len(self._view)
 
     def __iter__(self) -> Iterator[Shape]:
-        return iter(self.shapes)
+        return iter(self._view)
 
-    def __getitem__(self, key: Union[int, str]) -> Shape:
+    def __getitem__(self, key: Union[int, str, Shape, slice]) -> Any:
+        if isinstance(key, slice):
+            return self._view[key]
         return self.shape(key)
 
-    def __repr__(self) -> str:
-        return (
-            f"Dataset({self.root!r}: {len(self.shapes)} shapes in "
-            f"{len(self.points_shards)} shards)"
-        )
+    def __contains__(self, key: object) -> bool:
+        return key in self._view
 
-    def shape(self, key: Union[int, str, Shape]) -> Shape:
-        """A shape by index in :attr:`shapes`, by id, or itself."""
-        if isinstance(key, Shape):
-            return key
-        if isinstance(key, str):
-            try:
-                return self.shapes[self._by_id[key]]
-            except KeyError:
-                raise KeyError(f"{self.root}: no shape {key!r}") from None
-        return self.shapes[key]
+    def __repr__(self) -> str:
+        part = f"{len(self._view)} of {len(self._all)}" if self.is_subset else f"{len(self._view)}"
+        return f"Dataset({self.root!r}: {part} shapes in {len(self.points_shards)} shards)"
+
+    def shape(self, key: Key) -> Shape:
+        """A shape of this view by position, by id, or itself (checked to be in the view)."""
+        try:
+            return self._view[key]
+        except KeyError as e:
+            raise KeyError(f"{self.root}: {e.args[0]}") from None
 
     def shapes_in(self, points_shard: str) -> List[Shape]:
-        """The shapes of one points shard, in row-group order."""
-        return sorted(
-            (s for s in self.shapes if s.points_shard == points_shard), key=lambda s: s.row_group
-        )
+        """The shapes of this view in one points shard, in row-group order."""
+        return sorted((s for s in self._view if s.points_shard == points_shard),
+                      key=lambda s: s.row_group)
 
     def path(self, rel: str) -> str:
         """Absolute path of a file named relative to the dataset root."""
         return os.path.join(self.root, *rel.split("/"))
 
-    # -- points ---------------------------------------------------------------------------
+    # -- reading row groups ---------------------------------------------------------------
 
     def _open(self, rel: str) -> pq.ParquetFile:
         f = self._files.get(rel)
@@ -236,103 +272,121 @@ class Dataset:
                 f = pq.ParquetFile(path)
             except (OSError, pa.ArrowException) as e:
                 raise DatasetError(f"{path}: not a readable points shard: {e}") from e
-            if len(self._files) >= 4:
+            if len(self._files) >= 8:
                 self._files.pop(next(iter(self._files)))
             self._files[rel] = f
         return f
 
-    def read(self, shape: Union[int, str, Shape], columns: Optional[Sequence[str]] = None) -> pa.Table:
-        """One shape's rows: its row group of its points shard, and nothing else of the file.
+    def columns_of(self, rel: str) -> List[str]:
+        """Column names of a shard (relative path)."""
+        return list(self._open(rel).schema_arrow.names)
 
-        ``columns`` selects columns (all by default). The rows are checked to belong to the
-        shape, so a shapes table that does not match its points shard is an error.
+    def read_group(self, rel: str, row_group: int, shape: Shape,
+                   columns: Optional[Sequence[str]] = None, rows: Optional[int] = None,
+                   table: str = "points") -> pa.Table:
+        """Row group ``row_group`` of the shard ``rel``: one shape's rows of a table.
+
+        The one place a shape's rows are read (any table whose rows carry ``shape_id``). A
+        column the file lacks is a :class:`DatasetError` naming the file and the column; the
+        rows are checked to be ``shape``'s (and ``rows`` of them, when given).
         """
-        s = self.shape(shape)
-        f = self._open(s.points_shard)
-        path = self.path(s.points_shard)
-        if s.row_group >= f.num_row_groups:
-            raise DatasetError(
-                f"{path}: shape {s.shape_id!r} is in row group {s.row_group}, the file has "
-                f"{f.num_row_groups}"
-            )
+        f = self._open(rel)
+        path = self.path(rel)
+        if row_group >= f.num_row_groups:
+            raise DatasetError(f"{path}: shape {shape.shape_id!r} is in row group {row_group}, "
+                               f"the file has {f.num_row_groups}")
+        if columns is not None:
+            have = f.schema_arrow.names
+            unknown = [c for c in columns if c not in have]
+            if unknown:
+                raise DatasetError(
+                    f"{path}: no column {', '.join(map(repr, unknown))} in this {table} shard "
+                    f"(its columns: {', '.join(have)})")
         cols = None if columns is None else list(dict.fromkeys(list(columns) + ["shape_id"]))
         try:
-            t = f.read_row_group(s.row_group, columns=cols)
+            t = f.read_row_group(row_group, columns=cols)
         except (OSError, pa.ArrowException) as e:
-            raise DatasetError(f"{path}: row group {s.row_group} unreadable: {e}") from e
-        ids = t.column("shape_id").unique()
-        if t.num_rows != s.points or (t.num_rows and ids.to_pylist() != [s.shape_id]):
+            raise DatasetError(f"{path}: row group {row_group} unreadable: {e}") from e
+        ids = t.column("shape_id").unique().to_pylist()
+        want = shape.points if rows is None and table == "points" else rows
+        if (want is not None and t.num_rows != want) or (t.num_rows and ids != [shape.shape_id]):
             raise DatasetError(
-                f"{path}: row group {s.row_group} holds {t.num_rows} rows of "
-                f"{ids.to_pylist()[:3]}, the shapes table says {s.points} rows of {s.shape_id!r}"
-            )
+                f"{path}: row group {row_group} holds {t.num_rows} rows of {ids[:3]}, the "
+                f"shapes table says {want} rows of {shape.shape_id!r}")
         if columns is not None and "shape_id" not in columns:
             t = t.drop_columns(["shape_id"])
         return t
+
+    def read(self, shape: Key, columns: Optional[Sequence[str]] = None) -> pa.Table:
+        """One shape's points rows: its row group of its shard, and nothing else of the file.
+
+        ``columns`` selects columns (all by default); an unknown one is a
+        :class:`DatasetError` naming the file and the column. The rows are checked to belong
+        to the shape, so a shapes table that does not match its points shard is an error.
+        """
+        s = self.shape(shape)
+        return self.read_group(s.points_shard, s.row_group, s, columns, rows=s.points)
 
     def has_xyz(self) -> bool:
         """True when the points shards carry the optional x, y, z columns."""
         if not self.points_shards:
             return False
-        return "x" in self._open(self.points_shards[0]).schema_arrow.names
+        return "x" in self.columns_of(self.points_shards[0])
 
     def positions(self, i: np.ndarray, j: np.ndarray, k: np.ndarray, depth: int) -> np.ndarray:
         """Cube positions of lattice points, ``(n, 3)`` float32: ``min + (i, j, k) * side / 2^D``.
 
         Computed in float64 and rounded once, the same way the generator writes ``x, y, z``.
         """
-        lo, hi = self.cube
-        axes = [np.asarray(i), np.asarray(j), np.asarray(k)]
-        out = np.empty((axes[0].shape[0], 3), dtype=np.float32)
-        for a, (c, l, u) in enumerate(zip(axes, lo, hi)):
-            h = (float(u) - float(l)) / float(1 << depth)
-            out[:, a] = c.astype(np.float64) * h + float(l)
-        return out
+        return positions(i, j, k, depth, self.cube)
 
-    def _columns(self, s: Shape, xyz: bool) -> Dict[str, np.ndarray]:
-        cols = ["i", "j", "k", "label", "sdf"] + (["x", "y", "z"] if xyz else [])
-        t = self.read(s, columns=cols)
-        return {c: t.column(c).to_numpy() for c in cols}
+    # -- points ---------------------------------------------------------------------------
 
-    def _arrays(self, s: Shape, c: Dict[str, np.ndarray], idx: Optional[np.ndarray],
-                xyz: bool) -> Dict[str, np.ndarray]:
-        pick = (lambda a: a) if idx is None else (lambda a: a[idx])
-        i, j, k = pick(c["i"]), pick(c["j"]), pick(c["k"])
-        if xyz:
-            p = np.stack([pick(c["x"]), pick(c["y"]), pick(c["z"])], axis=-1)
-        else:
-            p = self.positions(i, j, k, s.depth)
-        return {
-            "xyz": np.ascontiguousarray(p, dtype=np.float32),
-            "sdf": pick(c["sdf"]),
-            "label": pick(c["label"]),
-            "ijk": np.stack([i, j, k], axis=-1),
-        }
+    def default_fields(self, shape: Key) -> Tuple[str, ...]:
+        """Every field but ``mask`` (``surface`` only when the shard has the column)."""
+        have = self.columns_of(self.shape(shape).points_shard)
+        return tuple(f for f in FIELDS if f != "mask" and (f != "surface" or "surface" in have))
 
-    def points(self, shape: Union[int, str, Shape], xyz: bool = False) -> Dict[str, np.ndarray]:
-        """One shape's rows as numpy arrays: ``xyz`` (n, 3) float32, ``sdf``, ``label``, ``ijk``.
+    def arrays(self, shape: Key, fields: Optional[Sequence[str]] = None,
+               xyz: bool = False) -> ShapeArrays:
+        """The columns ``fields`` need of one shape's rows, read once, as :class:`ShapeArrays`
+        (draw from them many times, e.g. ``ds.arrays(s).draw(n, seed=e)``).
 
-        Positions come from the lattice (``xyz=False``) or from the stored x, y, z columns
-        (``xyz=True``; the dataset must have been generated with ``--xyz``).
+        ``xyz=True`` reads the stored x, y, z columns when the dataset has them; positions
+        computed from the lattice are bit-for-bit the same.
         """
         s = self.shape(shape)
-        return self._arrays(s, self._columns(s, xyz), None, xyz)
+        fields = self.default_fields(s) if fields is None else check_fields(fields)
+        stored = xyz and "x" in self.columns_of(s.points_shard)
+        cols = columns_for(fields, stored_xyz=stored, labels=True)
+        t = self.read(s, columns=cols)
+        return ShapeArrays(s, {c: t.column(c).to_numpy() for c in cols}, self.cube)
 
-    def sample(self, shape: Union[int, str, Shape], n: int, balance: Any = None, seed: Any = 0,
-               xyz: bool = False) -> Dict[str, np.ndarray]:
+    def points(self, shape: Key, xyz: bool = False, fields: Optional[Sequence[str]] = None,
+               sdf_fill: Optional[float] = None) -> Dict[str, np.ndarray]:
+        """One shape's rows as numpy arrays, one per field (see :mod:`gen_dataset.arrays`).
+
+        By default ``xyz`` (n, 3) float32, ``ijk`` (n, 3) uint16, ``sdf`` float32, ``label``,
+        ``level`` and ``surface`` uint8; ``fields`` picks (and ``"mask"`` adds the bool
+        ``label != 2``). ``sdf`` is NaN on null rows unless ``sdf_fill`` gives a value. Only
+        the columns the fields need are read.
+        """
+        s = self.shape(shape)
+        fields = self.default_fields(s) if fields is None else check_fields(fields)
+        return self.arrays(s, fields, xyz=xyz).take(None, fields, sdf_fill)
+
+    def sample(self, shape: Key, n: int, balance: Any = None, seed: Any = 0, xyz: bool = False,
+               fields: Optional[Sequence[str]] = None,
+               sdf_fill: Optional[float] = None) -> Dict[str, np.ndarray]:
         """``n`` points of one shape, drawn as :func:`gen_dataset.sampling.sample` does.
 
-        Returns the keys of :meth:`points` for the drawn rows, plus ``index`` (their row
-        numbers within the shape). Positions are computed for the drawn rows only.
+        Returns the fields of :meth:`points` for the drawn rows, plus ``index`` (their row
+        numbers within the shape). ``balance=None`` is uniform over the shape's rows, i.e.
+        over octree corners (dense near the surface), not over the volume.
         """
-        from .sampling import sample_indices
-
         s = self.shape(shape)
-        c = self._columns(s, xyz)
-        idx = sample_indices(c["label"], n, balance=balance, seed=seed)
-        out = self._arrays(s, c, idx, xyz)
-        out["index"] = idx
-        return out
+        fields = self.default_fields(s) if fields is None else check_fields(fields)
+        return self.arrays(s, fields, xyz=xyz).draw(n, balance, seed, fields, sdf_fill)
 
     # -- integrity ------------------------------------------------------------------------
 

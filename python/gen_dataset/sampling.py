@@ -12,7 +12,8 @@ Balance = Union[None, str, Sequence[float]]
 def label_weights(balance: Balance) -> Optional[np.ndarray]:
     """Normalised per-label weights (inside, outside, null) for ``balance``, or None (uniform).
 
-    ``None`` / ``"uniform"``: every row equally likely (the labels in the shape's proportions);
+    ``None`` / ``"uniform"``: every row equally likely (the labels in the shape's proportions;
+    uniform over octree corners, not over the volume);
     ``"label"`` / ``"labels"``: a third of the points from each label; three numbers: those
     shares of inside, outside and null.
     """
@@ -58,12 +59,18 @@ def _choose(rng: np.random.Generator, pool: int, size: int) -> np.ndarray:
     return np.concatenate([rng.permutation(pool), extra])
 
 
-def sample_indices(labels: np.ndarray, n: int, balance: Balance = None, seed: Any = 0) -> np.ndarray:
+def sample_indices(labels: np.ndarray, n: int, balance: Balance = None, seed: Any = 0,
+                   pools: Optional[Sequence[np.ndarray]] = None) -> np.ndarray:
     """Row indices of ``n`` sampled points (shuffled), given the rows' labels.
 
-    Rows are drawn without replacement while a label (or the shape, for uniform sampling)
-    has enough of them; only past that are rows repeated. ``seed`` is anything
+    ``balance=None`` draws uniformly over the rows, i.e. over the octree's leaf corners, not
+    over the volume: corners are dense near the surface (finest cells) and sparse in large
+    empty leaves, so a uniform draw is already concentrated near the surface. Rows are
+    drawn without replacement while a label (or the shape, for uniform sampling) has
+    enough of them; only past that are rows repeated. ``seed`` is anything
     :func:`numpy.random.default_rng` takes (an int, a sequence of ints, a Generator).
+    ``pools`` (the row numbers of each label, ascending, as ``np.flatnonzero(labels == v)``)
+    skips scanning the labels; the result is the same.
     """
     if n < 0:
         raise ValueError(f"n={n}: must be >= 0")
@@ -77,7 +84,8 @@ def sample_indices(labels: np.ndarray, n: int, balance: Balance = None, seed: An
     if w is None:
         idx = _choose(rng, labels.size, n)
     else:
-        pools = [np.flatnonzero(labels == v) for v in range(3)]
+        if pools is None:
+            pools = [np.flatnonzero(labels == v) for v in range(3)]
         counts = split_counts(n, w, np.array([p.size for p in pools]))
         parts = [pools[v][_choose(rng, pools[v].size, int(c))] for v, c in enumerate(counts) if c]
         idx = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)

@@ -1,77 +1,138 @@
-"""PyTorch side: an iterable dataset of per-shape point samples (needs ``torch``).
+"""PyTorch datasets of per-shape point draws (needs ``torch``); the logic is in
+:mod:`gen_dataset.loader`, which needs no torch.
 
-Each item is one shape: ``n`` points drawn with :func:`gen_dataset.sampling.sample`, as
-``xyz`` (n, 3) float32, ``sdf`` (n,) float32 (NaN for null points), ``label`` (n,) int64,
-plus ``shape_id`` and ``shape_index``. A ``DataLoader`` with ``batch_size=B`` stacks them into
-(B, n, 3) batches: N points per shape per step, as 3PSDF trains.
+An item is one shape: ``points`` points drawn with :func:`gen_dataset.sampling.sample`, as
+``xyz`` (n, 3) float32, ``sdf`` (n,) float32 (NaN for null points unless ``sdf_fill``),
+``label`` (n,) int64, any other requested field (``ijk`` int32, ``level``/``surface`` uint8,
+``mask`` bool), plus ``shape_index`` (the global index), ``shape_id``, ``category`` (an
+int, ``shape.category_index``) and ``draw``. A ``DataLoader`` with ``batch_size=B`` stacks them
+into (B, n, 3) batches: N points per shape per step, as 3PSDF trains.
+
+- :class:`ShapePoints` (iterable): shapes dealt over ranks x workers, the same number of items
+  for every reader (``even``), a shared epoch (``persistent_workers=True`` works), a warning
+  when an epoch repeats without ``set_epoch``, several draws per read (``draws``).
+- :class:`ShapePointsMap` (map-style, ``len`` and ``[i]``): for ``DistributedSampler``,
+  Lightning, or any sampler; :class:`ShapeSampler` is a ``DistributedSampler`` whose
+  ``set_epoch`` also sets the dataset's.
 """
 
 from __future__ import annotations
 
-from typing import Any, Dict, Iterator, Optional, Union
+from typing import Any, Dict, Iterator, Optional, Sequence, Union
 
+import numpy as np
 import torch
-from torch.utils.data import IterableDataset, get_worker_info
+from torch.utils.data import Dataset as TorchDataset
+from torch.utils.data import DistributedSampler, IterableDataset, get_worker_info
 
 from .dataset import Dataset, PathLike
+from .loader import CACHE_BYTES, ITEM_FIELDS, PointItems, PointStream
 from .sampling import Balance
-from .split import assign, distributed_rank
+
+
+def to_torch(item: Dict[str, Any]) -> Dict[str, Any]:
+    """An item of :mod:`gen_dataset.loader` with its arrays as tensors (``label`` int64)."""
+    out: Dict[str, Any] = {}
+    for k, v in item.items():
+        if not isinstance(v, np.ndarray):
+            out[k] = v
+        elif k == "label":
+            out[k] = torch.from_numpy(v.astype(np.int64))
+        elif v.dtype == np.uint16:
+            out[k] = torch.from_numpy(v.astype(np.int32))
+        else:
+            out[k] = torch.from_numpy(v)
+    return out
 
 
 class ShapePoints(IterableDataset):
-    """Iterates over a dataset's shapes once per epoch, yielding ``points`` samples of each.
+    """Iterates over a dataset's shapes once per epoch (``draws`` items each), as
+    :class:`gen_dataset.loader.PointStream` does.
 
     Shapes are dealt out over ``world_size`` ranks x DataLoader workers without overlap (whole
-    shards when there are at least as many shards as readers, single shapes otherwise; see
-    :func:`gen_dataset.split.assign`). ``rank`` / ``world_size`` default to the initialised
-    ``torch.distributed`` group, else the RANK / WORLD_SIZE environment variables.
+    shards when there are at least as many shards as readers, single shapes otherwise;
+    ``partition`` forces one). ``even="pad"`` (default) gives every reader the same number of
+    items by repeating a few shapes, ``"drop"`` leaves the extra shapes out, ``None`` yields
+    each exactly once with unequal counts. ``rank`` / ``world_size`` default to the
+    initialised ``torch.distributed`` group, else RANK / WORLD_SIZE.
 
-    Call :meth:`set_epoch` before each epoch (as with ``DistributedSampler``): the shape
-    order and the drawn points depend only on ``(seed, epoch, shape)``, never on the number
-    of workers. With ``persistent_workers=True`` the workers keep the epoch they started
-    with, so leave it off or build a new loader per epoch.
+    Call :meth:`set_epoch` before each epoch: the epoch is shared with the workers (also
+    persistent ones), and starting an epoch again without it warns. Points depend only on
+    ``(seed, epoch, shape.index, draw)``, never on the number of workers.
     """
 
     def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
                  balance: Balance = "label", seed: int = 0, shuffle: bool = True,
-                 split: str = "auto", rank: Optional[int] = None,
-                 world_size: Optional[int] = None, xyz: bool = False):
+                 partition: str = "auto", even: Optional[str] = "pad",
+                 rank: Optional[int] = None, world_size: Optional[int] = None,
+                 fields: Sequence[str] = ITEM_FIELDS, sdf_fill: Optional[float] = None,
+                 draws: int = 1, window: int = 8, cache_bytes: int = CACHE_BYTES):
         super().__init__()
-        self.dataset = dataset if isinstance(dataset, Dataset) else Dataset(dataset)
-        self.points = int(points)
-        self.balance = balance
-        self.seed = int(seed)
-        self.shuffle = shuffle
-        self.split = split
-        self.xyz = xyz
-        if (rank is None) != (world_size is None):
-            raise ValueError("give both rank and world_size, or neither")
-        self.rank, self.world_size = (rank, world_size) if rank is not None else distributed_rank()
-        if not 0 <= self.rank < self.world_size:
-            raise ValueError(f"rank {self.rank} is not in 0..{self.world_size}")
-        self.epoch = 0
+        self.stream = PointStream(dataset, points, balance, seed, shuffle, partition, even,
+                                  rank, world_size, fields, sdf_fill, draws, window, cache_bytes)
+        self.stream.name = type(self).__name__
+
+    dataset = property(lambda self: self.stream.dataset, doc="The dataset view it reads.")
+    rank = property(lambda self: self.stream.rank, doc="This process's rank.")
+    world_size = property(lambda self: self.stream.world_size, doc="The number of ranks.")
+    epoch = property(lambda self: self.stream.epoch, doc="The epoch last set.")
 
     def set_epoch(self, epoch: int) -> None:
-        """Selects the epoch: its shape order and its samples."""
-        self.epoch = int(epoch)
+        """Selects the epoch: its shape order and its points (in every worker)."""
+        self.stream.set_epoch(epoch)
 
     def indices(self, worker: int = 0, num_workers: int = 1) -> list:
-        """Indices of the shapes one worker of this rank yields this epoch."""
-        return assign(self.dataset.shapes, self.rank * num_workers + worker,
-                      self.world_size * num_workers, seed=self.seed, epoch=self.epoch,
-                      shuffle=self.shuffle, split=self.split)
+        """Positions (in the dataset view) of the shapes one worker of this rank reads."""
+        return self.stream.shapes_of(worker, num_workers)
+
+    def steps(self, batch_size: int, num_workers: int = 0, drop_last: bool = False) -> int:
+        """Batches per epoch of this rank's ``DataLoader(batch_size, num_workers)``."""
+        return self.stream.steps(batch_size, max(1, num_workers), drop_last)
 
     def __iter__(self) -> Iterator[Dict[str, Any]]:
         info = get_worker_info()
         worker, workers = (info.id, info.num_workers) if info is not None else (0, 1)
-        for n in self.indices(worker, workers):
-            shape = self.dataset.shapes[n]
-            s = self.dataset.sample(shape, self.points, balance=self.balance,
-                                    seed=[self.seed, self.epoch, n], xyz=self.xyz)
-            yield {
-                "xyz": torch.from_numpy(s["xyz"]),
-                "sdf": torch.from_numpy(s["sdf"]),
-                "label": torch.from_numpy(s["label"].astype("int64")),
-                "shape_id": shape.shape_id,
-                "shape_index": n,
-            }
+        for item in self.stream.items(worker, workers):
+            yield to_torch(item)
+
+
+class ShapePointsMap(TorchDataset):
+    """Map-style: ``len(data)`` = shapes x ``draws``; ``data[i]`` is draw ``i // n`` of shape
+    ``i % n`` in the epoch last set (:class:`gen_dataset.loader.PointItems`).
+
+    Use it with ``DistributedSampler`` (or :class:`ShapeSampler`, whose ``set_epoch`` sets
+    this dataset's epoch too); with a plain sampler call :meth:`set_epoch` each epoch.
+    """
+
+    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
+                 balance: Balance = "label", seed: int = 0, fields: Sequence[str] = ITEM_FIELDS,
+                 sdf_fill: Optional[float] = None, draws: int = 1,
+                 cache_bytes: int = CACHE_BYTES):
+        self.items = PointItems(dataset, points, balance, seed, fields, sdf_fill, draws,
+                                cache_bytes)
+
+    dataset = property(lambda self: self.items.dataset, doc="The dataset view it reads.")
+    epoch = property(lambda self: self.items.epoch, doc="The epoch last set.")
+
+    def set_epoch(self, epoch: int) -> None:
+        """Selects the epoch of the points drawn (in every worker)."""
+        self.items.set_epoch(epoch)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, i: int) -> Dict[str, Any]:
+        return to_torch(self.items[i])
+
+
+class ShapeSampler(DistributedSampler):
+    """A ``DistributedSampler`` over a :class:`ShapePointsMap` whose ``set_epoch`` also sets
+    the dataset's epoch (Lightning and most loops call only the sampler's)."""
+
+    def __init__(self, dataset: ShapePointsMap, **kwargs: Any):
+        super().__init__(dataset, **kwargs)
+        self.points_dataset = dataset
+
+    def set_epoch(self, epoch: int) -> None:
+        super().set_epoch(epoch)
+        self.points_dataset.set_epoch(epoch)

@@ -55,3 +55,16 @@ def copy_of(tmp_path):
         return dst
 
     return copy
+
+
+@pytest.fixture(scope="session")
+def shapenet(tmp_path_factory) -> Path:
+    """tests/fixtures/shapenet_v2 (a cabinet, a car and a chair, ids SYNSET/MODEL), depth 5."""
+    return generate(tmp_path_factory.mktemp("shapenet") / "out", "--source", "shapenet",
+                    "-i", str(REPO / "tests" / "fixtures" / "shapenet_v2"), "--depth", str(DEPTH))
+
+
+@pytest.fixture(scope="session")
+def plain(tmp_path_factory) -> Path:
+    """Demo set, depth 5, without x, y, z (the default)."""
+    return generate(tmp_path_factory.mktemp("plain") / "out", "--depth", str(DEPTH))

@@ -1,0 +1,289 @@
+"""Training loaders without torch: per-shape point draws, dealt over ranks and workers, by epoch.
+
+``gen_dataset.torch`` wraps these as PyTorch datasets; JAX, TensorFlow or a plain loop can use
+them directly. Three parts:
+
+- :class:`ShapeCache`: a reader's decoded shapes (a DataLoader worker's), bounded in bytes,
+  least recently used first out, so a shape read once serves many draws;
+- :class:`EpochClock`: the epoch, in shared memory so that DataLoader workers (persistent or
+  not) see ``set_epoch`` calls made in the main process, and a warning when a reader starts
+  the same epoch twice without ``set_epoch``;
+- :class:`PointItems` (map-style: ``len`` and ``[i]``, for ``DistributedSampler``) and
+  :class:`PointStream` (iterable: :meth:`PointStream.items` of one reader of a rank).
+
+An item is one draw of ``points`` points from one shape: the requested fields (numpy), plus
+``shape_index`` (the global index), ``shape_id``, ``category`` (``shape.category_index``) and
+``draw``. Its points depend only on ``(seed, epoch, shape.index, draw)``: not on the
+rank, the worker, their numbers, the subset or the cache.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import multiprocessing.context
+import warnings
+from collections import OrderedDict
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from .arrays import ShapeArrays, check_fields
+from .dataset import Dataset, PathLike
+from .sampling import Balance, label_weights
+from .split import EVEN, deal, distributed_rank
+
+#: Default bound of a reader's cache: 512 MiB (a depth-9 shape of 3.3 M rows takes 57 MB).
+CACHE_BYTES = 512 << 20
+#: Default fields of an item.
+ITEM_FIELDS = ("xyz", "sdf", "label")
+
+
+class RepeatedEpochWarning(UserWarning):
+    """A reader started the same epoch again without ``set_epoch``: the same order and points."""
+
+
+class ShapeCache:
+    """One reader's decoded shapes (:class:`~gen_dataset.arrays.ShapeArrays`), bounded in bytes.
+
+    A shape larger than the whole budget is read every time and never kept. Copies (pickled
+    into a DataLoader worker) start empty: each worker has its own cache.
+    """
+
+    def __init__(self, dataset: Dataset, max_bytes: int = CACHE_BYTES,
+                 fields: Sequence[str] = ITEM_FIELDS, balance: Balance = None):
+        self.dataset = dataset
+        self.max_bytes = int(max_bytes)
+        self.fields = check_fields(fields)
+        self.balance = balance
+        self._items: "OrderedDict[int, ShapeArrays]" = OrderedDict()
+        #: Bytes held now.
+        self.nbytes = 0
+        #: Lookups served from memory, and reads.
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, position: int) -> ShapeArrays:
+        """The arrays of the shape at ``position`` of the dataset's view."""
+        shape = self.dataset.shapes[position]
+        a = self._items.get(shape.index)
+        if a is not None:
+            self._items.move_to_end(shape.index)
+            self.hits += 1
+            return a
+        self.misses += 1
+        a = self.dataset.arrays(shape, self.fields).prepare(self.balance)
+        size = a.nbytes
+        if size <= self.max_bytes:
+            while self._items and self.nbytes + size > self.max_bytes:
+                _, old = self._items.popitem(last=False)
+                self.nbytes -= old.nbytes
+            self._items[shape.index] = a
+            self.nbytes += size
+        return a
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __getstate__(self) -> Dict[str, Any]:
+        state = self.__dict__.copy()
+        state.update(_items=OrderedDict(), nbytes=0, hits=0, misses=0)
+        return state
+
+
+#: Readers (DataLoader workers of one rank) whose repeated epochs an EpochClock tells apart.
+CLOCK_SLOTS = 256
+
+
+class EpochClock:
+    """The current epoch, shared with the copies of a dataset in DataLoader workers.
+
+    It lives in shared memory made when the dataset is built, so workers started from it
+    (forked, or spawned: the DataLoader pickles the dataset while starting them) read the
+    epoch the main process last set, also with ``persistent_workers=True``. Each reader
+    records the ``set_epoch`` generation it last started; starting again in the same
+    generation warns (:class:`RepeatedEpochWarning`). A copy pickled any other way (saved to
+    a file, deep-copied) gets its own clock with the same values.
+    """
+
+    def __init__(self, epoch: int = 0):
+        self._shared = multiprocessing.RawArray("q", 2 + CLOCK_SLOTS)
+        self._shared[0] = int(epoch)
+        for n in range(2, 2 + CLOCK_SLOTS):
+            self._shared[n] = -1
+
+    @property
+    def epoch(self) -> int:
+        """The epoch last set."""
+        return int(self._shared[0])
+
+    @property
+    def generation(self) -> int:
+        """How many times ``set_epoch`` was called."""
+        return int(self._shared[1])
+
+    def set_epoch(self, epoch: int) -> None:
+        """Selects the epoch (in every worker too)."""
+        self._shared[0] = int(epoch)
+        self._shared[1] += 1
+
+    def begin(self, reader: int = 0, what: str = "dataset") -> int:
+        """A reader starts a pass: returns the epoch, warning when it repeats its last one."""
+        gen = self.generation
+        if 0 <= reader < CLOCK_SLOTS:
+            slot = 2 + reader
+            if self._shared[slot] == gen:
+                warnings.warn(
+                    f"{what}: epoch {self.epoch} started again without set_epoch(), so it "
+                    "repeats the same shapes in the same order with the same points; call "
+                    "set_epoch(epoch) before each epoch", RepeatedEpochWarning, stacklevel=3)
+            self._shared[slot] = gen
+        return self.epoch
+
+    def __getstate__(self) -> Dict[str, Any]:
+        if multiprocessing.context.get_spawning_popen() is not None:
+            return {"shared": self._shared}               # a worker being started: share it
+        return {"values": list(self._shared)}
+
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        if "shared" in state:
+            self._shared = state["shared"]
+        else:
+            self._shared = multiprocessing.RawArray("q", len(state["values"]))
+            self._shared[:] = state["values"]
+
+
+class _Items:
+    """What the map-style and iterable loaders share: the dataset view, draws, the epoch."""
+
+    name = "PointItems"
+
+    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
+                 balance: Balance = "label", seed: int = 0, fields: Sequence[str] = ITEM_FIELDS,
+                 sdf_fill: Optional[float] = None, draws: int = 1,
+                 cache_bytes: int = CACHE_BYTES):
+        self.dataset = dataset if isinstance(dataset, Dataset) else Dataset(dataset)
+        self.points = int(points)
+        label_weights(balance)                            # ValueError for a bad one, now
+        self.balance = balance
+        self.seed = int(seed)
+        self.fields = check_fields(fields)
+        self.sdf_fill = sdf_fill
+        if int(draws) < 1:
+            raise ValueError(f"draws={draws}: must be >= 1")
+        self.draws = int(draws)
+        self.cache = ShapeCache(self.dataset, cache_bytes, self.fields, balance)
+        self.clock = EpochClock()
+
+    def set_epoch(self, epoch: int) -> None:
+        """Selects the epoch: its order and its points (seen by the DataLoader's workers too)."""
+        self.clock.set_epoch(epoch)
+
+    @property
+    def epoch(self) -> int:
+        """The epoch last set."""
+        return self.clock.epoch
+
+    def item(self, position: int, draw: int = 0, epoch: Optional[int] = None) -> Dict[str, Any]:
+        """Draw ``draw`` of the shape at ``position`` of the view, in ``epoch`` (default: now)."""
+        epoch = self.clock.epoch if epoch is None else int(epoch)
+        arrays = self.cache.get(position)
+        s = arrays.shape
+        out: Dict[str, Any] = arrays.draw(self.points, self.balance,
+                                          [self.seed, epoch, s.index, draw], self.fields,
+                                          self.sdf_fill)
+        del out["index"]
+        out.update(shape_index=s.index, shape_id=s.shape_id, category=s.category_index,
+                   draw=draw)
+        return out
+
+
+class PointItems(_Items):
+    """Map-style: ``len(items)`` is shapes x ``draws``; ``items[i]`` is draw ``i // n`` of
+    shape ``i % n`` (``n`` shapes in the view), in the epoch last set.
+
+    For ``DistributedSampler`` (which deals the indices over ranks, shuffles them with its
+    own ``set_epoch``, and pads) and any other sampler. Call :meth:`set_epoch` too each
+    epoch, or every epoch draws the same points for an index. The cache helps when a
+    worker's shapes fit in ``cache_bytes`` (random access otherwise reads a shape per item).
+    """
+
+    def __len__(self) -> int:
+        return len(self.dataset) * self.draws
+
+    def __getitem__(self, i: int) -> Dict[str, Any]:
+        n = len(self.dataset)
+        if not 0 <= i < n * self.draws:
+            raise IndexError(f"item {i} is not in 0..{n * self.draws}")
+        return self.item(i % n, i // n)
+
+
+class PointStream(_Items):
+    """Iterable: a rank's readers (DataLoader workers) each yield their own items per epoch.
+
+    Shapes are dealt out with :func:`gen_dataset.split.deal` over ``world_size x workers``
+    readers; ``even`` (default ``"pad"``) gives every reader, so every rank, the same number
+    of items. A reader yields ``draws`` draws of each of its shapes: it reads ``window``
+    shapes, then yields their draws round by round (the shapes shuffled in each round), so
+    each shape is read once per epoch if ``window`` of them fit in the cache, and
+    consecutive items are different shapes.
+    """
+
+    name = "PointStream"
+
+    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
+                 balance: Balance = "label", seed: int = 0, shuffle: bool = True,
+                 partition: str = "auto", even: Optional[str] = "pad",
+                 rank: Optional[int] = None, world_size: Optional[int] = None,
+                 fields: Sequence[str] = ITEM_FIELDS, sdf_fill: Optional[float] = None,
+                 draws: int = 1, window: int = 8, cache_bytes: int = CACHE_BYTES):
+        super().__init__(dataset, points, balance, seed, fields, sdf_fill, draws, cache_bytes)
+        if even not in EVEN:
+            raise ValueError(f"even={even!r}: use 'pad', 'drop' or None")
+        self.shuffle = shuffle
+        self.partition = partition
+        self.even = even
+        if int(window) < 1:
+            raise ValueError(f"window={window}: must be >= 1")
+        self.window = int(window)
+        if (rank is None) != (world_size is None):
+            raise ValueError("give both rank and world_size, or neither")
+        self.rank, self.world_size = (rank, world_size) if rank is not None else distributed_rank()
+        if not 0 <= self.rank < self.world_size:
+            raise ValueError(f"rank {self.rank} is not in 0..{self.world_size}")
+
+    def shapes_of(self, worker: int = 0, workers: int = 1,
+                  epoch: Optional[int] = None) -> List[int]:
+        """Positions of the shapes one worker of this rank reads in ``epoch`` (default: now)."""
+        epoch = self.clock.epoch if epoch is None else int(epoch)
+        parts = deal(self.dataset.shapes, self.world_size * workers, seed=self.seed,
+                     epoch=epoch, shuffle=self.shuffle, partition=self.partition,
+                     even=self.even)
+        return parts[self.rank * workers + worker]
+
+    def schedule(self, worker: int = 0, workers: int = 1,
+                 epoch: Optional[int] = None) -> List[Tuple[int, int]]:
+        """(position, draw) of every item one worker yields in ``epoch``, in order."""
+        epoch = self.clock.epoch if epoch is None else int(epoch)
+        mine = self.shapes_of(worker, workers, epoch)
+        out: List[Tuple[int, int]] = []
+        reader = self.rank * workers + worker
+        for start in range(0, len(mine), self.window):
+            group = mine[start:start + self.window]
+            for d in range(self.draws):
+                if self.shuffle and d:
+                    rng = np.random.default_rng([self.seed, epoch, reader, start, d])
+                    group = [group[n] for n in rng.permutation(len(group))]
+                out.extend((p, d) for p in group)
+        return out
+
+    def items(self, worker: int = 0, workers: int = 1) -> Iterator[Dict[str, Any]]:
+        """One epoch of one worker's items (the epoch last set; warns when it repeats)."""
+        epoch = self.clock.begin(worker, self.name)
+        for position, draw in self.schedule(worker, workers, epoch):
+            yield self.item(position, draw, epoch)
+
+    def steps(self, batch_size: int, workers: int = 1, drop_last: bool = False) -> int:
+        """Batches this rank's DataLoader yields per epoch (each worker batches its own items,
+        so a worker's last batch is short unless its count is a multiple of ``batch_size``)."""
+        counts = [len(self.schedule(w, workers)) for w in range(workers)]
+        return sum(c // batch_size if drop_last else -(-c // batch_size) for c in counts)
