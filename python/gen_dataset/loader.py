@@ -267,12 +267,16 @@ class PointStream(_Items):
         mine = self.shapes_of(worker, workers, epoch)
         out: List[Tuple[int, int]] = []
         reader = self.rank * workers + worker
-        for start in range(0, len(mine), self.window):
-            group = mine[start:start + self.window]
+        groups = -(-len(mine) // self.window)              # near-equal groups of <= window
+        bounds = [len(mine) * g // groups for g in range(groups + 1)] if groups else [0]
+        for g, (start, end) in enumerate(zip(bounds, bounds[1:])):
+            group = mine[start:end]
             for d in range(self.draws):
                 if self.shuffle and d:
-                    rng = np.random.default_rng([self.seed, epoch, reader, start, d])
+                    rng = np.random.default_rng([self.seed, epoch, reader, g, d])
                     group = [group[n] for n in rng.permutation(len(group))]
+                if out and len(group) > 1 and group[0] == out[-1][0]:
+                    group = group[1:] + group[:1]          # not the same shape twice in a row
                 out.extend((p, d) for p in group)
         return out
 

@@ -99,3 +99,25 @@ def test_hugging_face_datasets_loads_the_shards(multi, tmp_path, monkeypatch):
     assert np.bincount(labels, minlength=3).tolist() == totals(ds)
     first = hf[0]
     assert first["shape_id"] in {s.shape_id for s in ds}
+
+
+def test_hugging_face_load_dataset_reads_the_folder_by_its_card(multi, tmp_path, monkeypatch):
+    # regression (issue 20): load_dataset(OUT) mixed the points and shapes tables (CastError)
+    datasets = pytest.importorskip(
+        "datasets", reason="Hugging Face datasets is not installed in this environment")
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_DATASETS_OFFLINE", "1")
+    ds = gd.open(multi)
+    assert (multi / "README.md").is_file()
+    points = datasets.load_dataset(str(multi), split="train", cache_dir=str(tmp_path / "hf"))
+    schema = json.loads((REPO / "schemas" / "points.json").read_text())
+    assert list(points.features) == [c["name"] for c in schema["columns"]]
+    assert points.num_rows == sum(s.points for s in ds)
+    labels = np.asarray(points.with_format("numpy")["label"])
+    assert np.bincount(labels, minlength=3).tolist() == totals(ds)
+    shapes = datasets.load_dataset(str(multi), "shapes", split="train",
+                                   cache_dir=str(tmp_path / "hf"))
+    schema = json.loads((REPO / "schemas" / "shapes.json").read_text())
+    assert list(shapes.features) == [c["name"] for c in schema["columns"]]
+    assert sorted(shapes["shape_id"]) == sorted(s.shape_id for s in ds)
+    assert sum(shapes["points"]) == points.num_rows
