@@ -100,12 +100,10 @@ class ShapeArrays:
         return n + (sum(p.nbytes for p in self._pools) if self._pools is not None else 0)
 
     def pools(self) -> List[np.ndarray]:
-        """Row numbers of each label (int32), made once: balanced draws then skip the scan."""
+        """Row numbers of each label, made once: balanced draws then skip the scan."""
         if self._pools is None:
             labels = self.columns["label"]
-            order = np.argsort(labels, kind="stable").astype(np.int32)
-            ends = np.cumsum(np.bincount(labels, minlength=3)[:3])
-            self._pools = [order[s:e] for s, e in zip([0, *ends[:2]], ends)]
+            self._pools = [np.nonzero(labels == v)[0] for v in range(3)]
         return self._pools
 
     def prepare(self, balance: Balance) -> "ShapeArrays":

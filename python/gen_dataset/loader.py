@@ -32,7 +32,8 @@ from .dataset import Dataset, PathLike
 from .sampling import Balance, label_weights
 from .split import EVEN, deal, distributed_rank
 
-#: Default bound of a reader's cache: 512 MiB (a depth-9 shape of 3.3 M rows takes 57 MB).
+#: Default bound of a reader's cache: 512 MiB (the depth-9 demo sphere, 3.3 M rows, takes
+#: 63 MB with its label pools: 19 bytes a row).
 CACHE_BYTES = 512 << 20
 #: Default fields of an item.
 ITEM_FIELDS = ("xyz", "sdf", "label")

@@ -24,7 +24,7 @@ pub const CONFIGS: [(&str, &str); 2] = [
     ("shapes", "shapes/*.parquet"),
 ];
 
-/// What [`write`] did.
+/// What [`write()`] did.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum CardOutcome {
     /// The card was written.
