@@ -257,7 +257,7 @@ def select(shapes: Shapes, names: Sequence[str], ids: Any = None, categories: An
         if not any(sp.matches(s.shape_id) for s in shapes):
             raise DatasetError(f"{sp.source}: none of its {len(sp)} ids"
                                f"{' of split ' + repr(sp.name) if sp.name else ''} is a shape "
-                               f"of this dataset (ids look like {shapes.ids[:2]})")
+                               f"of this dataset view (its ids look like {shapes.ids[:2]})")
         keep = matched
     if exclude is not None:
         if isinstance(exclude, Split):
