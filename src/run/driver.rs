@@ -671,7 +671,9 @@ fn commit(
     // A manifest written while this rank ran (finalize) does not know its completion.
     remove_manifest(layout)?;
     let manifest = if opts.world == 1 {
-        Some(manifest::finalize(layout, &opts.params, &shards, false)?)
+        let path = manifest::finalize(layout, &opts.params, &shards, false)?;
+        crate::dataset::card::write(layout)?;
+        Some(path)
     } else {
         None
     };
