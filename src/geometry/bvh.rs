@@ -90,27 +90,47 @@ impl ClosestBvh {
     }
 }
 
-/// A compressed wide BVH (obvhs CWBVH, SIMD traversal) for casting many rays.
+/// A BVH for casting rays: a compressed wide BVH (obvhs CWBVH, SIMD traversal) when many rays
+/// will be cast, or a binary BVH built the fastest way when the build would cost more than
+/// the rays (few rays into a large mesh).
 pub struct RayBvh {
-    bvh: obvhs::cwbvh::CwBvh,
+    tree: RayTree,
     tris: Vec<Triangle>,
 }
 
+enum RayTree {
+    Wide(obvhs::cwbvh::CwBvh),
+    Binary(Bvh2),
+}
+
 impl RayBvh {
-    /// Builds the ray BVH of `triangles` over `positions`.
+    /// Builds the ray BVH of `triangles` over `positions`, for many rays.
     pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+        Self::build_for_rays(positions, triangles, u64::MAX)
+    }
+
+    /// Builds the ray BVH of `triangles` over `positions` for about `rays` rays: the wide
+    /// tree when there are at least as many rays as triangles, else the binary one (its
+    /// build is several times faster, which is what counts then).
+    pub fn build_for_rays(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> Self {
         let tris = obvhs_triangles(positions, triangles);
         let mut build_time = Duration::ZERO;
-        let bvh = if tris.is_empty() {
-            obvhs::cwbvh::CwBvh::default()
+        let tree = if tris.is_empty() {
+            RayTree::Wide(obvhs::cwbvh::CwBvh::default())
+        } else if rays < tris.len() as u64 {
+            RayTree::Binary(build_bvh2_from_tris(
+                &tris,
+                BvhBuildParams::fastest_build(),
+                &mut build_time,
+            ))
         } else {
-            obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            RayTree::Wide(obvhs::cwbvh::builder::build_cwbvh_from_tris(
                 &tris,
                 BvhBuildParams::fast_build(),
                 &mut build_time,
-            )
+            ))
         };
-        Self { bvh, tris }
+        Self { tree, tris }
     }
 
     /// The first triangle hit by the ray `origin + t * dir`, `t` in `(tmin, tmax)`:
@@ -122,15 +142,21 @@ impl RayBvh {
         let ray = Ray::new(origin.as_vec3a(), dir.as_vec3a(), tmin, tmax);
         let mut hit = RayHit::none();
         let tris = &self.tris;
-        let prim = &self.bvh.primitive_indices;
-        if self
-            .bvh
-            .ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r))
-        {
-            Some((prim[hit.primitive_id as usize], hit.t))
-        } else {
-            None
-        }
+        let (found, prim) = match &self.tree {
+            RayTree::Wide(b) => {
+                let prim = &b.primitive_indices;
+                let found =
+                    b.ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r));
+                (found, prim)
+            }
+            RayTree::Binary(b) => {
+                let prim = &b.primitive_indices;
+                let found =
+                    b.ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r));
+                (found, prim)
+            }
+        };
+        found.then(|| (prim[hit.primitive_id as usize], hit.t))
     }
 }
 

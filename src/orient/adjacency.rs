@@ -1,7 +1,7 @@
 //! Which faces continue which across their edges: shared manifold edges, and for polygon
 //! soups the boundary edges that nearly coincide with exactly one other boundary edge.
 //!
-//! An edge used by exactly two faces joins them. An edge used once is a boundary edge; a
+//! An edge used by exactly two faces joins them (found through the faces around each vertex). An edge used once is a boundary edge; a
 //! soup (every triangle on its own vertices) has only those, so boundary edges are matched
 //! geometrically too: two boundary edges whose endpoints lie within [`SOUP_TOLERANCE`] of
 //! each other's (relative to the longer edge) join their faces, as if the soup had been
@@ -9,6 +9,7 @@
 //! nothing (non-manifold). The joins are only used to orient faces consistently; the mesh
 //! itself is not changed.
 
+use super::incidence::Incidence;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -32,14 +33,20 @@ pub struct Adjacency {
 }
 
 impl Adjacency {
-    /// Joins across shared manifold edges, then across matching soup edges.
-    pub fn build(pos: &[DVec3], tris: &[[u32; 3]]) -> Self {
+    /// [`Adjacency::build`] with the incidence built here.
+    pub fn of(pos: &[DVec3], tris: &[[u32; 3]]) -> Self {
+        Self::build(pos, tris, &Incidence::build(tris, pos.len()))
+    }
+
+    /// Joins across shared manifold edges, then across matching soup edges; `inc` is the
+    /// incidence of `tris` over the vertices of `pos`.
+    pub fn build(pos: &[DVec3], tris: &[[u32; 3]], inc: &Incidence) -> Self {
         let mut adj = Adjacency {
             across: vec![[NONE; 3]; tris.len()],
             same_direction: vec![[false; 3]; tris.len()],
             open_slots: vec![0; tris.len()],
         };
-        let boundary = adj.join_shared_edges(tris);
+        let boundary = adj.join_shared_edges(tris, inc);
         adj.join_soup_edges(pos, tris, &boundary);
         for (f, a) in adj.across.iter().enumerate() {
             adj.open_slots[f] = a.iter().filter(|&&g| g == NONE).count() as u8;
@@ -55,26 +62,26 @@ impl Adjacency {
     }
 
     /// Links faces across edges used exactly twice; returns the boundary edges (used once)
-    /// as (face, slot).
-    fn join_shared_edges(&mut self, tris: &[[u32; 3]]) -> Vec<(u32, usize)> {
-        let uses = edge_uses(tris);
+    /// as (face, slot). Each face finds the other faces of its edges among the faces around
+    /// the edge's first vertex, in parallel.
+    fn join_shared_edges(&mut self, tris: &[[u32; 3]], inc: &Incidence) -> Vec<(u32, usize)> {
+        let found: Vec<[Across; 3]> = tris
+            .par_iter()
+            .enumerate()
+            .map(|(f, t)| [0, 1, 2].map(|e| across(inc, tris, f as u32, t[e], t[(e + 1) % 3])))
+            .collect();
         let mut boundary = Vec::new();
-        let mut i = 0;
-        while i < uses.len() {
-            let mut j = i + 1;
-            while j < uses.len() && (uses[j].0, uses[j].1) == (uses[i].0, uses[i].1) {
-                j += 1;
+        for (f, slots) in found.iter().enumerate() {
+            for (e, a) in slots.iter().enumerate() {
+                match *a {
+                    Across::Face(g, same) => {
+                        self.across[f][e] = g;
+                        self.same_direction[f][e] = same;
+                    }
+                    Across::Boundary => boundary.push((f as u32, e)),
+                    Across::NonManifold => {}
+                }
             }
-            let slot = |u: &(u32, u32, u32, u8)| (u.2, u.3 as usize);
-            if j - i == 2 {
-                let (a, b) = (slot(&uses[i]), slot(&uses[i + 1]));
-                let dir = |(f, e): (u32, usize)| tris[f as usize][e];
-                // Same direction when both faces start the edge at the same vertex.
-                self.link(a, b, dir(a) == dir(b));
-            } else if j - i == 1 {
-                boundary.push(slot(&uses[i]));
-            }
-            i = j;
         }
         boundary
     }
@@ -173,18 +180,39 @@ fn neighbour_offsets() -> impl Iterator<Item = [i64; 3]> {
     (0..27).map(|n| [n % 3 - 1, n / 3 % 3 - 1, n / 9 - 1])
 }
 
-/// Every use of an undirected edge by a face, `(low vertex, high vertex, face, slot)`,
-/// sorted, so the faces sharing an edge are adjacent.
-pub fn edge_uses(tris: &[[u32; 3]]) -> Vec<(u32, u32, u32, u8)> {
-    let mut uses: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(tris.len() * 3);
-    for (f, t) in tris.iter().enumerate() {
-        for e in 0..3 {
-            let (a, b) = (t[e], t[(e + 1) % 3]);
-            uses.push((a.min(b), a.max(b), f as u32, e as u8));
+/// What lies across one edge of a face.
+#[derive(Clone, Copy)]
+enum Across {
+    /// Exactly one other face, and whether it runs the edge the same way.
+    Face(u32, bool),
+    /// No other face.
+    Boundary,
+    /// Two or more other faces.
+    NonManifold,
+}
+
+/// The faces other than `f` that use the edge from `a` to `b`, found among the faces around
+/// `a`.
+fn across(inc: &Incidence, tris: &[[u32; 3]], f: u32, a: u32, b: u32) -> Across {
+    let mut found = Across::Boundary;
+    for &g in inc.of(a) {
+        if g == f {
+            continue;
         }
+        let t = tris[g as usize];
+        let Some(k) = (0..3).find(|&k| t[k] == a) else {
+            continue;
+        };
+        let same = t[(k + 1) % 3] == b;
+        if !same && t[(k + 2) % 3] != b {
+            continue;
+        }
+        if !matches!(found, Across::Boundary) {
+            return Across::NonManifold;
+        }
+        found = Across::Face(g, same);
     }
-    uses.par_sort_unstable();
-    uses
+    found
 }
 
 #[cfg(test)]
@@ -209,11 +237,11 @@ mod tests {
     #[test]
     fn soup_edges_within_tolerance_join_with_their_winding_relation() {
         let (pos, tris) = square_soup(false, 1e-5);
-        let adj = Adjacency::build(&pos, &tris);
+        let adj = Adjacency::of(&pos, &tris);
         assert_eq!(adj.across[0][2], 1);
         assert!(!adj.same_direction[0][2]);
         let (pos, tris) = square_soup(true, 1e-5);
-        let adj = Adjacency::build(&pos, &tris);
+        let adj = Adjacency::of(&pos, &tris);
         assert_eq!(adj.across[0][2], 1);
         assert!(adj.same_direction[0][2]);
         assert_eq!(adj.open_slots, vec![2, 2]);
@@ -222,17 +250,17 @@ mod tests {
     #[test]
     fn soup_edges_beyond_tolerance_stay_apart() {
         let (pos, tris) = square_soup(false, 1e-2);
-        let adj = Adjacency::build(&pos, &tris);
+        let adj = Adjacency::of(&pos, &tris);
         assert_eq!(adj.open_slots, vec![3, 3]);
     }
 
     #[test]
     fn shared_edges_join_and_three_faces_on_an_edge_join_nothing() {
         let pos = vec![DVec3::ZERO; 5];
-        let adj = Adjacency::build(&pos, &[[0, 1, 2], [1, 0, 3]]);
+        let adj = Adjacency::of(&pos, &[[0, 1, 2], [1, 0, 3]]);
         assert_eq!(adj.across[0][0], 1);
         assert!(!adj.same_direction[0][0]);
-        let adj = Adjacency::build(&pos, &[[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
+        let adj = Adjacency::of(&pos, &[[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
         assert!(adj.across.iter().all(|a| a[0] == NONE));
     }
 }

@@ -18,6 +18,7 @@
 pub mod adjacency;
 pub mod decide;
 pub mod double_sided;
+pub mod incidence;
 pub mod parts;
 pub mod rays;
 pub mod viewpoints;
@@ -113,7 +114,15 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
     {
         return (mesh.clone(), stats, t0.elapsed().as_secs_f64());
     }
-    let (mut tris, kept) = double_sided::merge(&mesh.triangles);
+    let vertices = mesh.positions.len();
+    let loaded = incidence::Incidence::build(&mesh.triangles, vertices);
+    let (mut tris, kept) = double_sided::merge(&mesh.triangles, &loaded);
+    // The incidence of what is left: the loaded one when the merge removed nothing.
+    let inc = if kept.len() == mesh.triangles.len() {
+        loaded
+    } else {
+        incidence::Incidence::build(&tris, vertices)
+    };
     stats.double_sided_removed = (mesh.triangles.len() - tris.len()) as u64;
     let faces = mesh.faces.select(&kept);
     let pos = unit_frame(mesh);
@@ -128,19 +137,25 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
     let normals: Vec<DVec3> = geo.iter().map(|g| g.0).collect();
     let area: Vec<f64> = geo.iter().map(|g| g.1).collect();
     let authored = authored_signs(&faces.normals, &normals);
-    let parts = parts::Parts::build(&adjacency::Adjacency::build(&pos, &tris), &pos, &tris);
-    let bvh = RayBvh::build(&pos, &tris);
+    let adj = adjacency::Adjacency::build(&pos, &tris, &inc);
+    let parts = parts::Parts::build(&adj, &pos, &tris);
+    let sampled = sample(&parts, params.samples_per_part);
+    let k = params.rays_per_side.max(1) as usize;
+    let scene = scene || params.scene;
+    let viewpoint_rays = if scene {
+        u64::from(params.viewpoints) * u64::from(params.viewpoint_rays)
+    } else {
+        0
+    };
+    let bvh = RayBvh::build_for_rays(&pos, &tris, (sampled.len() * 2 * k) as u64 + viewpoint_rays);
     let scene_rays = rays::Scene {
         pos: &pos,
         tris: &tris,
         normals: &normals,
         bvh: &bvh,
     };
-    let sampled = sample(&parts, params.samples_per_part);
-    let k = params.rays_per_side.max(1) as usize;
     let hits = rays::from_faces(&scene_rays, &sampled, k as u32);
     stats.rays = hits.len() as u64;
-    let scene = scene || params.scene;
     let seen = if scene {
         viewpoints::observe(
             &scene_rays,

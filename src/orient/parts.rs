@@ -135,7 +135,7 @@ mod tests {
             .map(|i| DVec3::new(i as f64 * 0.5, (i % 2) as f64, 0.0))
             .collect();
         let tris = [[0, 1, 2], [1, 2, 3], [2, 3, 4], [4, 3, 5]];
-        let parts = Parts::build(&Adjacency::build(&pos, &tris), &pos, &tris);
+        let parts = Parts::build(&Adjacency::of(&pos, &tris), &pos, &tris);
         assert_eq!(parts.parts.len(), 1);
         assert_eq!(parts.relative, vec![1, -1, 1, 1]);
         assert!(!parts.parts[0].closed);
