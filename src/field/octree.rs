@@ -7,7 +7,7 @@
 //! their level (*empty leaves*). Triangle lists are narrowed from parent to child, so a
 //! triangle is only ever tested against the children of cells it overlaps.
 
-use crate::geometry::{Aabb3, triangle_overlaps_box};
+use crate::geometry::{Aabb3, TriangleTest, triangle_overlaps_box};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -111,10 +111,11 @@ impl Out {
 /// The root is tested against every triangle once; below it, each child only tests the
 /// triangles of its parent, and only the children its bounding box reaches. Above the
 /// last level, a triangle whose bounding box lies in one octant of its parent is passed
-/// to that child without a test (a superset is harmless: the finest level re-tests).
-/// Cells above depth `D` test a box widened by 1e-12, so rounding never loses a
-/// triangle on the way down; children at depth `D` are decided by the exact test on
-/// their own box, so the surface cells are exactly the finest cells the test accepts.
+/// to that child without a test: it meets the parent, so it meets that child (the part of
+/// the parent its bounding box can reach). Every test is exact
+/// ([`triangle_overlaps_box`]) on the cell's own closed box, at every level, so a cell is
+/// split iff a triangle overlaps it, and the surface cells are exactly the finest cells a
+/// triangle overlaps, each with exactly the triangles that overlap it.
 pub fn build(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
@@ -136,7 +137,7 @@ pub fn build(
         bounds,
         depth,
     };
-    let root = inflate(cell_box([0, 0, 0], 0, depth));
+    let root = cell_box([0, 0, 0], 0, depth);
     let root_tris: Vec<u32> = (0..triangles.len() as u32)
         .into_par_iter()
         .filter(|&t| ctx.overlaps(t, &root))
@@ -180,11 +181,8 @@ impl Ctx<'_> {
         )
         .min;
         let last_level = level + 1 == self.depth;
-        let boxes: [Aabb3; 8] = std::array::from_fn(|c| {
-            let cm = child_min(min, half, c);
-            let b = cell_box(cm, level + 1, self.depth);
-            if last_level { b } else { inflate(b) }
-        });
+        let boxes: [Aabb3; 8] =
+            std::array::from_fn(|c| cell_box(child_min(min, half, c), level + 1, self.depth));
         for &t in tris {
             let (lo, hi) = self.bounds[t as usize];
             // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
@@ -205,8 +203,10 @@ impl Ctx<'_> {
                 children[candidates[0]].push(t);
                 continue;
             }
+            let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+            let test = TriangleTest::new(a, b, c);
             for &c in &candidates[..n] {
-                if self.overlaps(t, &boxes[c]) {
+                if test.overlaps(&boxes[c]) {
                     children[c].push(t);
                 }
             }
@@ -284,16 +284,6 @@ impl Ctx<'_> {
             }
         }
     }
-}
-
-/// Widening of the boxes of cells above the last level: their tests must never reject a
-/// triangle that touches a finest cell inside them, whatever the rounding, so they test a
-/// slightly larger box (extra candidates are harmless; the last level is exact).
-const SLACK: f64 = 1e-12;
-
-#[inline]
-fn inflate(b: Aabb3) -> Aabb3 {
-    Aabb3::new(b.min - DVec3::splat(SLACK), b.max + DVec3::splat(SLACK))
 }
 
 #[inline]

@@ -4,9 +4,10 @@
 //! The lowest part: it imports no other part of the crate.
 
 pub mod bvh;
+pub mod exact;
 pub mod point_triangle;
 pub mod pseudonormal;
 pub mod tri_box;
 
 pub use point_triangle::{Feature, closest_point_on_triangle};
-pub use tri_box::{Aabb3, triangle_overlaps_box};
+pub use tri_box::{Aabb3, TriangleTest, triangle_overlaps_box};

@@ -1,4 +1,10 @@
-//! Triangle–box overlap by the separating axis theorem (Akenine-Möller), touching counts.
+//! Triangle–box overlap by the separating axis theorem (Akenine-Möller), touching counts, exact.
+//!
+//! [`TriangleTest`] prepares one triangle for tests against many boxes (the octree tests a
+//! triangle against the children of a cell); [`triangle_overlaps_box`] is the one-off form.
+//! The answer is exact: `f64` arithmetic with a rigorous error bound decides almost every
+//! call, and the few that come within rounding of touching are decided again by exact
+//! predicates (the `robust` crate's adaptive `orient2d` and `orient3d`).
 
 use glam::DVec3;
 
@@ -24,70 +30,258 @@ impl Aabb3 {
 }
 
 /// Returns true iff the closed triangle `(a, b, c)` and the closed box share at least
-/// one point (touching counts).
-///
-/// The 13 axes of Akenine-Möller's test (3 box normals, the triangle normal, 9 edge
-/// cross products) are evaluated in `f64` on coordinates relative to the box centre;
-/// an axis separates only if the projections are strictly apart. Degenerate
-/// triangles (segments, points) are handled: their zero axes never separate, and the
-/// remaining axes still decide correctly for segments and points.
+/// one point (touching counts); exact (see [`TriangleTest::overlaps`]).
 #[inline]
 pub fn triangle_overlaps_box(a: DVec3, b: DVec3, c: DVec3, bx: &Aabb3) -> bool {
-    let center = bx.center();
-    let h = (bx.max - bx.min) * 0.5;
-    let v0 = a - center;
-    let v1 = b - center;
-    let v2 = c - center;
+    TriangleTest::new(a, b, c).overlaps(bx)
+}
 
-    // Box normals: the triangle's bounding box against the box.
-    let mn = v0.min(v1).min(v2);
-    let mx = v0.max(v1).max(v2);
-    if mn.x > h.x || mx.x < -h.x || mn.y > h.y || mx.y < -h.y || mn.z > h.z || mx.z < -h.z {
-        return false;
+/// Unit roundoff of `f64`.
+const EPS: f64 = f64::EPSILON * 0.5;
+
+/// One triangle prepared for exact overlap tests against closed boxes.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleTest {
+    v: [DVec3; 3],
+    lo: DVec3,
+    hi: DVec3,
+    /// `(b - a) x (c - a)` as computed, and `n . a`.
+    n: DVec3,
+    nd: f64,
+    /// Per component, `|e0_u e1_w| + |e0_w e1_u|`: the magnitude the normal came from.
+    n_mag: DVec3,
+    /// `n_mag . |a|`.
+    n_mag_a: f64,
+    /// Edges `e_j = v_{j+1} - v_j` as computed.
+    e: [DVec3; 3],
+    /// Per axis `u_i x e_j` (index `3 j + i`), the triangle's projection interval.
+    proj: [[f64; 2]; 9],
+    /// Largest coordinate magnitude of the vertices, and of the edge components.
+    vmax: f64,
+    emax: f64,
+}
+
+impl TriangleTest {
+    /// Prepares triangle `(a, b, c)`.
+    #[inline]
+    pub fn new(a: DVec3, b: DVec3, c: DVec3) -> Self {
+        let v = [a, b, c];
+        let e = [b - a, c - b, a - c];
+        let n = e[0].cross(c - a);
+        let (x, y) = (e[0], c - a);
+        let n_mag = DVec3::new(
+            (x.y * y.z).abs() + (x.z * y.y).abs(),
+            (x.z * y.x).abs() + (x.x * y.z).abs(),
+            (x.x * y.y).abs() + (x.y * y.x).abs(),
+        );
+        let mut proj = [[0.0; 2]; 9];
+        for (j, ej) in e.iter().enumerate() {
+            for i in 0..3 {
+                let (u, w) = ((i + 1) % 3, (i + 2) % 3);
+                proj[3 * j + i] = if ej[u] == 0.0 && ej[w] == 0.0 {
+                    // The edge is parallel to u_i: no axis. An unbounded interval never
+                    // separates and is never a close call.
+                    [f64::NEG_INFINITY, f64::INFINITY]
+                } else {
+                    let p = v.map(|p| ej[u] * p[w] - ej[w] * p[u]);
+                    [p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])]
+                };
+            }
+        }
+        let abs_max = |p: [DVec3; 3]| p[0].abs().max(p[1].abs()).max(p[2].abs()).max_element();
+        Self {
+            v,
+            lo: a.min(b).min(c),
+            hi: a.max(b).max(c),
+            n,
+            nd: n.dot(a),
+            n_mag,
+            n_mag_a: n_mag.dot(a.abs()),
+            e,
+            proj,
+            vmax: abs_max(v),
+            emax: abs_max(e),
+        }
     }
 
-    let e0 = v1 - v0;
-    let e1 = v2 - v1;
-    let e2 = v0 - v2;
-
-    // Triangle normal: plane against box. Tested before the edge axes because it is the
-    // axis that most often separates a box its bounding box reaches (the answer does not
-    // depend on the order: it is "no axis separates").
-    let n = e0.cross(e1);
-    let r = h.x * n.x.abs() + h.y * n.y.abs() + h.z * n.z.abs();
-    let d = n.dot(v0);
-    if d > r || d < -r {
-        return false;
+    /// True iff the closed triangle and the closed box share at least one point.
+    ///
+    /// The separating axis test: 3 box normals, the triangle normal and 9 edge cross
+    /// products. The box normals compare coordinates, which is exact. The other ten axes
+    /// are evaluated in `f64` with a rigorous bound on the rounding error of each
+    /// (below); only when an axis comes within its bound of deciding and no other axis
+    /// separates beyond its bound is the call decided by exact predicates. Degenerate
+    /// triangles (segments, points) are decided correctly too: their zero axes never
+    /// separate, and the remaining axes are complete for them.
+    ///
+    /// Error bounds, with `ε = 2^-53`, `B` the box's largest coordinate magnitude, `V`
+    /// the triangle's and `E` its edges': an edge axis `u_i x e_j` projects a vertex
+    /// within `6 ε E V` of its exact value and the box centre and radius within `14 ε E B`,
+    /// so the axis margin is within `32 ε E (V + B)`; the normal's components are within
+    /// `6 ε m` of exact (`m` their magnitudes, `n_mag`), so the plane margin is within
+    /// `21 ε m . (|a| + B)` and the filter uses `32 ε m . (|a| + B)`. Both carry a margin
+    /// over the first-order bound, which covers the rounding of the bounds themselves.
+    ///
+    /// Exactness holds while no product of coordinate differences overflows or
+    /// underflows (coordinates between about 1e-90 and 1e90 in magnitude, or zero).
+    #[inline]
+    pub fn overlaps(&self, bx: &Aabb3) -> bool {
+        let (lo, hi) = (self.lo, self.hi);
+        if lo.x > bx.max.x
+            || hi.x < bx.min.x
+            || lo.y > bx.max.y
+            || hi.y < bx.min.y
+            || lo.z > bx.max.z
+            || hi.z < bx.min.z
+        {
+            return false;
+        }
+        match self.filtered(bx) {
+            Some(overlaps) => overlaps,
+            None => exact(self.v, bx),
+        }
     }
 
-    // Nine edge cross-product axes: a_ij = unit_i x e_j.
-    for e in [e0, e1, e2] {
-        // axis x × e = (0, -e.z, e.y)
-        if separated(DVec3::new(0.0, -e.z, e.y), v0, v1, v2, h) {
-            return false;
+    /// The triangle normal and the edge axes in `f64`: `Some(answer)` when every axis is
+    /// decided beyond its error bound (or one separates beyond it), `None` when rounding
+    /// could change the answer.
+    #[inline]
+    fn filtered(&self, bx: &Aabb3) -> Option<bool> {
+        let c = bx.center();
+        let h = (bx.max - bx.min) * 0.5;
+        let b = bx.min.abs().max(bx.max.abs());
+        if !(self.vmax + b.max_element()).is_finite() {
+            return None;
         }
-        // axis y × e = (e.z, 0, -e.x)
-        if separated(DVec3::new(e.z, 0.0, -e.x), v0, v1, v2, h) {
-            return false;
+        let mut undecided = false;
+
+        // Triangle normal: plane against box. Tested before the edge axes because it is
+        // the axis that most often separates a box its bounding box reaches (the answer
+        // does not depend on the order: it is "no axis separates").
+        if self.n_mag != DVec3::ZERO {
+            let r = h.dot(self.n.abs());
+            let d = (self.n.dot(c) - self.nd).abs() - r;
+            let bound = 32.0 * EPS * (self.n_mag_a + self.n_mag.dot(b));
+            if d > bound {
+                return Some(false);
+            }
+            undecided |= d >= -bound;
         }
-        // axis z × e = (-e.y, e.x, 0)
-        if separated(DVec3::new(-e.y, e.x, 0.0), v0, v1, v2, h) {
+
+        // Nine edge cross-product axes u_i x e_j: the largest margin of each edge's three
+        // separates when above the bound, and is a close call when within it.
+        let bound = 32.0 * EPS * self.emax * (self.vmax + b.max_element());
+        for (j, e) in self.e.iter().enumerate() {
+            let ea = e.abs();
+            let p = &self.proj[3 * j..3 * j + 3];
+            let m0 = margin(p[0], e.y * c.z - e.z * c.y, h.z * ea.y + h.y * ea.z);
+            let m1 = margin(p[1], e.z * c.x - e.x * c.z, h.x * ea.z + h.z * ea.x);
+            let m2 = margin(p[2], e.x * c.y - e.y * c.x, h.y * ea.x + h.x * ea.y);
+            let m = m0.max(m1).max(m2);
+            if m > bound {
+                return Some(false);
+            }
+            undecided |= m >= -bound;
+        }
+        if undecided { None } else { Some(true) }
+    }
+}
+
+/// How far the triangle's projection interval `[lo, hi]` lies from the box's,
+/// `[pc - r, pc + r]`: positive when they are apart (the axis separates).
+#[inline(always)]
+fn margin([lo, hi]: [f64; 2], pc: f64, r: f64) -> f64 {
+    (lo - pc).max(pc - hi) - r
+}
+
+/// The exact test, for a triangle whose bounding box meets the box (the box normals do
+/// not separate): the triangle normal and the edge axes decided by exact predicates.
+///
+/// Per axis `u_i` (x, y, z), the edge axes are the 2D separating axes of the triangle
+/// and the box projected along `u_i`: edge `j` separates iff the projected box lies
+/// strictly on the far side of the line through the projected edge (away from the
+/// third vertex; either side when the projection is a segment). That is the edge axis
+/// of the full test restricted to one side; the other side is never needed, because two
+/// disjoint convex polygons are always separated by the supporting line of an edge of
+/// one of them with that polygon on its own side (the rectangle's edges are the box
+/// normals, already tested). Each side is an `orient2d` sign at the extreme corner of
+/// the projected box; the plane is two `orient3d` signs at the extreme corners.
+fn exact(v: [DVec3; 3], bx: &Aabb3) -> bool {
+    // Sign of the normal's component i: the orientation of the triangle projected along it.
+    let s: [f64; 3] = std::array::from_fn(|i| {
+        let (u, w) = ((i + 1) % 3, (i + 2) % 3);
+        orient(v[0], v[1], v[2], u, w)
+    });
+    if s.iter().any(|&x| x != 0.0) {
+        // f(x) = n . (x - a) has the sign of -orient3d(a, b, c, x); its largest and
+        // smallest values over the box are at these corners.
+        let pick = |hi: bool| {
+            DVec3::from_array(std::array::from_fn(|i| {
+                if (s[i] > 0.0) == hi {
+                    bx.max[i]
+                } else {
+                    bx.min[i]
+                }
+            }))
+        };
+        if orient3d(v, pick(true)) > 0.0 || orient3d(v, pick(false)) < 0.0 {
             return false;
         }
     }
-
+    for (i, &side) in s.iter().enumerate() {
+        let (u, w) = ((i + 1) % 3, (i + 2) % 3);
+        for j in 0..3 {
+            let (p, q) = (v[j], v[(j + 1) % 3]);
+            if q[u] == p[u] && q[w] == p[w] {
+                continue; // the edge projects to a point: no axis
+            }
+            // g(x) = orient2d(p, q, x) = (q - p) x (x - p): with eu = q_u - p_u and
+            // ew = q_w - p_w, g grows with x_w when eu > 0 and falls with x_u when ew > 0,
+            // so its maximum and minimum over the projected box are at these corners. The
+            // triangle lies on the side sign(g(third vertex)) = side.
+            let corner = |max: bool| {
+                let mut x = DVec3::ZERO;
+                x[w] = if (q[u] > p[u]) == max {
+                    bx.max[w]
+                } else {
+                    bx.min[w]
+                };
+                x[u] = if (q[w] > p[w]) == max {
+                    bx.min[u]
+                } else {
+                    bx.max[u]
+                };
+                x
+            };
+            let below = side >= 0.0 && orient(p, q, corner(true), u, w) < 0.0;
+            let above = side <= 0.0 && orient(p, q, corner(false), u, w) > 0.0;
+            if below || above {
+                return false;
+            }
+        }
+    }
     true
 }
 
-#[inline(always)]
-fn separated(axis: DVec3, v0: DVec3, v1: DVec3, v2: DVec3, h: DVec3) -> bool {
-    let p0 = axis.dot(v0);
-    let p1 = axis.dot(v1);
-    let p2 = axis.dot(v2);
-    let r = h.x * axis.x.abs() + h.y * axis.y.abs() + h.z * axis.z.abs();
-    let lo = p0.min(p1).min(p2);
-    let hi = p0.max(p1).max(p2);
-    lo > r || hi < -r
+/// `orient2d` of three points projected onto coordinates `(u, w)`: positive when they
+/// turn counter-clockwise, zero when collinear; the sign is exact.
+#[inline]
+fn orient(a: DVec3, b: DVec3, c: DVec3, u: usize, w: usize) -> f64 {
+    let p = |v: DVec3| robust::Coord { x: v[u], y: v[w] };
+    robust::orient2d(p(a), p(b), p(c))
+}
+
+/// Shewchuk's `orient3d(a, b, c, d)`: positive when `d` lies below the plane of
+/// `a, b, c` (they turn counter-clockwise seen from above), so its sign is that of
+/// `-((b - a) x (c - a)) . (d - a)`; exact.
+#[inline]
+fn orient3d(v: [DVec3; 3], d: DVec3) -> f64 {
+    let p = |v: DVec3| robust::Coord3D {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    };
+    robust::orient3d(p(v[0]), p(v[1]), p(v[2]), p(d))
 }
 
 #[cfg(test)]
