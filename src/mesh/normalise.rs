@@ -1,8 +1,10 @@
 //! Maps a mesh into the unit cube `[-0.5, 0.5]^3` and records the transform.
 
+use crate::geometry::exact::sum_sign;
 use crate::mesh::Mesh;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
 
 /// How source coordinates are mapped into the cube.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -92,7 +94,9 @@ pub struct Normalised {
     pub triangles: Vec<[u32; 3]>,
     /// The transform from source to normalised coordinates.
     pub transform: Transform,
-    /// Vertices that fall outside the cube (only possible with a fixed box).
+    /// Vertices outside the cube: in source coordinates, outside the fixed box padded to
+    /// a cube about its centre (only possible with a fixed box; rounding alone never
+    /// counts).
     pub vertices_outside: usize,
 }
 
@@ -140,19 +144,109 @@ pub fn box_transform(min: [f64; 3], max: [f64; 3]) -> Result<Transform, Normalis
 }
 
 /// Normalises `mesh` under `mode`.
+///
+/// Rounding never moves a vertex across the cube's boundary: a vertex inside the cube's
+/// preimage in source coordinates (the fitted bounds, or the fixed box padded to a cube
+/// about its centre) lands in the closed cube, one exactly on that preimage's boundary
+/// lands exactly on the cube's, and one outside stays outside or on the boundary. The
+/// test is exact ([`SourceCube`]); only the coordinates it moves differ from
+/// `transform.apply` (by a few units in the last place). `vertices_outside` counts the
+/// vertices truly outside the preimage (only possible with a fixed box).
 pub fn normalise(mesh: &Mesh, mode: &Normalisation) -> Result<Normalised, NormaliseError> {
     let transform = transform_for(mesh, mode)?;
-    let positions: Vec<DVec3> = mesh.positions.iter().map(|&p| transform.apply(p)).collect();
-    let vertices_outside = positions
+    let cube = match *mode {
+        // With margin 0 the bounds are the cube's preimage: the extreme vertices land on
+        // the boundary. With a margin every vertex is strictly inside the preimage.
+        Normalisation::Fit { margin } if margin == 0.0 => {
+            let (lo, hi) = mesh.bounds().ok_or(NormaliseError::Empty)?;
+            Some(SourceCube::new(lo, hi))
+        }
+        Normalisation::Fit { .. } => None,
+        Normalisation::Box { min, max } => Some(SourceCube::new(min, max)),
+    };
+    let mut vertices_outside = 0;
+    let positions: Vec<DVec3> = mesh
+        .positions
         .iter()
-        .filter(|p| p.abs().max_element() > 0.5)
-        .count();
+        .map(|&p| {
+            let q = transform.apply(p);
+            let Some(cube) = &cube else {
+                return q.clamp(DVec3::splat(-0.5), DVec3::splat(0.5));
+            };
+            let mut outside = false;
+            let q = DVec3::from_array(std::array::from_fn(|a| {
+                let (x, side) = cube.place(a, p[a] as f64, q[a], transform);
+                outside |= side != Ordering::Equal;
+                x
+            }));
+            vertices_outside += outside as usize;
+            q
+        })
+        .collect();
     Ok(Normalised {
         positions,
         triangles: mesh.triangles.clone(),
         transform,
         vertices_outside,
     })
+}
+
+/// The preimage of the cube in source coordinates: per axis `[c - E/2, c + E/2]` with
+/// `c = (min + max) / 2` and `E` the longest side of the box `[min, max]`, all exact.
+#[derive(Clone, Copy, Debug)]
+pub struct SourceCube {
+    min: [f64; 3],
+    max: [f64; 3],
+    /// The axis whose side is `E`.
+    longest: usize,
+}
+
+impl SourceCube {
+    /// The cube about the box `[min, max]` (the longest side found exactly).
+    pub fn new(min: [f64; 3], max: [f64; 3]) -> Self {
+        let mut longest = 0;
+        for a in 1..3 {
+            // side a > side longest, exactly: max_a - min_a - max_l + min_l > 0.
+            if sum_sign(&[max[a], -min[a], -max[longest], min[longest]]) == Ordering::Greater {
+                longest = a;
+            }
+        }
+        Self { min, max, longest }
+    }
+
+    /// Where source coordinate `x` on axis `a` lies: `Less` below the cube, `Greater`
+    /// above, `Equal` inside; and whether exactly on the boundary (`Some(±1)`).
+    fn classify(&self, a: usize, x: f64) -> (Ordering, Option<f64>) {
+        let l = self.longest;
+        // t = 2x - min_a - max_a against E = max_l - min_l.
+        let t = [2.0 * x, -self.min[a], -self.max[a]];
+        let above = sum_sign(&[t[0], t[1], t[2], -self.max[l], self.min[l]]);
+        let below = sum_sign(&[t[0], t[1], t[2], self.max[l], -self.min[l]]);
+        match (above, below) {
+            (Ordering::Greater, _) => (Ordering::Greater, None),
+            (Ordering::Equal, _) => (Ordering::Equal, Some(0.5)),
+            (_, Ordering::Less) => (Ordering::Less, None),
+            (_, Ordering::Equal) => (Ordering::Equal, Some(-0.5)),
+            _ => (Ordering::Equal, None),
+        }
+    }
+
+    /// The cube coordinate of source coordinate `x` on axis `a` whose transformed value
+    /// is `q`, moved onto or across the boundary where rounding put it on the wrong side;
+    /// and which side of the cube the source coordinate is on (`Equal`: inside).
+    fn place(&self, a: usize, x: f64, q: f64, t: Transform) -> (f64, Ordering) {
+        // Clearly inside: the rounding of `scale * x + offset` is far below this margin.
+        let tol = 8.0 * f64::EPSILON * ((t.scale * x).abs() + t.offset[a].abs() + 1.0);
+        if q.abs() < 0.5 - tol {
+            return (q, Ordering::Equal);
+        }
+        match self.classify(a, x) {
+            (Ordering::Equal, Some(b)) => (b, Ordering::Equal),
+            (Ordering::Equal, None) => (q.clamp(-0.5, 0.5), Ordering::Equal),
+            (Ordering::Greater, _) => (q.max(0.5), Ordering::Greater),
+            (_, _) => (q.min(-0.5), Ordering::Less),
+        }
+    }
 }
 
 #[cfg(test)]
