@@ -6,7 +6,8 @@
 //! counted per shape and kind with the first example, so a broken shard gives a short list.
 //!
 //! What the rows alone can prove about label rules v1 (see `schemas/README.md`):
-//! labels in {0, 1, 2}; `sdf` NaN iff null; the sign of `sdf` matches the label;
+//! labels in {0, 1, 2}; `sdf` NaN iff null; the sign of `sdf` matches the label (label 0 iff
+//! `sdf < 0`; never `-0.0`, which the generator does not write);
 //! `|sdf| <= sqrt(3)` finest cells; lattice coordinates in `0..=2^D`, strictly ordered by
 //! `(k, j, i)` (so unique); a signed corner has `level = D`. With the `surface` column
 //! (schema 1.1.0) the surface cells are known exactly, and the check proves that a row is
@@ -795,7 +796,14 @@ pub fn check_rows(labels: &Labels, d: u8, row: &ShapeRow, file: &str, rep: &mut 
             });
             continue;
         }
-        if (label == INSIDE && sdf >= 0.0) || (label == OUTSIDE && sdf < 0.0) {
+        if sdf == 0.0 && sdf.is_sign_negative() {
+            t.add(Kind::Sdf, || {
+                format!(
+                    "{} has label {label} and sdf -0.0 (a distance of zero is +0.0, outside; a nonzero one is never stored as zero)",
+                    at()
+                )
+            });
+        } else if (label == INSIDE && sdf >= 0.0) || (label == OUTSIDE && sdf < 0.0) {
             t.add(Kind::Sdf, || {
                 format!("{} has label {label} but sdf {sdf}", at())
             });

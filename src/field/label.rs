@@ -13,8 +13,9 @@
 
 use crate::field::octree::{Octree, lattice_point};
 use crate::geometry::bvh::ClosestBvh;
-use crate::geometry::closest_point_on_triangle;
+use crate::geometry::exact::on_plane;
 use crate::geometry::pseudonormal::PseudoNormals;
+use crate::geometry::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -128,30 +129,157 @@ pub struct Signed {
     pub triangle: u32,
 }
 
+/// Candidates whose `f64` distances to a corner are within this many cube units
+/// (`2^-40`) of the closest one are compared exactly ([`ExactDistance`]): ties and
+/// near-ties go by the exact distance, then the lowest triangle index. `f64` distances
+/// from Ericson's method are accurate to far better than this for triangles within the
+/// cube (errors of a few units in the last place of the coordinates, about `1e-16`).
+pub const TIE_WINDOW: f64 = 1.0 / (1u64 << 40) as f64;
+
+/// The stored `f32` distance of a signed `f64` distance: rounded to nearest, except that a
+/// nonzero distance never becomes zero (it keeps its sign as the smallest subnormal,
+/// `±1.4e-45`), so the stored value always has the label's sign and `-0.0` is never
+/// written (a distance of exactly zero is `+0.0`, outside).
+#[inline]
+pub fn sdf_f32(sdf: f64) -> f32 {
+    let f = sdf as f32;
+    if f == 0.0 && sdf != 0.0 {
+        f32::from_bits(1).copysign(sdf as f32)
+    } else if f == 0.0 {
+        0.0
+    } else {
+        f
+    }
+}
+
 impl Surface<'_> {
     /// Signed distance from `p` to the closest point among `candidates` (triangle
-    /// indices in any order, repeats allowed); ties go to the lowest triangle index, so
-    /// the order does not change the answer.
-    pub fn signed_among(&self, p: DVec3, candidates: impl Iterator<Item = u32>) -> Option<Signed> {
-        let mut best: Option<(f64, u32, DVec3, crate::geometry::Feature)> = None;
-        for t in candidates {
-            let tri = self.triangles[t as usize];
-            let [a, b, c] = tri.map(|v| self.positions[v as usize]);
-            let (q, d2, f) = closest_point_on_triangle(p, a, b, c);
-            if best.is_none_or(|(bd, bt, ..)| d2 < bd || (d2 == bd && t < bt)) {
-                best = Some((d2, t, q, f));
+    /// indices in any order, repeats allowed). The closest triangle is the one at the
+    /// smallest exact distance, ties to the lowest triangle index, so the order does not
+    /// change the answer: distances are compared in `f64`, and exactly when they are
+    /// within [`TIE_WINDOW`] of each other.
+    pub fn signed_among(
+        &self,
+        p: DVec3,
+        candidates: impl Iterator<Item = u32> + Clone,
+    ) -> Option<Signed> {
+        let mut best: Option<(f64, u32, DVec3, Feature)> = None;
+        let mut runner_up = f64::INFINITY;
+        for t in candidates.clone() {
+            let (q, d2, f) = self.closest(p, t);
+            match best {
+                Some((_, bt, ..)) if bt == t => {}
+                Some((bd, bt, ..)) if !(d2 < bd || (d2 == bd && t < bt)) => {
+                    runner_up = runner_up.min(d2)
+                }
+                Some((bd, ..)) => {
+                    runner_up = runner_up.min(bd);
+                    best = Some((d2, t, q, f));
+                }
+                None => best = Some((d2, t, q, f)),
             }
         }
-        best.map(|(d2, t, q, f)| self.sign(p, d2, t, q, f))
+        let (d2, t, q, f) = best?;
+        let reach = d2.sqrt() + TIE_WINDOW;
+        if runner_up <= reach * reach {
+            return Some(self.near_tie(p, candidates, reach * reach));
+        }
+        Some(self.sign(p, d2, t, q, f))
     }
 
     #[inline]
-    fn sign(&self, p: DVec3, d2: f64, t: u32, q: DVec3, f: crate::geometry::Feature) -> Signed {
+    fn closest(&self, p: DVec3, t: u32) -> (DVec3, f64, Feature) {
+        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        closest_point_on_triangle(p, a, b, c)
+    }
+
+    /// The closest of the candidates within `reach2` (squared, `f64`) of `p`, by exact
+    /// distance then lowest index; signed by the pseudo-normal of its exact feature.
+    #[cold]
+    fn near_tie(&self, p: DVec3, candidates: impl Iterator<Item = u32>, reach2: f64) -> Signed {
+        let mut members: Vec<u32> = candidates
+            .filter(|&t| self.closest(p, t).1 <= reach2)
+            .collect();
+        members.sort_unstable();
+        members.dedup();
+        // The common case, a shared vertex or edge (or a coincident face): every member's
+        // feature certified in f64 and the same set of points, so the same distance.
+        let corners = |t: u32| self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let certified: Vec<Option<Feature>> = members
+            .iter()
+            .map(|&t| {
+                let [a, b, c] = corners(t);
+                certified_feature(p, a, b, c)
+            })
+            .collect();
+        if certified.iter().all(Option::is_some)
+            && (1..members.len()).all(|k| {
+                self.same_feature(
+                    members[0],
+                    certified[0].unwrap(),
+                    members[k],
+                    certified[k].unwrap(),
+                )
+            })
+        {
+            let (q, d2, _) = self.closest(p, members[0]);
+            return self.sign(p, d2, members[0], q, certified[0].unwrap());
+        }
+        let mut best: Option<(u32, ExactDistance)> = None;
+        for (t, feature) in members.into_iter().zip(certified) {
+            let [a, b, c] = corners(t);
+            let exact = match feature {
+                Some(f) => ExactDistance::on_feature(p, [a, b, c], f),
+                None => ExactDistance::of(p, a, b, c),
+            };
+            let closer = match &best {
+                None => true,
+                // The same point set (a shared vertex or edge, a coincident face): the
+                // same distance, so the lower index (already kept) wins.
+                Some((bt, be)) if self.same_feature(*bt, be.feature, t, exact.feature) => false,
+                Some((_, be)) => exact.cmp(be).is_lt(),
+            };
+            if closer {
+                best = Some((t, exact));
+            }
+        }
+        let (t, exact) = best.expect("the closest candidate is within reach");
+        let (q, d2, _) = self.closest(p, t);
+        self.sign(p, d2, t, q, exact.feature)
+    }
+
+    /// True when the closest points on feature `f` of triangle `s` and on feature `g` of
+    /// triangle `t` are at the same distance from every point for which they are the
+    /// closest: the same set of points (same vertex positions), or two faces in one plane.
+    fn same_feature(&self, s: u32, f: Feature, t: u32, g: Feature) -> bool {
+        let corners = |t: u32| self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let (x, y) = (corners(s), corners(t));
+        let points = |v: [DVec3; 3], f: Feature| -> Vec<[u64; 3]> {
+            let mut k: Vec<[u64; 3]> = match f {
+                Feature::Vertex(i) => vec![v[i as usize]],
+                Feature::Edge(i) => vec![v[i as usize], v[(i as usize + 1) % 3]],
+                Feature::Face => v.to_vec(),
+            }
+            .into_iter()
+            .map(|p| p.to_array().map(f64::to_bits))
+            .collect();
+            k.sort_unstable();
+            k
+        };
+        if f == Feature::Face && g == Feature::Face {
+            return y.iter().all(|&v| on_plane(x[0], x[1], x[2], v));
+        }
+        points(x, f) == points(y, g)
+    }
+
+    #[inline]
+    fn sign(&self, p: DVec3, d2: f64, t: u32, q: DVec3, f: Feature) -> Signed {
         let n = self
             .normals
             .normal(t as usize, &self.triangles[t as usize], f);
         let d = d2.sqrt();
-        let sdf = if n.dot(p - q) < 0.0 { -d } else { d };
+        // Never -0.0: a distance of zero is outside.
+        let sdf = if d > 0.0 && n.dot(p - q) < 0.0 { -d } else { d };
         Signed { sdf, triangle: t }
     }
 
@@ -416,7 +544,7 @@ fn plane(
         .expect("a surface cell has at least one triangle");
         out.label
             .push(if signed.sdf < 0.0 { INSIDE } else { OUTSIDE });
-        out.sdf.push(signed.sdf as f32);
+        out.sdf.push(sdf_f32(signed.sdf));
     }
     out
 }

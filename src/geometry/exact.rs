@@ -6,6 +6,7 @@
 //! component. Sums and products of expansions are exact as long as no intermediate
 //! product underflows or overflows (magnitudes between about 1e-290 and 1e290).
 
+use glam::DVec3;
 use std::cmp::Ordering;
 
 /// `a + b` as `(sum, error)` exactly (Knuth's two-sum).
@@ -65,14 +66,78 @@ impl Expansion {
         Self(out)
     }
 
-    /// `self + other`, exactly.
+    /// `self + other`, exactly: Shewchuk's fast-expansion-sum with zero elimination (a
+    /// merge by magnitude, `two_sum` at every step).
     pub fn add(&self, other: &Self) -> Self {
-        let (big, small) = if self.0.len() >= other.0.len() {
-            (self, other)
-        } else {
-            (other, self)
+        let (e, f) = (&self.0, &other.0);
+        if e.is_empty() {
+            return other.clone();
+        }
+        if f.is_empty() {
+            return self.clone();
+        }
+        let mut h = Vec::with_capacity(e.len() + f.len());
+        let (mut i, mut j) = (0, 0);
+        // The next component in order of increasing magnitude.
+        let next = |i: &mut usize, j: &mut usize| -> f64 {
+            if *j >= f.len() || (*i < e.len() && e[*i].abs() <= f[*j].abs()) {
+                *i += 1;
+                e[*i - 1]
+            } else {
+                *j += 1;
+                f[*j - 1]
+            }
         };
-        small.0.iter().fold(big.clone(), |acc, &x| acc.grow(x))
+        let mut q = next(&mut i, &mut j);
+        while i < e.len() || j < f.len() {
+            let x = next(&mut i, &mut j);
+            let (s, err) = two_sum(q, x);
+            if err != 0.0 {
+                h.push(err);
+            }
+            q = s;
+        }
+        if q != 0.0 || h.is_empty() {
+            h.push(q);
+        }
+        if h.len() == 1 && h[0] == 0.0 {
+            h.clear();
+        }
+        Self(h)
+    }
+
+    /// The same number in as few components as possible (Shewchuk's Compress): products
+    /// and sums stay a handful of components long, however many operations made them.
+    fn compress(self) -> Self {
+        let e = self.0;
+        let m = e.len();
+        if m < 2 {
+            return Self(e);
+        }
+        let mut g = vec![0.0; m];
+        let mut bottom = m - 1;
+        let mut q = e[m - 1];
+        for i in (0..m - 1).rev() {
+            let (big, small) = two_sum(q, e[i]);
+            if small != 0.0 {
+                g[bottom] = big;
+                bottom -= 1;
+                q = small;
+            } else {
+                q = big;
+            }
+        }
+        g[bottom] = q;
+        let mut h = Vec::with_capacity(m - bottom);
+        for &gi in &g[bottom + 1..] {
+            let (big, small) = two_sum(gi, q);
+            if small != 0.0 {
+                h.push(small);
+            }
+            q = big;
+        }
+        h.push(q);
+        Self(h)
     }
 
     /// `-self`.
@@ -85,14 +150,34 @@ impl Expansion {
         self.add(&other.neg())
     }
 
-    /// `self * b` for one `f64`, exactly (scale-expansion).
+    /// `self * b` for one `f64`, exactly (Shewchuk's scale-expansion with zero
+    /// elimination).
     fn scale(&self, b: f64) -> Self {
-        let mut acc = Self::default();
-        for &c in &self.0 {
-            let (p, e) = two_product(c, b);
-            acc = acc.grow(e).grow(p);
+        let e = &self.0;
+        let mut h = Vec::with_capacity(2 * e.len());
+        let Some(&first) = e.first() else {
+            return Self::default();
+        };
+        let (mut q, err) = two_product(first, b);
+        if err != 0.0 {
+            h.push(err);
         }
-        acc
+        for &c in &e[1..] {
+            let (p1, p0) = two_product(c, b);
+            let (sum, err) = two_sum(q, p0);
+            if err != 0.0 {
+                h.push(err);
+            }
+            let (s, err) = two_sum(p1, sum);
+            if err != 0.0 {
+                h.push(err);
+            }
+            q = s;
+        }
+        if q != 0.0 {
+            h.push(q);
+        }
+        Self(h)
     }
 
     /// `self * other`, exactly.
@@ -106,6 +191,7 @@ impl Expansion {
             .0
             .iter()
             .fold(Self::default(), |acc, &b| acc.add(&long.scale(b)))
+            .compress()
     }
 
     /// A nearby `f64` (the sum of the components, rounded).
@@ -120,6 +206,17 @@ pub fn sum_sign(terms: &[f64]) -> Ordering {
         .iter()
         .fold(Expansion::default(), |acc, &t| acc.grow(t))
         .sign()
+}
+
+/// True iff `d` lies exactly on the plane through `a`, `b`, `c` (exact `orient3d`; a
+/// degenerate `a, b, c` spans no plane, and every point counts as on it).
+pub fn on_plane(a: DVec3, b: DVec3, c: DVec3, d: DVec3) -> bool {
+    let p = |v: DVec3| robust::Coord3D {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    };
+    robust::orient3d(p(a), p(b), p(c), p(d)) == 0.0
 }
 
 #[cfg(test)]
@@ -140,6 +237,23 @@ mod tests {
             .sub(&Expansion::from(2.0 * f64::EPSILON));
         assert_eq!(rest.approx(), f64::EPSILON * f64::EPSILON);
         assert_eq!(Expansion::diff(0.3, 0.3).sign(), Ordering::Equal);
+        // Compression keeps long chains short and exact: (1 + 2^-30)^8 expanded is
+        // sum binom(8, k) 2^(-30 k), every term an f64.
+        let x = Expansion::from(1.0).add(&Expansion::from(2f64.powi(-30)));
+        let mut p = Expansion::from(1.0);
+        for _ in 0..8 {
+            p = p.mul(&x);
+        }
+        assert!(p.0.len() <= 9, "{} components", p.0.len());
+        let binom = [1.0, 8.0, 28.0, 56.0, 70.0, 56.0, 28.0, 8.0, 1.0];
+        let want = binom
+            .iter()
+            .enumerate()
+            .fold(Expansion::default(), |acc, (k, &b)| {
+                acc.add(&Expansion::from(b * 2f64.powi(-30 * k as i32)))
+            });
+        assert_eq!(p.sub(&want).sign(), Ordering::Equal);
+        assert_eq!(p.sub(&want.grow(1e-300)).sign(), Ordering::Less);
         assert_eq!(Expansion::diff(0.3, 0.1).approx(), 0.3 - 0.1);
     }
 }

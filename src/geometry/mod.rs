@@ -9,5 +9,5 @@ pub mod point_triangle;
 pub mod pseudonormal;
 pub mod tri_box;
 
-pub use point_triangle::{Feature, closest_point_on_triangle};
+pub use point_triangle::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};
 pub use tri_box::{Aabb3, TriangleTest, triangle_overlaps_box};

@@ -1,5 +1,6 @@
 //! Closest point on a triangle to a point, with the feature (vertex, edge, face) it lies on.
 
+use crate::geometry::exact::Expansion;
 use glam::DVec3;
 
 /// The part of a triangle a closest point lies on.
@@ -106,6 +107,217 @@ fn degenerate(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
         }
     }
     best
+}
+
+/// The feature of triangle `(a, b, c)` that the exact closest point to `p` lies on, when
+/// `f64` arithmetic can certify it: Ericson's region tests with a rigorous bound on the
+/// rounding error of each (`None` when a test is within its bound, i.e. `p` is within
+/// rounding of a region boundary; [`ExactDistance`] then decides).
+///
+/// Bounds, with `ε = 2^-53` and `M` the largest magnitude of the computed differences
+/// `b - a`, `c - a`, `p - a`, `p - b`, `p - c`: each dot product `d_i` is within `32 ε M²`
+/// of its exact value, `d4 - d3` and `d5 - d6` within `72 ε M²`, the products `va`, `vb`,
+/// `vc` within `512 ε M⁴` (about twice the first-order bounds).
+pub fn certified_feature(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<Feature> {
+    const EPS: f64 = f64::EPSILON * 0.5;
+    let (ab, ac, ap, bp, cp) = (b - a, c - a, p - a, p - b, p - c);
+    let m = [ab, ac, ap, bp, cp]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs().max_element()));
+    let (b2, b2d, b4) = (
+        32.0 * EPS * m * m,
+        72.0 * EPS * m * m,
+        512.0 * EPS * m.powi(4),
+    );
+    if !b4.is_finite() {
+        return None;
+    }
+    // Three-valued tests: Some(true) / Some(false) when certain.
+    let le0 = |x: f64, bound: f64| {
+        if x <= -bound {
+            Some(true)
+        } else if x > bound {
+            Some(false)
+        } else {
+            None
+        }
+    };
+    let ge0 = |x: f64, bound: f64| le0(-x, bound);
+    let all = |tests: &[Option<bool>]| -> Option<bool> {
+        if tests.contains(&Some(false)) {
+            Some(false)
+        } else if tests.iter().all(|&t| t == Some(true)) {
+            Some(true)
+        } else {
+            None
+        }
+    };
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    let vc = d1 * d4 - d3 * d2;
+    let vb = d5 * d2 - d1 * d6;
+    let va = d3 * d6 - d5 * d4;
+    let regions = [
+        (Feature::Vertex(0), all(&[le0(d1, b2), le0(d2, b2)])),
+        (Feature::Vertex(1), all(&[ge0(d3, b2), le0(d4 - d3, b2d)])),
+        (
+            Feature::Edge(0),
+            all(&[le0(vc, b4), ge0(d1, b2), le0(d3, b2)]),
+        ),
+        (Feature::Vertex(2), all(&[ge0(d6, b2), le0(d5 - d6, b2d)])),
+        (
+            Feature::Edge(2),
+            all(&[le0(vb, b4), ge0(d2, b2), le0(d6, b2)]),
+        ),
+        (
+            Feature::Edge(1),
+            all(&[le0(va, b4), ge0(d4 - d3, b2d), ge0(d5 - d6, b2d)]),
+        ),
+    ];
+    for (feature, inside) in regions {
+        if inside? {
+            return Some(feature);
+        }
+    }
+    // The face region: va, vb, vc > 0 certainly (the triangle is not degenerate).
+    all(&[ge0(va, b4), ge0(vb, b4), ge0(vc, b4)])?.then_some(Feature::Face)
+}
+
+/// The exact squared distance from a point to a closed triangle, `num / den`, and the
+/// feature the closest point lies on, decided exactly ([`Expansion`] arithmetic on the
+/// `f64` inputs). Slow (hundreds of operations on expansions): for ties and near-ties
+/// only.
+#[derive(Clone, Debug)]
+pub struct ExactDistance {
+    /// The feature the exact closest point lies on (Ericson's regions, decided exactly;
+    /// a point on a region boundary goes to the first region in his order, whose closest
+    /// point is the same).
+    pub feature: Feature,
+    num: Expansion,
+    den: Expansion,
+}
+
+type Vec3E = [Expansion; 3];
+
+fn sub3(a: DVec3, b: DVec3) -> Vec3E {
+    std::array::from_fn(|i| Expansion::diff(a[i], b[i]))
+}
+
+fn dot3(u: &Vec3E, v: &Vec3E) -> Expansion {
+    u[0].mul(&v[0]).add(&u[1].mul(&v[1])).add(&u[2].mul(&v[2]))
+}
+
+fn cross3(u: &Vec3E, v: &Vec3E) -> Vec3E {
+    std::array::from_fn(|i| {
+        let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+        u[j].mul(&v[k]).sub(&u[k].mul(&v[j]))
+    })
+}
+
+/// `|p - s|^2 - ((p - s) . e)^2 / |e|^2` as `|(p - s) x e|^2 / |e|^2`.
+fn segment_interior(ps: &Vec3E, e: &Vec3E) -> (Expansion, Expansion) {
+    let c = cross3(ps, e);
+    (dot3(&c, &c), dot3(e, e))
+}
+
+fn point_dist(ps: &Vec3E) -> (Expansion, Expansion) {
+    (dot3(ps, ps), Expansion::from(1.0))
+}
+
+impl ExactDistance {
+    /// The exact distance from `p` to triangle `(a, b, c)`.
+    pub fn of(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Self {
+        use std::cmp::Ordering::{Equal, Greater, Less};
+        let (ab, ac) = (sub3(b, a), sub3(c, a));
+        let (ap, bp, cp) = (sub3(p, a), sub3(p, b), sub3(p, c));
+        let n = cross3(&ab, &ac);
+        if n.iter().all(|x| x.sign() == Equal) {
+            return Self::degenerate(p, [a, b, c]);
+        }
+        let (d1, d2) = (dot3(&ab, &ap), dot3(&ac, &ap));
+        let (d3, d4) = (dot3(&ab, &bp), dot3(&ac, &bp));
+        let (d5, d6) = (dot3(&ab, &cp), dot3(&ac, &cp));
+        let le0 = |x: &Expansion| x.sign() != Greater;
+        let ge0 = |x: &Expansion| x.sign() != Less;
+        let feature = if le0(&d1) && le0(&d2) {
+            Feature::Vertex(0)
+        } else if ge0(&d3) && le0(&d4.sub(&d3)) {
+            Feature::Vertex(1)
+        } else if le0(&d1.mul(&d4).sub(&d3.mul(&d2))) && ge0(&d1) && le0(&d3) {
+            Feature::Edge(0)
+        } else if ge0(&d6) && le0(&d5.sub(&d6)) {
+            Feature::Vertex(2)
+        } else if le0(&d5.mul(&d2).sub(&d1.mul(&d6))) && ge0(&d2) && le0(&d6) {
+            Feature::Edge(2)
+        } else if le0(&d3.mul(&d6).sub(&d5.mul(&d4))) && ge0(&d4.sub(&d3)) && ge0(&d5.sub(&d6)) {
+            Feature::Edge(1)
+        } else {
+            Feature::Face
+        };
+        Self::on_feature(p, [a, b, c], feature)
+    }
+
+    /// The exact distance from `p` to `feature` of triangle `v` (the feature its closest
+    /// point lies on, known already: from [`certified_feature`] or [`ExactDistance::of`]).
+    pub fn on_feature(p: DVec3, v: [DVec3; 3], feature: Feature) -> Self {
+        let (num, den) = match feature {
+            Feature::Vertex(i) => point_dist(&sub3(p, v[i as usize])),
+            Feature::Edge(i) => {
+                let (s, e) = (v[i as usize], v[(i as usize + 1) % 3]);
+                segment_interior(&sub3(p, s), &sub3(e, s))
+            }
+            Feature::Face => {
+                // (n . (p - a))^2 / |n|^2.
+                let n = cross3(&sub3(v[1], v[0]), &sub3(v[2], v[0]));
+                let h = dot3(&n, &sub3(p, v[0]));
+                (h.mul(&h), dot3(&n, &n))
+            }
+        };
+        Self { feature, num, den }
+    }
+
+    /// A triangle of zero area (exactly): the closest of its edges.
+    fn degenerate(p: DVec3, v: [DVec3; 3]) -> Self {
+        let mut best: Option<Self> = None;
+        for i in 0..3 {
+            let (s, e) = (v[i], v[(i + 1) % 3]);
+            let (ps, es) = (sub3(p, s), sub3(e, s));
+            let t = dot3(&ps, &es);
+            let len2 = dot3(&es, &es);
+            let cand = if t.sign() != std::cmp::Ordering::Greater {
+                let (num, den) = point_dist(&ps);
+                Self {
+                    feature: Feature::Vertex(i as u8),
+                    num,
+                    den,
+                }
+            } else if t.sub(&len2).sign() != std::cmp::Ordering::Less {
+                let (num, den) = point_dist(&sub3(p, e));
+                let feature = Feature::Vertex(((i + 1) % 3) as u8);
+                Self { feature, num, den }
+            } else {
+                let (num, den) = segment_interior(&ps, &es);
+                Self {
+                    feature: Feature::Edge(i as u8),
+                    num,
+                    den,
+                }
+            };
+            if best.as_ref().is_none_or(|b| cand.cmp(b).is_lt()) {
+                best = Some(cand);
+            }
+        }
+        best.expect("three edges")
+    }
+
+    /// Compares two exact distances.
+    pub fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.num
+            .mul(&other.den)
+            .sub(&other.num.mul(&self.den))
+            .sign()
+    }
 }
 
 #[cfg(test)]

@@ -11,10 +11,29 @@
 //!
 //! When a sum cancels (for instance two coincident faces of opposite winding), the
 //! pseudo-normal is zero and [`PseudoNormals::normal`] falls back to the face normal of
-//! the triangle the closest point was found on.
+//! the triangle the closest point was found on. A sum counts as cancelled when its length
+//! is at most [`CANCELLED`] times the summed lengths of its terms: rounding leaves a
+//! residue of about `1e-16` of them where the exact sum is zero, and normalising that
+//! residue would give an arbitrary direction.
 
 use crate::geometry::Feature;
 use glam::DVec3;
+
+/// A normal sum whose length is at most this fraction of the summed lengths of its terms
+/// has cancelled (its terms point in opposite directions up to rounding): far above the
+/// rounding residue (about `1e-16`), far below any real fold (two faces at `1e-12` rad).
+pub const CANCELLED: f64 = 1e-12;
+
+/// The unit direction of `sum`, or zero when it has cancelled: `|sum| <= CANCELLED * mag`,
+/// with `mag` the summed lengths of its terms.
+#[inline]
+fn direction(sum: DVec3, mag: f64) -> DVec3 {
+    if sum.length() <= CANCELLED * mag {
+        DVec3::ZERO
+    } else {
+        sum.normalize_or_zero()
+    }
+}
 
 /// Pseudo-normals of one mesh.
 #[derive(Clone, Debug, Default)]
@@ -41,6 +60,7 @@ impl PseudoNormals {
 
         // Vertex normals: angle-weighted sums.
         let mut vertex = vec![DVec3::ZERO; positions.len()];
+        let mut weight = vec![0.0; positions.len()];
         for (t, n) in triangles.iter().zip(&face) {
             let p = t.map(|v| positions[v as usize]);
             for k in 0..3 {
@@ -48,10 +68,11 @@ impl PseudoNormals {
                 let w = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
                 let angle = u.dot(w).clamp(-1.0, 1.0).acos();
                 vertex[t[k] as usize] += *n * angle;
+                weight[t[k] as usize] += angle * n.length();
             }
         }
-        for v in &mut vertex {
-            *v = v.normalize_or_zero();
+        for (v, &m) in vertex.iter_mut().zip(&weight) {
+            *v = direction(*v, m);
         }
 
         // Edge normals: group the (undirected edge, triangle, slot) records.
@@ -69,12 +90,14 @@ impl PseudoNormals {
         while start < records.len() {
             let key = (records[start].0, records[start].1);
             let mut end = start;
-            let mut sum = DVec3::ZERO;
+            let (mut sum, mut mag) = (DVec3::ZERO, 0.0);
             while end < records.len() && (records[end].0, records[end].1) == key {
-                sum += face[(records[end].2 / 3) as usize];
+                let n = face[(records[end].2 / 3) as usize];
+                sum += n;
+                mag += n.length();
                 end += 1;
             }
-            let n = sum.normalize_or_zero();
+            let n = direction(sum, mag);
             for r in &records[start..end] {
                 edge[(r.2 / 3) as usize][(r.2 % 3) as usize] = n;
             }
@@ -130,6 +153,59 @@ mod tests {
                 assert!(pn.edge[t][e].dot(*n) > 0.5);
             }
         }
+    }
+
+    #[test]
+    fn a_rounding_residue_counts_as_cancelled() {
+        // Two coincident faces of opposite winding, given from different first vertices:
+        // their unit normals cancel only up to rounding (issue 21's mesh, mapped as
+        // `--box=-0.66,-0.79,-0.66,0.93,0.8,0.93` maps it).
+        let (lo, hi) = (DVec3::new(-0.66, -0.79, -0.66), DVec3::new(0.93, 0.8, 0.93));
+        let scale = 1.0 / (hi - lo).max_element();
+        let offset = -(lo + hi) * 0.5 * scale;
+        let p: Vec<DVec3> = [
+            [0.75f32, 0.75, 0.25],
+            [-0.5, 0.5, -0.5],
+            [0.75, -0.75, 0.75],
+        ]
+        .iter()
+        .map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64) * scale + offset)
+        .collect();
+        let pn = PseudoNormals::compute(&p, &[[1, 2, 0], [2, 1, 0]]);
+        // Without the threshold, some sum would be a residue normalised to a unit vector.
+        let angle = |t: [usize; 3], k: usize| {
+            let u = (p[t[(k + 1) % 3]] - p[t[k]]).normalize();
+            let w = (p[t[(k + 2) % 3]] - p[t[k]]).normalize();
+            u.dot(w).clamp(-1.0, 1.0).acos()
+        };
+        let residues = [
+            pn.face[0] + pn.face[1],
+            pn.face[0] * angle([1, 2, 0], 0) + pn.face[1] * angle([2, 1, 0], 1),
+            pn.face[0] * angle([1, 2, 0], 1) + pn.face[1] * angle([2, 1, 0], 0),
+            pn.face[0] * angle([1, 2, 0], 2) + pn.face[1] * angle([2, 1, 0], 2),
+        ];
+        assert!(
+            residues
+                .iter()
+                .any(|r| *r != DVec3::ZERO && r.length() < 1e-14),
+            "the test needs a rounding residue: {residues:?}"
+        );
+        for e in 0..3 {
+            assert_eq!(pn.edge[0][e], DVec3::ZERO);
+            assert_eq!(pn.normal(0, &[1, 2, 0], Feature::Edge(e as u8)), pn.face[0]);
+        }
+        for v in 0..3 {
+            assert_eq!(pn.vertex[v], DVec3::ZERO);
+        }
+        // A real fold, however sharp in practice, keeps its direction.
+        let q = vec![
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 1e-6),
+        ];
+        let fold = PseudoNormals::compute(&q, &[[0, 1, 2], [1, 0, 3]]);
+        assert!(fold.edge[0][0].length() > 0.99);
     }
 
     #[test]
