@@ -2,6 +2,8 @@
 //! output, reference computations.
 #![allow(dead_code)]
 
+pub mod exact;
+
 use gen_dataset::dataset::params::Params;
 use gen_dataset::field::octree::{cell_box, lattice_point};
 use gen_dataset::geometry::{Aabb3, closest_point_on_triangle, triangle_overlaps_box};
