@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{corner, fixture, mesh_distance};
+use common::{corner, exact, fixture, mesh_distance};
 use gen_dataset::dataset::params::Params;
 use gen_dataset::field::label::NULL;
 use gen_dataset::field::octree::lattice_point;
@@ -15,6 +15,7 @@ use gen_dataset::mesh::normalise::Normalisation;
 use gen_dataset::run::process::label_mesh;
 use glam::DVec3;
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
 use std::collections::HashSet;
 use std::path::Path;
 
@@ -215,6 +216,143 @@ proptest! {
         // The reference agrees on both.
         prop_assert!(clip_nonempty([a, b, c], &bx));
         prop_assert!(!clip_nonempty([a + push, b + push, c + push], &bx));
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Meshes on the lattice and on the cube's boundary, against the exact rational reference.
+
+/// A coordinate on a lattice plane of the finest level `d` or of a coarser one, the cube's
+/// boundary (+-0.5) included, sometimes just off it by one `f32` unit in the last place.
+fn lattice_coord(d: u8) -> impl Strategy<Value = f64> {
+    let n = 1i64 << d;
+    (0..=n, 0u8..4, -1i8..=1).prop_map(move |(k, coarse, nudge)| {
+        let step = 1i64 << coarse.min(d);
+        let k = (k / step) * step;
+        // Exact in f32 (the mesh's type); nudged by one f32 unit in the last place.
+        let x = (-0.5 + k as f64 / n as f64) as f32;
+        let x = if nudge == 0 || coarse != 0 {
+            x
+        } else if nudge > 0 {
+            x.next_up().min(0.5)
+        } else {
+            x.next_down().max(-0.5)
+        };
+        x as f64
+    })
+}
+
+/// A few triangles with lattice vertices (faces on lattice planes and on the boundary
+/// are common), in the cube's own coordinates.
+fn lattice_soup(d: u8) -> impl Strategy<Value = Vec<[f64; 3]>> {
+    (1usize..5).prop_flat_map(move |n| {
+        prop::collection::vec(prop::array::uniform3(lattice_coord(d)), 3 * n).prop_map(
+            move |mut v| {
+                // Make every other triangle axis-aligned: its third vertex shares a coordinate.
+                for t in (0..v.len() / 3).step_by(2) {
+                    let a = t % 3;
+                    let x = v[3 * t][a];
+                    v[3 * t + 1][a] = x;
+                    v[3 * t + 2][a] = x;
+                }
+                v
+            },
+        )
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Lattice-aligned soups with the identity box: the octree's surface cells and their
+    /// triangle lists, the rows, the null set, every distance and every decidable sign
+    /// equal the exact rational reference of rules v1 (issue 21).
+    #[test]
+    fn lattice_soups_follow_the_exact_rules(depth in 2u8..5, seed in any::<u64>()) {
+        let mut runner = proptest::test_runner::TestRunner::new_with_rng(
+            ProptestConfig::default(),
+            proptest::test_runner::TestRng::from_seed(
+                proptest::test_runner::RngAlgorithm::ChaCha,
+                &{
+                    let mut s = [0u8; 32];
+                    s[..8].copy_from_slice(&seed.to_le_bytes());
+                    s
+                },
+            ),
+        );
+        let verts = lattice_soup(depth).new_tree(&mut runner).unwrap().current();
+        let mesh = Mesh {
+            positions: verts.iter().map(|p| p.map(|x| x as f32)).collect(),
+            triangles: (0..verts.len() as u32 / 3).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect(),
+            ..Default::default()
+        };
+        let params = Params {
+            depth,
+            normalisation: common::identity(),
+            orientation: gen_dataset::orient::OrientParams {
+                mode: gen_dataset::orient::OrientMode::None,
+                ..Default::default()
+            },
+            ..Params::default()
+        };
+        let Ok(l) = label_mesh(&mesh, &params, "lattice soup") else {
+            return Ok(()); // every face degenerate
+        };
+        // The identity box keeps lattice coordinates exact.
+        for p in &l.normalised.positions {
+            prop_assert!(verts.iter().any(|v| DVec3::from_array(*v) == *p), "{} moved", p);
+        }
+        let pos: Vec<exact::V> = l.normalised.positions.iter().map(|&p| exact::v(p)).collect();
+        let tris = &l.normalised.triangles;
+        let surface = exact::surface_cells(&pos, tris, depth);
+        let got: std::collections::BTreeMap<[u32; 3], Vec<u32>> = (0..l.tree.surface.len())
+            .map(|c| (l.tree.surface[c].map(u32::from), l.tree.cell_triangles(c).to_vec()))
+            .collect();
+        prop_assert_eq!(&got, &surface, "surface cells and their triangles");
+        let rows = exact::leaf_corners(&surface, depth);
+        prop_assert_eq!(rows.len(), l.labels.len());
+        let topo = exact::Topology::new(tris);
+        for (r, (c, level)) in rows.iter().enumerate() {
+            prop_assert_eq!(corner(&l.labels, r), *c);
+            prop_assert_eq!(l.labels.level[r], *level);
+            let sdf = l.labels.sdf[r];
+            match exact::signed_corner(*c, depth, &surface, &pos, tris, &topo) {
+                None => prop_assert_eq!(l.labels.label[r], NULL),
+                Some(want) => {
+                    let d = exact::sdf(&want);
+                    prop_assert!((sdf.abs() as f64 - d.abs()).abs() <= 1e-7 * (1.0 + d.abs()),
+                        "{:?}: |sdf| {} vs exact {}", c, sdf, d);
+                    prop_assert!(!(sdf == 0.0 && sdf.is_sign_negative()));
+                    if want.sign != 0 {
+                        prop_assert_eq!(l.labels.label[r] == 0, want.sign < 0,
+                            "{:?}: label {} vs exact sign {} ({:?} of {})", c, l.labels.label[r],
+                            want.sign, want.feature, want.triangle);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The triangle-box test equals the exact 13-axis test on lattice triangles and cells,
+    /// where touching is the rule rather than the exception.
+    #[test]
+    fn tri_box_is_exact_on_the_lattice(t in prop::array::uniform3(prop::array::uniform3(lattice_coord(3))),
+                                       cell in prop::array::uniform3(0u32..8), level in 0u8..4) {
+        let s = 1u32 << (3 - level);
+        let cell = cell.map(|c| c / s * s);
+        let bx = gen_dataset::field::octree::cell_box(cell, level, 3);
+        let [a, b, c] = t.map(DVec3::from_array);
+        let want = exact::tri_box(&[exact::v(a), exact::v(b), exact::v(c)], &exact::v(bx.min), &exact::v(bx.max));
+        prop_assert_eq!(triangle_overlaps_box(a, b, c, &bx), want, "{:?} {:?} {:?} vs {:?}", a, b, c, bx);
+    }
+
+    /// Random (not lattice) triangles against random boxes: the same exact answer.
+    #[test]
+    fn tri_box_equals_the_rational_test(a in v3(), b in v3(), c in v3(),
+                                        lo in v3(), size in prop::array::uniform3(0.01f64..2.0)) {
+        let bx = Aabb3::new(lo, lo + DVec3::from_array(size));
+        let want = exact::tri_box(&[exact::v(a), exact::v(b), exact::v(c)], &exact::v(bx.min), &exact::v(bx.max));
+        prop_assert_eq!(triangle_overlaps_box(a, b, c, &bx), want);
     }
 }
 

@@ -14,6 +14,7 @@
 use crate::field::octree::{Octree, lattice_point};
 use crate::geometry::bvh::ClosestBvh;
 use crate::geometry::exact::on_plane;
+use crate::geometry::point_triangle::exact_side;
 use crate::geometry::pseudonormal::PseudoNormals;
 use crate::geometry::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};
 use glam::DVec3;
@@ -274,6 +275,9 @@ impl Surface<'_> {
 
     #[inline]
     fn sign(&self, p: DVec3, d2: f64, t: u32, q: DVec3, f: Feature) -> Signed {
+        if d2 <= TIE_WINDOW * TIE_WINDOW {
+            return self.sign_near_surface(p, t);
+        }
         let n = self
             .normals
             .normal(t as usize, &self.triangles[t as usize], f);
@@ -281,6 +285,29 @@ impl Surface<'_> {
         // Never -0.0: a distance of zero is outside.
         let sdf = if d > 0.0 && n.dot(p - q) < 0.0 { -d } else { d };
         Signed { sdf, triangle: t }
+    }
+
+    /// A corner within [`TIE_WINDOW`] of triangle `t` (on it, for a corner on a lattice
+    /// plane the surface lies in): `f64` cannot tell its side, so the distance, the
+    /// feature and the side are taken exactly. Exactly on the surface: `+0.0`, outside.
+    #[cold]
+    fn sign_near_surface(&self, p: DVec3, t: u32) -> Signed {
+        let tri = &self.triangles[t as usize];
+        let v = tri.map(|i| self.positions[i as usize]);
+        let exact = ExactDistance::of(p, v[0], v[1], v[2]);
+        if exact.is_zero() {
+            return Signed {
+                sdf: 0.0,
+                triangle: t,
+            };
+        }
+        let n = self.normals.normal(t as usize, tri, exact.feature);
+        let d = exact.approx();
+        let inside = exact_side(p, v, exact.feature, n) == std::cmp::Ordering::Less;
+        Signed {
+            sdf: if inside { -d } else { d },
+            triangle: t,
+        }
     }
 
     /// Signed distance from `p` to the whole mesh (needs the BVH).

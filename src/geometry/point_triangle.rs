@@ -320,6 +320,42 @@ impl ExactDistance {
     }
 }
 
+/// The exact side of `p` relative to `n` at the exact closest point `q` on `feature` of
+/// triangle `v`: the sign of `n . (p - q)`, with `n` taken exactly as given (its `f64`
+/// components) for a vertex or an edge, and the exact normal `(b - a) x (c - a)` for the
+/// face. `Equal` when `p - q` is perpendicular to `n`, or `p` is on the feature.
+pub fn exact_side(p: DVec3, v: [DVec3; 3], feature: Feature, n: DVec3) -> std::cmp::Ordering {
+    let nx: Vec3E = std::array::from_fn(|i| Expansion::from(n[i]));
+    match feature {
+        Feature::Vertex(i) => dot3(&nx, &sub3(p, v[i as usize])).sign(),
+        Feature::Edge(i) => {
+            let (s, e) = (v[i as usize], v[(i as usize + 1) % 3]);
+            let (ps, es) = (sub3(p, s), sub3(e, s));
+            // n . (p - s) |e|^2 - (n . e) ((p - s) . e), over |e|^2 > 0.
+            dot3(&nx, &ps)
+                .mul(&dot3(&es, &es))
+                .sub(&dot3(&nx, &es).mul(&dot3(&ps, &es)))
+                .sign()
+        }
+        Feature::Face => {
+            let normal = cross3(&sub3(v[1], v[0]), &sub3(v[2], v[0]));
+            dot3(&normal, &sub3(p, v[0])).sign()
+        }
+    }
+}
+
+impl ExactDistance {
+    /// True iff the distance is exactly zero.
+    pub fn is_zero(&self) -> bool {
+        self.num.sign() == std::cmp::Ordering::Equal
+    }
+
+    /// The distance, rounded (from the exact square).
+    pub fn approx(&self) -> f64 {
+        (self.num.approx() / self.den.approx()).sqrt()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -335,7 +335,7 @@ pub fn sign_at(
     }
     // An irrational pseudo-normal: its direction in f64, the sign where it is clear.
     let f64v = |a: &V| DVec3::new(to_f64(&a[0]), to_f64(&a[1]), to_f64(&a[2]));
-    let mut sum = DVec3::ZERO;
+    let (mut sum, mut weight) = (DVec3::ZERO, 0.0);
     for &s in &faces {
         let n = f64v(&normal(s)).normalize();
         let w = match f {
@@ -349,6 +349,15 @@ pub fn sign_at(
             _ => 1.0,
         };
         sum += n * w;
+        weight += w;
+    }
+    // A sum that vanishes (up to rounding, 1e-12 of its terms) takes the face normal of
+    // the closest triangle; between that and 1e-9 the reference does not judge.
+    if sum.length() <= 1e-12 * weight {
+        return exact_sign(&normal(t));
+    }
+    if sum.length() <= 1e-9 * weight {
+        return 0;
     }
     let d = f64v(&px);
     let s = sum.normalize().dot(d);
