@@ -32,6 +32,9 @@ pub const NULL: u8 = 2;
 /// a linear scan rather than a sort.
 const SCAN_DEDUP: usize = 48;
 
+/// Up to this many candidates of a corner, their distances are kept for a near-tie.
+const SEEN: usize = 32;
+
 /// Where the closest point of a signed corner is searched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -166,8 +169,15 @@ impl Surface<'_> {
     ) -> Option<Signed> {
         let mut best: Option<(f64, u32, DVec3, Feature)> = None;
         let mut runner_up = f64::INFINITY;
+        // The first candidates' distances, so a near-tie need not measure them again.
+        let mut seen = [(0.0f64, 0u32); SEEN];
+        let mut n_seen = 0;
         for t in candidates.clone() {
             let (q, d2, f) = self.closest(p, t);
+            if n_seen < SEEN {
+                seen[n_seen] = (d2, t);
+            }
+            n_seen += 1;
             match best {
                 Some((_, bt, ..)) if bt == t => {}
                 Some((bd, bt, ..)) if !(d2 < bd || (d2 == bd && t < bt)) => {
@@ -182,8 +192,22 @@ impl Surface<'_> {
         }
         let (d2, t, q, f) = best?;
         let reach = d2.sqrt() + TIE_WINDOW;
-        if runner_up <= reach * reach {
-            return Some(self.near_tie(p, candidates, reach * reach));
+        let reach2 = reach * reach;
+        if runner_up <= reach2 {
+            let mut members: Vec<u32> = if n_seen <= SEEN {
+                seen[..n_seen]
+                    .iter()
+                    .filter(|&&(d2, _)| d2 <= reach2)
+                    .map(|&(_, t)| t)
+                    .collect()
+            } else {
+                candidates
+                    .filter(|&t| self.closest(p, t).1 <= reach2)
+                    .collect()
+            };
+            members.sort_unstable();
+            members.dedup();
+            return Some(self.near_tie(p, &members));
         }
         Some(self.sign(p, d2, t, q, f))
     }
@@ -194,15 +218,11 @@ impl Surface<'_> {
         closest_point_on_triangle(p, a, b, c)
     }
 
-    /// The closest of the candidates within `reach2` (squared, `f64`) of `p`, by exact
-    /// distance then lowest index; signed by the pseudo-normal of its exact feature.
+    /// The closest of `members` (the candidates within reach of the closest, ascending,
+    /// distinct), by exact distance then lowest index; signed by the pseudo-normal of its
+    /// exact feature.
     #[cold]
-    fn near_tie(&self, p: DVec3, candidates: impl Iterator<Item = u32>, reach2: f64) -> Signed {
-        let mut members: Vec<u32> = candidates
-            .filter(|&t| self.closest(p, t).1 <= reach2)
-            .collect();
-        members.sort_unstable();
-        members.dedup();
+    fn near_tie(&self, p: DVec3, members: &[u32]) -> Signed {
         // The common case, a shared vertex or edge (or a coincident face): every member's
         // feature certified in f64 and the same set of points, so the same distance.
         let corners = |t: u32| self.triangles[t as usize].map(|v| self.positions[v as usize]);
@@ -227,7 +247,7 @@ impl Surface<'_> {
             return self.sign(p, d2, members[0], q, certified[0].unwrap());
         }
         let mut best: Option<(u32, ExactDistance)> = None;
-        for (t, feature) in members.into_iter().zip(certified) {
+        for (&t, feature) in members.iter().zip(certified) {
             let [a, b, c] = corners(t);
             let exact = match feature {
                 Some(f) => ExactDistance::on_feature(p, [a, b, c], f),
@@ -255,22 +275,17 @@ impl Surface<'_> {
     fn same_feature(&self, s: u32, f: Feature, t: u32, g: Feature) -> bool {
         let corners = |t: u32| self.triangles[t as usize].map(|v| self.positions[v as usize]);
         let (x, y) = (corners(s), corners(t));
-        let points = |v: [DVec3; 3], f: Feature| -> Vec<[u64; 3]> {
-            let mut k: Vec<[u64; 3]> = match f {
-                Feature::Vertex(i) => vec![v[i as usize]],
-                Feature::Edge(i) => vec![v[i as usize], v[(i as usize + 1) % 3]],
-                Feature::Face => v.to_vec(),
+        match (f, g) {
+            (Feature::Vertex(i), Feature::Vertex(j)) => x[i as usize] == y[j as usize],
+            (Feature::Edge(i), Feature::Edge(j)) => {
+                let (i, j) = (i as usize, j as usize);
+                let (a, b) = (x[i], x[(i + 1) % 3]);
+                let (c, d) = (y[j], y[(j + 1) % 3]);
+                (a == c && b == d) || (a == d && b == c)
             }
-            .into_iter()
-            .map(|p| p.to_array().map(f64::to_bits))
-            .collect();
-            k.sort_unstable();
-            k
-        };
-        if f == Feature::Face && g == Feature::Face {
-            return y.iter().all(|&v| on_plane(x[0], x[1], x[2], v));
+            (Feature::Face, Feature::Face) => y.iter().all(|&v| on_plane(x[0], x[1], x[2], v)),
+            _ => false,
         }
-        points(x, f) == points(y, g)
     }
 
     #[inline]
