@@ -258,7 +258,7 @@ impl Surface<'_> {
                 // The same point set (a shared vertex or edge, a coincident face): the
                 // same distance, so the lower index (already kept) wins.
                 Some((bt, be)) if self.same_feature(*bt, be.feature, t, exact.feature) => false,
-                Some((_, be)) => exact.cmp(be).is_lt(),
+                Some((_, be)) => exact.compare(be).is_lt(),
             };
             if closer {
                 best = Some((t, exact));

@@ -304,7 +304,7 @@ impl ExactDistance {
                     den,
                 }
             };
-            if best.as_ref().is_none_or(|b| cand.cmp(b).is_lt()) {
+            if best.as_ref().is_none_or(|b| cand.compare(b).is_lt()) {
                 best = Some(cand);
             }
         }
@@ -312,7 +312,7 @@ impl ExactDistance {
     }
 
     /// Compares two exact distances.
-    pub fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+    pub fn compare(&self, other: &Self) -> std::cmp::Ordering {
         self.num
             .mul(&other.den)
             .sub(&other.num.mul(&self.den))

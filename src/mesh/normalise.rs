@@ -157,11 +157,10 @@ pub fn normalise(mesh: &Mesh, mode: &Normalisation) -> Result<Normalised, Normal
     let cube = match *mode {
         // With margin 0 the bounds are the cube's preimage: the extreme vertices land on
         // the boundary. With a margin every vertex is strictly inside the preimage.
-        Normalisation::Fit { margin } if margin == 0.0 => {
-            let (lo, hi) = mesh.bounds().ok_or(NormaliseError::Empty)?;
-            Some(SourceCube::new(lo, hi))
-        }
-        Normalisation::Fit { .. } => None,
+        Normalisation::Fit { margin } => match mesh.bounds() {
+            Some((lo, hi)) if margin == 0.0 => Some(SourceCube::new(lo, hi)),
+            _ => None,
+        },
         Normalisation::Box { min, max } => Some(SourceCube::new(min, max)),
     };
     let mut vertices_outside = 0;
