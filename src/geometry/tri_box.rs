@@ -75,20 +75,33 @@ impl TriangleTest {
             (x.x * y.y).abs() + (x.y * y.x).abs(),
         );
         let mut proj = [[0.0; 2]; 9];
-        for (j, ej) in e.iter().enumerate() {
-            for i in 0..3 {
-                let (u, w) = ((i + 1) % 3, (i + 2) % 3);
-                proj[3 * j + i] = if ej[u] == 0.0 && ej[w] == 0.0 {
-                    // The edge is parallel to u_i: no axis. An unbounded interval never
-                    // separates and is never a close call.
+        for (j, e) in e.iter().enumerate() {
+            // Per axis u_i x e: (e_u p_w - e_w p_u) with (u, w) the next two axes after i; an
+            // edge parallel to u_i has no axis, and an unbounded interval never separates
+            // and is never a close call.
+            let spans = [
+                (
+                    e.y == 0.0 && e.z == 0.0,
+                    [a, b, c].map(|p| e.y * p.z - e.z * p.y),
+                ),
+                (
+                    e.z == 0.0 && e.x == 0.0,
+                    [a, b, c].map(|p| e.z * p.x - e.x * p.z),
+                ),
+                (
+                    e.x == 0.0 && e.y == 0.0,
+                    [a, b, c].map(|p| e.x * p.y - e.y * p.x),
+                ),
+            ];
+            for (i, (parallel, [p0, p1, p2])) in spans.into_iter().enumerate() {
+                proj[3 * j + i] = if parallel {
                     [f64::NEG_INFINITY, f64::INFINITY]
                 } else {
-                    let p = v.map(|p| ej[u] * p[w] - ej[w] * p[u]);
-                    [p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])]
+                    [p0.min(p1).min(p2), p0.max(p1).max(p2)]
                 };
             }
         }
-        let abs_max = |p: [DVec3; 3]| p[0].abs().max(p[1].abs()).max(p[2].abs()).max_element();
+        let abs_max = |p: &[DVec3; 3]| p[0].abs().max(p[1].abs()).max(p[2].abs()).max_element();
         Self {
             v,
             lo: a.min(b).min(c),
@@ -99,8 +112,8 @@ impl TriangleTest {
             n_mag_a: n_mag.dot(a.abs()),
             e,
             proj,
-            vmax: abs_max(v),
-            emax: abs_max(e),
+            vmax: abs_max(&v),
+            emax: abs_max(&e),
         }
     }
 
