@@ -5,7 +5,7 @@ use clap::Args;
 use gen_dataset::distributed::plan::Plan;
 use gen_dataset::distributed::rank;
 use gen_dataset::field::label::Closest;
-use gen_dataset::run::config::{self, Overrides, SourceKind};
+use gen_dataset::run::config::{self, List, Overrides, SourceKind};
 use gen_dataset::run::driver::{self, RunSummary};
 use gen_dataset::run::progress::{ProgressMode, human_count};
 use gen_dataset::run::source::{ShapeJob, SourceSpec};
@@ -62,9 +62,10 @@ pub struct SettingsArgs {
     #[arg(long, value_name = "M", conflicts_with = "box_")]
     pub margin: Option<f64>,
     /// Use one fixed box for every shape instead of fitting each: six numbers
-    /// xmin,ymin,zmin,xmax,ymax,zmax in source units, or one half-size s for [-s, s]^3.
-    #[arg(long = "box", id = "box_", value_name = "BOX", value_delimiter = ',', num_args = 1..=6, allow_hyphen_values = true)]
-    pub box_: Option<Vec<f64>>,
+    /// xmin,ymin,zmin,xmax,ymax,zmax in source units (one argument, commas, negative numbers
+    /// as they are: --box -5,-5,-5,5,5,5), or one half-size S for [-S, S]^3.
+    #[arg(long = "box", id = "box_", value_name = "BOX", allow_hyphen_values = true, value_parser = config::box_flag)]
+    pub box_: Option<List<f64>>,
     /// Where a signed corner's closest point is searched: among the triangles of the
     /// surface cells touching it (local, as in 3PSDF) or on the whole mesh (global).
     #[arg(long, value_enum, value_name = "MODE")]
@@ -76,6 +77,10 @@ pub struct SettingsArgs {
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
+    /// Keep a shape with no surface cell (no triangle inside the cube, e.g. a --box that
+    /// misses it: every corner null) with a warning, instead of failing it.
+    #[arg(long)]
+    pub allow_empty: bool,
 }
 
 impl SettingsArgs {
@@ -95,10 +100,11 @@ impl SettingsArgs {
             output: self.output,
             depth: self.depth,
             margin: self.margin,
-            box_: self.box_,
+            box_: self.box_.map(|l| l.0),
             closest: self.closest,
             orient: self.orient,
             xyz: self.xyz,
+            allow_empty: self.allow_empty,
             ..Overrides::default()
         }
     }
@@ -187,13 +193,14 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         }
         plan.check_world(rw.world, &output)?;
         let indices = rank::share(&plan.costs(), rw.rank, rw.world);
-        eprintln!(
+        errln!(
             "gen-dataset: {rw}: {} of the plan's {} shapes",
             indices.len(),
             plan.shapes.len()
         );
         resolved.run.rank = rw.rank;
         resolved.run.world = rw.world;
+        resolved.run.planned = Some(std::sync::Arc::new(plan.stamps(&indices)));
         Box::new(plan.jobs(&indices, &plan_path)?.into_iter())
     } else {
         if detected.world > 1 {
@@ -205,7 +212,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if matches!(resolved.inputs, SourceSpec::Demo) {
-            eprintln!(
+            errln!(
                 "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
                 gen_dataset::run::source::demo::jobs().len()
             );
@@ -229,7 +236,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     }
     print_summary(&summary, &resolved.run.output);
     if resolved.run.world > 1 {
-        println!(
+        outln!(
             "rank {} of {} complete; when every rank is, run `gen-dataset finalize {}`",
             resolved.run.rank,
             resolved.run.world,
@@ -252,7 +259,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             100.0 * n as f64 / st.points as f64
         }
     };
-    println!(
+    outln!(
         "gen-dataset: {} shapes done, {} failed{} in {:.2} s",
         st.shapes_done,
         st.shapes_failed,
@@ -263,7 +270,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         },
         st.wall_seconds
     );
-    println!(
+    outln!(
         "points: {} (inside {:.1}%, outside {:.1}%, null {:.1}%), {} points/s",
         human_count(st.points),
         pct(st.counts[0]),
@@ -272,16 +279,22 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         human_count(st.points_per_second as u64)
     );
     let t = &st.stage_seconds;
-    println!(
+    outln!(
         "stage seconds (summed over shapes): load {:.2}, clean {:.2}, orient {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
-        t.load, t.clean, t.orient, t.normalise, t.octree, t.label, st.write_seconds
+        t.load,
+        t.clean,
+        t.orient,
+        t.normalise,
+        t.octree,
+        t.label,
+        st.write_seconds
     );
     let bytes: u64 = s
         .shards
         .iter()
         .map(|x| x.points_bytes + x.shapes_bytes)
         .sum();
-    println!(
+    outln!(
         "output: {} ({} shard pairs, {:.1} MB){}",
         out.display(),
         s.shards.len(),
@@ -291,10 +304,34 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             .map(|m| format!(", manifest {}", m.display()))
             .unwrap_or_default()
     );
+    if st.shapes_outside_box > 0 {
+        outln!(
+            "warning: {} {} vertices outside the box ({} vertices in all), cut off by the cube: \
+             see the warnings and vertices_outside_box columns of the shapes table",
+            st.shapes_outside_box,
+            if st.shapes_outside_box == 1 {
+                "shape has"
+            } else {
+                "shapes have"
+            },
+            st.vertices_outside_box
+        );
+    }
+    if st.shapes_empty > 0 {
+        outln!(
+            "warning: {} {} no surface cell (every corner null), kept by --allow-empty",
+            st.shapes_empty,
+            if st.shapes_empty == 1 {
+                "shape has"
+            } else {
+                "shapes have"
+            }
+        );
+    }
     for f in &s.failures {
-        println!("failed: {f}");
+        outln!("failed: {f}");
     }
     if !s.failures.is_empty() {
-        println!("failures are listed in {}", out.join("failures").display());
+        outln!("failures are listed in {}", out.join("failures").display());
     }
 }
