@@ -8,9 +8,9 @@ use serde::Serialize;
 use std::sync::Arc;
 
 /// Version of the Parquet schemas (points, shapes) and the manifest layout.
-pub const SCHEMA_VERSION: &str = "1.1.0";
+pub const SCHEMA_VERSION: &str = "1.2.0";
 /// Version of the label semantics (rules v1).
-pub const LABEL_SEMANTICS: &str = "1";
+pub const LABEL_SEMANTICS: &str = "2";
 /// Name and version of this generator.
 pub const GENERATOR: &str = concat!("gen-dataset ", env!("CARGO_PKG_VERSION"));
 
@@ -35,6 +35,8 @@ pub mod keys {
     /// Which table the file holds: `points`, `shapes`, or a per-shape table (`surface`,
     /// `samples`).
     pub const TABLE: &str = "gen_dataset.table";
+    /// Number of ranks of the run that wrote the shard, when more than 1 (absent: 1).
+    pub const WORLD: &str = "gen_dataset.world";
 }
 
 /// Columns of a points shard (one row per labelled corner, one row group per shape).
@@ -77,7 +79,9 @@ pub fn shapes_schema() -> Arc<Schema> {
         "faces_flipped",
         "faces_unseen",
         "faces_propagated",
-        "faces_looked_out",
+        "faces_by_normals",
+        "faces_by_volume",
+        "faces_ambiguous",
         "faces_double_sided_removed",
         "interior_viewpoints",
         "orient_rays",

@@ -193,7 +193,7 @@ impl<'a> QueryField<'a> {
     /// The label (0 inside, 1 outside, 2 null) and signed distance (NaN iff null) at `p`.
     pub fn label(&self, p: DVec3, scratch: &mut Scratch) -> (u8, f32) {
         match self.signed(p, scratch) {
-            Some(s) => (s.label(), s.sdf as f32),
+            Some(s) => (s.label(), label::sdf_f32(s.sdf)),
             None => (NULL, f32::NAN),
         }
     }

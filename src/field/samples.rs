@@ -7,7 +7,7 @@
 //! anything is measured at them, so what a reader loads is exactly where the values hold.
 //! Values are computed in parallel over fixed chunks and gathered in order.
 
-use crate::field::label::NULL;
+use crate::field::label::{NULL, sdf_f32};
 use crate::field::occupancy::Occupancy;
 use crate::field::query::{QueryField, Scratch};
 use crate::geometry::bvh::ClosestBvh;
@@ -390,7 +390,7 @@ fn measure(p: DVec3, m: &Measure<'_>, scratch: &mut Scratch) -> Values {
                 .field
                 .unsigned_within(p, &s, scratch)
                 .unwrap_or_else(|| global(p, m));
-            (s.label(), s.sdf as f32, d)
+            (s.label(), sdf_f32(s.sdf), d)
         }
         None => (NULL, f32::NAN, global(p, m)),
     };

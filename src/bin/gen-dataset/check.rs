@@ -29,15 +29,15 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
         check::check_with(&a.out, Some(&rebuild::Rebuilder))?
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rep)?);
+        outln!("{}", serde_json::to_string_pretty(&rep)?);
     } else {
         for p in &rep.problems {
-            println!("{p}");
+            outln!("{p}");
         }
         for n in &rep.notes {
-            println!("note: {n}");
+            outln!("note: {n}");
         }
-        println!(
+        outln!(
             "gen-dataset check: {}: {} ({} shard pairs, {} shapes, {} rows checked{})",
             a.out.display(),
             if rep.is_clean() {

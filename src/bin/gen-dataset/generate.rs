@@ -75,6 +75,10 @@ pub struct SettingsArgs {
     /// loaded (none) [default: visibility].
     #[arg(long, value_enum, value_name = "MODE")]
     pub orient: Option<gen_dataset::orient::OrientMode>,
+    /// The input files are scenes (rooms seen from inside): faces turn towards the room air,
+    /// not towards the outside. 3D-FRONT shapes are always scenes.
+    #[arg(long)]
+    pub scene: bool,
     /// Also write float x, y, z columns (positions in the cube).
     #[arg(long)]
     pub xyz: bool,
@@ -114,6 +118,7 @@ impl SettingsArgs {
             box_: self.box_.map(|l| l.0),
             closest: self.closest,
             orient: self.orient,
+            scene: self.scene,
             xyz: self.xyz,
             allow_empty: self.allow_empty,
             surface_points: self.surface_points.map(|l| l.0),
@@ -206,13 +211,14 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         }
         plan.check_world(rw.world, &output)?;
         let indices = rank::share(&plan.costs(), rw.rank, rw.world);
-        eprintln!(
+        errln!(
             "gen-dataset: {rw}: {} of the plan's {} shapes",
             indices.len(),
             plan.shapes.len()
         );
         resolved.run.rank = rw.rank;
         resolved.run.world = rw.world;
+        resolved.run.planned = Some(std::sync::Arc::new(plan.stamps(&indices)));
         Box::new(plan.jobs(&indices, &plan_path)?.into_iter())
     } else {
         if detected.world > 1 {
@@ -224,7 +230,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if matches!(resolved.inputs, SourceSpec::Demo) {
-            eprintln!(
+            errln!(
                 "gen-dataset: no --input given: labelling the built-in demo set ({} shapes)",
                 gen_dataset::run::source::demo::jobs().len()
             );
@@ -248,7 +254,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     }
     print_summary(&summary, &resolved.run.output);
     if resolved.run.world > 1 {
-        println!(
+        outln!(
             "rank {} of {} complete; when every rank is, run `gen-dataset finalize {}`",
             resolved.run.rank,
             resolved.run.world,
@@ -271,7 +277,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             100.0 * n as f64 / st.points as f64
         }
     };
-    println!(
+    outln!(
         "gen-dataset: {} shapes done, {} failed{} in {:.2} s",
         st.shapes_done,
         st.shapes_failed,
@@ -282,7 +288,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         },
         st.wall_seconds
     );
-    println!(
+    outln!(
         "points: {} (inside {:.1}%, outside {:.1}%, null {:.1}%), {} points/s",
         human_count(st.points),
         pct(st.counts[0]),
@@ -291,9 +297,15 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         human_count(st.points_per_second as u64)
     );
     let t = &st.stage_seconds;
-    println!(
+    outln!(
         "stage seconds (summed over shapes): load {:.2}, clean {:.2}, orient {:.2}, normalise {:.2}, octree {:.2}, label {:.2}, write {:.2}",
-        t.load, t.clean, t.orient, t.normalise, t.octree, t.label, st.write_seconds
+        t.load,
+        t.clean,
+        t.orient,
+        t.normalise,
+        t.octree,
+        t.label,
+        st.write_seconds
     );
     if !st.table_rows.is_empty() {
         let rows: Vec<String> = st
@@ -312,7 +324,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         .iter()
         .map(|x| x.points_bytes + x.shapes_bytes + x.tables.iter().map(|t| t.bytes).sum::<u64>())
         .sum();
-    println!(
+    outln!(
         "output: {} ({} shard pairs, {:.1} MB){}",
         out.display(),
         s.shards.len(),
@@ -323,7 +335,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
             .unwrap_or_default()
     );
     if st.shapes_outside_box > 0 {
-        println!(
+        outln!(
             "warning: {} {} vertices outside the box ({} vertices in all), cut off by the cube: \
              see the warnings and vertices_outside_box columns of the shapes table",
             st.shapes_outside_box,
@@ -336,7 +348,7 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         );
     }
     if st.shapes_empty > 0 {
-        println!(
+        outln!(
             "warning: {} {} no surface cell (every corner null), kept by --allow-empty",
             st.shapes_empty,
             if st.shapes_empty == 1 {
@@ -347,9 +359,9 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
         );
     }
     for f in &s.failures {
-        println!("failed: {f}");
+        outln!("failed: {f}");
     }
     if !s.failures.is_empty() {
-        println!("failures are listed in {}", out.join("failures").display());
+        outln!("failures are listed in {}", out.join("failures").display());
     }
 }

@@ -1,7 +1,7 @@
 //! The status verb: ranks done, running and not started, shapes done and failed, points so far.
 
 use clap::Args;
-use gen_dataset::distributed::status::{self, RankState};
+use gen_dataset::distributed::status::{self, ManifestState, RankState};
 use gen_dataset::run::progress::human_count;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -34,14 +34,14 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
                 a.output.display()
             );
         }
-        println!("{}", s.incomplete_spec());
+        outln!("{}", s.incomplete_spec());
         return Ok(ExitCode::SUCCESS);
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        outln!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    outln!(
         "{}: {} ranks: {} done, {} running, {} interrupted, {} not started{}",
         a.output.display(),
         s.world
@@ -51,9 +51,19 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
         s.count(RankState::Running),
         s.count(RankState::Interrupted),
         s.count(RankState::NotStarted),
-        if s.finalized { "; finalized" } else { "" }
+        match s.manifest {
+            ManifestState::None => String::new(),
+            ManifestState::Complete => "; finalized".into(),
+            ManifestState::Partial => "; finalized (partial)".into(),
+            ManifestState::Stale => format!(
+                "; manifest.json is STALE ({}): run finalize again",
+                s.manifest_stale
+                    .as_deref()
+                    .unwrap_or("it does not match the ranks")
+            ),
+        }
     );
-    println!(
+    outln!(
         "shapes: {} done{}, {} failed; points so far: {}",
         s.shapes_done,
         s.shapes_planned
@@ -69,7 +79,7 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
             RankState::Interrupted => "interrupted",
             RankState::NotStarted => "not started",
         };
-        println!(
+        outln!(
             "  rank {:>5}: {:<11} shapes {}{} done, {} failed, {} points, {} shards{}",
             r.rank,
             state,

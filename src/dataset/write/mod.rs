@@ -22,5 +22,5 @@ pub mod tables;
 
 pub use files::{Layout, write_atomic};
 pub use record::{RankStats, ShapeFailure, ShapeOutput, ShapeRecord, Stage, StageTimes};
-pub use shard::{RankWriter, ShardInfo, WriteError, WriterOptions};
+pub use shard::{Guard, RankWriter, ShardInfo, WriteError, WriterOptions, remove_manifest};
 pub use tables::{TableFile, TableRows, TableSpec};
