@@ -78,7 +78,8 @@ mod tests {
         let p = Params::default();
         let json = p.to_json();
         for key in ["surface_points", "samples", "allow_empty"] {
-            assert!(!json.contains(key), "{key} in {json}");
+            let key = format!("\"{key}\":");
+            assert!(!json.contains(&key), "{key} in {json}");
         }
         let with = Params {
             surface_points: vec![300, 3000],
