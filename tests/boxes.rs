@@ -6,7 +6,7 @@
 mod common;
 
 use arrow_array::{Array, StringArray, UInt64Array};
-use common::{fixture, run_in, text};
+use common::{bin, fixture, run_in, text};
 use gen_dataset::dataset::read;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -307,6 +307,12 @@ fn allow_empty_keeps_a_missed_shape_with_a_warning() {
             man["params"]["allow_empty"], true,
             "recorded with the parameters"
         );
+        // The run's own output passes `check`: a kept empty shape is no problem there.
+        let c = bin()
+            .args(["check", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(c.status.success(), "check: {}", text(&c));
     };
     let o = run_in(
         dir.path(),

@@ -19,6 +19,7 @@
 
 use crate::dataset::check_tables::{self, MeshSource};
 use crate::dataset::manifest::{self, Completion, Manifest};
+use crate::dataset::params::Params;
 use crate::dataset::read::{self, ShapeRow};
 use crate::dataset::schema::{self, keys};
 use crate::dataset::write::files::{Layout, is_temp_name};
@@ -567,12 +568,19 @@ fn check_pair(
             ),
         );
     }
+    // Shapes with no surface cell are errors unless the run kept them on purpose.
+    let allow_empty = pmeta
+        .kv
+        .get(keys::PARAMS)
+        .and_then(|j| serde_json::from_str::<Params>(j).ok())
+        .is_some_and(|p| p.allow_empty);
     let pair = Pair {
         prel: &prel,
         srel: &srel,
         ppath: &ppath,
         pmeta: &pmeta,
         depth,
+        allow_empty,
     };
     for row in &rows {
         pair.check_shape(row, seen, rep);
@@ -663,6 +671,8 @@ struct Pair<'a> {
     pmeta: &'a read::FileMeta,
     /// The points shard's depth, when its metadata gives a valid one.
     depth: Option<u8>,
+    /// The run kept shapes without surface cells (`--allow-empty`).
+    allow_empty: bool,
 }
 
 impl Pair<'_> {
@@ -736,7 +746,7 @@ impl Pair<'_> {
             );
         }
         rep.rows += pts.labels.len() as u64;
-        check_rows(&pts.labels, d, row, prel, rep);
+        check_rows(&pts.labels, d, row, prel, self.allow_empty, rep);
     }
 }
 
@@ -754,8 +764,16 @@ impl Tally {
     }
 }
 
-/// Checks one shape's rows (depth `d`) against label rules v1 and its shapes row.
-pub fn check_rows(labels: &Labels, d: u8, row: &ShapeRow, file: &str, rep: &mut Report) {
+/// Checks one shape's rows (depth `d`) against label rules v1 and its shapes row. A shape
+/// without a signed corner is a problem unless `allow_empty` (the run's `--allow-empty`).
+pub fn check_rows(
+    labels: &Labels,
+    d: u8,
+    row: &ShapeRow,
+    file: &str,
+    allow_empty: bool,
+    rep: &mut Report,
+) {
     let n = 1u32 << d;
     let bound = 3f64.sqrt() / n as f64 * (1.0 + 1e-6);
     let mut t = Tally::default();
@@ -881,7 +899,7 @@ pub fn check_rows(labels: &Labels, d: u8, row: &ShapeRow, file: &str, rep: &mut 
             )
         });
     }
-    if counts[0] + counts[1] == 0 {
+    if counts[0] + counts[1] == 0 && !allow_empty {
         t.add(Kind::NoSignedCorner, || {
             "has no signed corner: no surface cell at all (is the shape outside the box?)".into()
         });
