@@ -258,16 +258,14 @@ fn a_subnormal_distance_is_stored_with_its_sign_and_check_accepts_it() {
         let z = if i & 4 != 0 { "0.5" } else { "-0.5" };
         obj += &format!("v {x} {y} {z}\n");
     }
-    for q in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
-        obj += &format!("f {} {} {}\n", q[0] + 1, q[1] + 1, q[2] + 1);
-        obj += &format!("f {} {} {}\n", q[0] + 1, q[2] + 1, q[3] + 1);
+    for [a, b, c] in gen_dataset::geometry::box_triangles() {
+        obj += &format!(
+            "f {} {} {}
+",
+            a + 1,
+            b + 1,
+            c + 1
+        );
     }
     let c = case(
         &obj,

@@ -262,27 +262,10 @@ fn torus3_in_signs_agree_with_an_inside_test_after_orientation() {
 }
 
 fn cube(centre: f32, half: f32, flipped: bool) -> Mesh {
-    let mut m = Mesh::default();
-    for i in 0..8u32 {
-        let s = |b: u32| if i >> b & 1 == 1 { half } else { -half };
-        m.positions
-            .push([centre + s(0), centre + s(1), centre + s(2)]);
-    }
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    for q in quads {
-        let (a, b) = ([q[0], q[1], q[2]], [q[0], q[2], q[3]]);
-        for mut t in [a, b] {
-            if flipped {
-                t.swap(1, 2);
-            }
-            m.triangles.push(t);
+    let mut m = procedural::cuboid([centre - half; 3], [centre + half; 3]);
+    if flipped {
+        for t in &mut m.triangles {
+            t.swap(1, 2);
         }
     }
     m

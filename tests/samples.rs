@@ -11,7 +11,7 @@ use common::{
 use gen_dataset::dataset::params::Params;
 use gen_dataset::dataset::read::{self, SampleRows, ShapeRow, SurfaceRows};
 use gen_dataset::field::lattice::LatticeIndex;
-use gen_dataset::geometry::closest_point_on_triangle;
+use gen_dataset::geometry::{box_corner, box_triangles, closest_point_on_triangle};
 use gen_dataset::mesh::Mesh;
 use gen_dataset::mesh::normalise::Normalisation;
 use gen_dataset::orient::{OrientMode, OrientParams};
@@ -108,21 +108,9 @@ fn measured(mesh: &Mesh, params: &Params) -> Labelled {
 /// A closed axis-aligned box, outward winding, appended to `p` and `t`.
 fn push_box(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: f64, hi: f64) {
     let base = p.len() as u32;
-    for i in 0..8u32 {
-        let c = |b: u32| if i >> b & 1 == 1 { hi } else { lo };
-        p.push(DVec3::new(c(0), c(1), c(2)));
-    }
-    for q in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
-        t.push([q[0], q[1], q[2]].map(|v| v + base));
-        t.push([q[0], q[2], q[3]].map(|v| v + base));
-    }
+    let (l, h) = (DVec3::splat(lo), DVec3::splat(hi));
+    p.extend((0..8).map(|i| box_corner(i, l, h)));
+    t.extend(box_triangles().map(|f| f.map(|v| v + base)));
 }
 
 #[test]

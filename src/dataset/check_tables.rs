@@ -359,35 +359,26 @@ fn check_shape(
     let path = root.join(rel);
     let rg = row.row_group as usize;
     let mut t = Tally::default();
-    let ids = match table {
-        "surface" => match read::read_surface(&path, rg) {
-            Ok(rows) => {
-                surface_rules(&rows, params, geometry, &mut t);
-                rows.shape_id
-            }
-            Err(e) => {
-                return rep.push(
-                    Kind::Unreadable,
-                    Some(rel),
-                    Some(&row.shape_id),
-                    e.to_string(),
-                );
-            }
-        },
-        _ => match read::read_samples(&path, rg) {
-            Ok(rows) => {
-                samples_rules(&rows, params, geometry, &mut t);
-                rows.shape_id
-            }
-            Err(e) => {
-                return rep.push(
-                    Kind::Unreadable,
-                    Some(rel),
-                    Some(&row.shape_id),
-                    e.to_string(),
-                );
-            }
-        },
+    let read = match table {
+        "surface" => read::read_surface(&path, rg).map(|rows| {
+            surface_rules(&rows, params, geometry, &mut t);
+            rows.shape_id
+        }),
+        _ => read::read_samples(&path, rg).map(|rows| {
+            samples_rules(&rows, params, geometry, &mut t);
+            rows.shape_id
+        }),
+    };
+    let ids = match read {
+        Ok(ids) => ids,
+        Err(e) => {
+            return rep.push(
+                Kind::Unreadable,
+                Some(rel),
+                Some(&row.shape_id),
+                e.to_string(),
+            );
+        }
     };
     if let Some(other) = ids.iter().find(|id| **id != row.shape_id) {
         t.add(Kind::WrongShape, || {

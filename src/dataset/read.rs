@@ -169,38 +169,11 @@ pub struct ShapePoints {
 
 /// Reads row group `row_group` of a points shard (and nothing else of the file).
 pub fn read_points(path: &Path, row_group: usize) -> Result<ShapePoints, ReadError> {
-    let b = builder(path)?;
-    let count = b.metadata().num_row_groups();
-    if row_group >= count {
-        return Err(ReadError::RowGroup {
-            path: path.to_path_buf(),
-            row_group,
-            count,
-        });
-    }
-    let schema = b.schema().clone();
-    // One batch for the whole row group: no per-batch overhead, no concatenation.
-    let group_rows = b.metadata().row_group(row_group).num_rows().max(1) as usize;
-    let reader = b
-        .with_row_groups(vec![row_group])
-        .with_batch_size(group_rows)
-        .build()
-        .map_err(|source| ReadError::Parquet {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    let mut batches = Vec::new();
-    for batch in reader {
-        batches.push(batch.map_err(|e| ReadError::Parquet {
-            path: path.to_path_buf(),
-            source: e.into(),
-        })?);
-    }
+    let batch = read_row_group(path, row_group)?;
     let mut out = ShapePoints::default();
-    if batches.is_empty() {
+    if batch.num_rows() == 0 {
         return Ok(out);
     }
-    let batch = arrow_select_concat(&schema, &batches, path)?;
     let ids = batch
         .column_by_name("shape_id")
         .and_then(|c| c.as_dictionary_opt::<Int32Type>())

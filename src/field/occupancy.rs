@@ -338,26 +338,11 @@ mod tests {
 
     /// A closed axis-aligned box as 12 triangles, outward winding.
     fn cube(lo: f64, hi: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
-        let p: Vec<DVec3> = (0..8)
-            .map(|i| {
-                let c = |b: u32| if i >> b & 1 == 1 { hi } else { lo };
-                DVec3::new(c(0), c(1), c(2))
-            })
+        let (l, h) = (DVec3::splat(lo), DVec3::splat(hi));
+        let p = (0..8)
+            .map(|i| crate::geometry::box_corner(i, l, h))
             .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let mut t = Vec::new();
-        for q in quads {
-            t.push([q[0], q[1], q[2]]);
-            t.push([q[0], q[2], q[3]]);
-        }
-        (p, t)
+        (p, crate::geometry::box_triangles().to_vec())
     }
 
     #[test]

@@ -1,13 +1,16 @@
 //! Geometry: exact predicates and queries on triangles in `f64` (closest point, triangle-box
-//! overlap), the BVHs over a mesh's triangles, and angle-weighted pseudo-normals.
+//! overlap), the BVHs over a mesh's triangles, angle-weighted pseudo-normals, and the
+//! triangles of a box.
 //!
 //! The lowest part: it imports no other part of the crate.
 
+pub mod boxes;
 pub mod bvh;
 pub mod exact;
 pub mod point_triangle;
 pub mod pseudonormal;
 pub mod tri_box;
 
+pub use boxes::{box_corner, box_triangles};
 pub use point_triangle::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};
 pub use tri_box::{Aabb3, TriangleTest, triangle_overlaps_box};

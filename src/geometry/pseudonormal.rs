@@ -127,21 +127,9 @@ mod tests {
     fn cube_corner_pseudo_normal_points_outward_diagonally() {
         // Unit cube, outward winding.
         let p: Vec<DVec3> = (0..8)
-            .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+            .map(|i| crate::geometry::box_corner(i, DVec3::ZERO, DVec3::ONE))
             .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let mut tris = Vec::new();
-        for q in quads {
-            tris.push([q[0], q[1], q[2]]);
-            tris.push([q[0], q[2], q[3]]);
-        }
+        let tris = crate::geometry::box_triangles().to_vec();
         let pn = PseudoNormals::compute(&p, &tris);
         let expect = DVec3::new(1.0, 1.0, 1.0).normalize();
         assert!((pn.vertex[7] - expect).length() < 1e-12, "{}", pn.vertex[7]);

@@ -1,7 +1,25 @@
-//! Procedural test shapes with known geometry: sphere, torus, open cylinder, parallel planes, wedge.
+//! Procedural test shapes with known geometry: sphere, torus, open cylinder, parallel planes,
+//! wedge, box.
 
+use crate::geometry::{box_corner, box_triangles};
 use crate::mesh::Mesh;
+use glam::DVec3;
 use std::f64::consts::PI;
+
+/// A closed axis-aligned box from `lo` to `hi`, 8 vertices and 12 triangles, outward winding
+/// (corners numbered as in [`box_corner`]).
+pub fn cuboid(lo: [f32; 3], hi: [f32; 3]) -> Mesh {
+    let (l, h) = (
+        DVec3::from(lo.map(f64::from)),
+        DVec3::from(hi.map(f64::from)),
+    );
+    let mut m = Mesh::default();
+    for i in 0..8 {
+        m.positions.push(box_corner(i, l, h).as_vec3().to_array());
+    }
+    m.triangles.extend(box_triangles());
+    m
+}
 
 /// A closed UV sphere of `radius` centred at the origin, `seg` segments around and
 /// `rings` from pole to pole, outward winding.
