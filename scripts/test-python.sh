@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Trainer-side tests: builds the release binary, prepares a cached venv with pip, runs pytest on
-# python/tests (the tests generate their small datasets with that binary).
+# Trainer-side tests: builds the release binary, prepares a cached venv with pip, installs the
+# package twice (with the native module gen_dataset._native, and without Rust: the reader
+# alone), runs pytest on python/tests (the tests generate their small datasets with that
+# binary; tests/test_label.py compares gen_dataset.label with it).
 #
 # Environment:
 #   GEN_DATASET_CACHE   where the venv lives [${XDG_CACHE_HOME:-~/.cache}/gen-dataset]
@@ -59,11 +61,28 @@ esac
 # Test the package as pip installs it (not the source folder): a packaging mistake fails here.
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/gen-dataset-pytest.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
-echo "== pip install ./python into a scratch folder"
+echo "== pip install ./python into a scratch folder (builds the native module gen_dataset._native)"
 "$VPY" -m pip install --quiet --no-deps --no-build-isolation --target "$WORK/site" ./python
+ls "$WORK"/site/gen_dataset/_native*.so >/dev/null 2>&1 || {
+    echo "test-python: pip install ./python did not build gen_dataset._native (is cargo on PATH?)" >&2
+    exit 1
+}
+rm -rf python/build python/*.egg-info   # else the next install would reuse the module built
+# The same without Rust (no rustc or cargo on PATH): the reader alone, as a trainer installs it.
+NORUST_PATH=$(echo "$PATH" | tr ':' '\n' | while read -r d; do
+    [ -n "$d" ] && [ ! -x "$d/rustc" ] && [ ! -x "$d/cargo" ] && printf '%s:' "$d"; done)
+echo "== pip install ./python without Rust on PATH (the reader alone)"
+PATH=${NORUST_PATH%:} "$VPY" -m pip install --quiet --no-deps --no-build-isolation \
+    --target "$WORK/site-reader" ./python
+if ls "$WORK"/site-reader/gen_dataset/_native*.so >/dev/null 2>&1; then
+    echo "test-python: the install without Rust still has gen_dataset._native" >&2
+    exit 1
+fi
 rm -rf python/build python/*.egg-info
 export PYTHONPATH=$WORK/site
 export GEN_DATASET_SITE=$WORK/site   # a test checks gen_dataset is imported from there
+export GEN_DATASET_READER_SITE=$WORK/site-reader   # tests/test_reader_alone.py imports it
+export GEN_DATASET_REQUIRE_NATIVE=1  # tests/test_label.py fails, not skips, without it
 
 echo "== pytest python/tests"
 set +e

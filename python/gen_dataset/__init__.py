@@ -11,6 +11,8 @@
 workers, epochs, a per-worker cache); ``gen_dataset.torch`` wraps them as PyTorch datasets.
 ``ds.surface`` / ``ds.samples`` read the per-shape tables, ``voxelize`` makes IF-Net input
 grids and ``gen_dataset.torch.PointCloudCompletion`` yields point-cloud completion items.
+``label(vertices, faces, depth)`` labels a mesh in memory with the generator's Rust code
+(the optional native module; see ``gen_dataset.inmemory``).
 """
 
 from .arrays import FIELDS, ShapeArrays
@@ -23,7 +25,8 @@ from .dataset import (
     Dataset,
     open_dataset,
 )
-from .errors import DatasetError
+from .errors import DatasetError, MeshError
+from .inmemory import has_native, label, load_mesh
 from .sampling import sample, sample_indices
 from .completion import completion_item
 from .shapes import Shape, Shapes
@@ -44,6 +47,7 @@ __all__ = [
     "OUTSIDE",
     "Dataset",
     "DatasetError",
+    "MeshError",
     "Shape",
     "ShapeArrays",
     "Shapes",
@@ -57,4 +61,7 @@ __all__ = [
     "grid_coords",
     "grid_points",
     "voxelize",
+    "has_native",
+    "label",
+    "load_mesh",
 ]

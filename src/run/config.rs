@@ -454,6 +454,46 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         None => (PipelineFile::default(), PathBuf::new()),
     };
     let inputs = resolve_source(o, &file, &base)?;
+    let params = resolve_params(o, &file)?;
+    let shard_size = match (&o.shard_size, &file.output.shard_size) {
+        (Some(s), _) => parse_size(s)?,
+        (None, Some(SizeValue::Text(s))) => parse_size(s)?,
+        (None, Some(SizeValue::Bytes(b))) => *b,
+        (None, None) => DEFAULT_SHARD_SIZE,
+    };
+    let zstd_level = o
+        .zstd_level
+        .or(file.output.zstd_level)
+        .unwrap_or(DEFAULT_ZSTD_LEVEL);
+    if !(1..=22).contains(&zstd_level) {
+        return Err(ConfigError::Invalid(format!(
+            "zstd level {zstd_level} is outside 1..=22"
+        )));
+    }
+    let run = RunOptions {
+        params,
+        output: o
+            .output
+            .clone()
+            .or(file.output.dir)
+            .unwrap_or_else(|| PathBuf::from("dataset")),
+        rank: 0,
+        world: 1,
+        threads: o.threads.or(file.run.threads).unwrap_or(0),
+        zstd_level,
+        shard_size,
+        in_flight: o.in_flight.or(file.run.in_flight).unwrap_or(0),
+        progress: o.progress,
+        overwrite: o.overwrite,
+        planned: None,
+    };
+    Ok(Resolved { inputs, run })
+}
+
+/// The row-affecting parameters: flags over the pipeline file over defaults, checked as
+/// [`resolve`] checks them (the same messages). [`PipelineFile::default`] gives the flags
+/// alone, as for a mesh labelled in memory.
+pub fn resolve_params(o: &Overrides, file: &PipelineFile) -> Result<Params, ConfigError> {
     let depth = o.depth.or(file.octree.depth).unwrap_or(8);
     if !(1..=crate::field::octree::MAX_DEPTH).contains(&depth) {
         return Err(ConfigError::Invalid(format!(
@@ -484,21 +524,6 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
     {
         return Err(ConfigError::Invalid(format!(
             "margin {margin} is outside [0, 0.5)"
-        )));
-    }
-    let shard_size = match (&o.shard_size, &file.output.shard_size) {
-        (Some(s), _) => parse_size(s)?,
-        (None, Some(SizeValue::Text(s))) => parse_size(s)?,
-        (None, Some(SizeValue::Bytes(b))) => *b,
-        (None, None) => DEFAULT_SHARD_SIZE,
-    };
-    let zstd_level = o
-        .zstd_level
-        .or(file.output.zstd_level)
-        .unwrap_or(DEFAULT_ZSTD_LEVEL);
-    if !(1..=22).contains(&zstd_level) {
-        return Err(ConfigError::Invalid(format!(
-            "zstd level {zstd_level} is outside 1..=22"
         )));
     }
     let d = OrientParams::default();
@@ -532,24 +557,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         surface_points: surface_points(o, &file.samples)?,
         samples: sample_sets(o, &file.samples)?,
     };
-    let run = RunOptions {
-        params,
-        output: o
-            .output
-            .clone()
-            .or(file.output.dir)
-            .unwrap_or_else(|| PathBuf::from("dataset")),
-        rank: 0,
-        world: 1,
-        threads: o.threads.or(file.run.threads).unwrap_or(0),
-        zstd_level,
-        shard_size,
-        in_flight: o.in_flight.or(file.run.in_flight).unwrap_or(0),
-        progress: o.progress,
-        overwrite: o.overwrite,
-        planned: None,
-    };
-    Ok(Resolved { inputs, run })
+    Ok(params)
 }
 
 /// `--surface-points` over `[samples] surface_points`: sorted, each size once.

@@ -9,6 +9,7 @@
 
 pub mod config;
 pub mod driver;
+pub mod in_memory;
 pub mod lock;
 pub mod process;
 pub mod progress;

@@ -324,29 +324,40 @@ pub fn shape_tables<L>(
         file: file.to_string(),
         message: source.to_string(),
     };
-    let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
     let mut out = Vec::new();
     if !params.surface_points.is_empty() {
-        let sets: Vec<_> = params
-            .surface_points
-            .iter()
-            .map(|&n| samples::surface_set(shape_id, n, positions, triangles, &l.normals.face))
-            .collect();
+        let sets = surface_sets(l, params, shape_id);
         out.push(tables::surface_rows(shape_id, &sets).map_err(arrow)?);
     }
     if !params.samples.is_empty() {
-        out.push(sample_rows(l, params, shape_id).map_err(arrow)?);
+        let sets = sample_sets(l, params, shape_id);
+        out.push(tables::samples_rows(shape_id, &sets).map_err(arrow)?);
     }
     Ok(out)
 }
 
-/// The samples rows of a labelled shape: the BVH, the inside test and the sets' positions
-/// are made side by side, then every value is measured in parallel.
-fn sample_rows<L>(
+/// The surface point clouds of a labelled shape, one per size in `params.surface_points`
+/// (seeded by `shape_id`).
+pub fn surface_sets<L>(
     l: &Labelled<L>,
     params: &Params,
     shape_id: &str,
-) -> Result<TableRows, arrow_schema::ArrowError> {
+) -> Vec<samples::SurfaceSet> {
+    let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
+    params
+        .surface_points
+        .iter()
+        .map(|&n| samples::surface_set(shape_id, n, positions, triangles, &l.normals.face))
+        .collect()
+}
+
+/// The query sets of a labelled shape, one per `params.samples` (seeded by `shape_id`):
+/// the BVH, the inside test and the sets' positions are made side by side, then every
+/// value is measured in parallel. None (and nothing built) when there are no sets.
+pub fn sample_sets<L>(l: &Labelled<L>, params: &Params, shape_id: &str) -> Vec<samples::SampleSet> {
+    if params.samples.is_empty() {
+        return Vec::new();
+    }
     let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
     let drawn = || -> Vec<_> {
         params
@@ -373,19 +384,18 @@ fn sample_rows<L>(
         bvh: &bvh,
         occupancy: occupancy.as_ref(),
     };
-    let sets: Vec<_> = params
+    params
         .samples
         .iter()
         .zip(drawn)
         .map(|(spec, (points, sigma))| samples::measure_set(spec, points, sigma, &m))
-        .collect();
-    tables::samples_rows(shape_id, &sets)
+        .collect()
 }
 
 /// The warnings a shape gets when the normalisation leaves part or all of it outside the
 /// cube: vertices outside the box (cut off), and no surface cell at all (kept only with
 /// `allow_empty`).
-fn box_warnings<L>(l: &Labelled<L>, params: &Params) -> Vec<String> {
+pub(crate) fn box_warnings<L>(l: &Labelled<L>, params: &Params) -> Vec<String> {
     let n = &l.normalised;
     if n.vertices_outside == 0 && !l.tree.surface.is_empty() {
         return Vec::new();

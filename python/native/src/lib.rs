@@ -1,0 +1,316 @@
+//! `gen_dataset._native`: the gen-dataset library for Python, labelling a mesh held in
+//! memory (`gen_dataset.label`) and loading a mesh file as a run reads it
+//! (`gen_dataset.load_mesh`). The Python wrapper (`gen_dataset/inmemory.py`) checks and converts
+//! the arrays; this module only moves them in and out of
+//! [`gen_dataset::run::in_memory`], with the GIL released while it works.
+
+use gen_dataset::mesh::{FaceData, Mesh};
+use gen_dataset::run::config::{self, Overrides, PipelineFile};
+use gen_dataset::run::in_memory::{self, InMemory};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
+
+/// The row-affecting parameters, as the CLI's flags give them.
+struct Options {
+    depth: i64,
+    orient: String,
+    box_: Option<Vec<f64>>,
+    margin: f64,
+    closest: String,
+    scene: bool,
+    allow_empty: bool,
+    surface_points: Vec<u32>,
+    samples: Vec<String>,
+}
+
+impl Options {
+    /// The run parameters, checked with the CLI's messages.
+    fn params(&self) -> Result<gen_dataset::dataset::params::Params, String> {
+        use gen_dataset::field::label::Closest;
+        use gen_dataset::orient::OrientMode;
+        let depth = u8::try_from(self.depth).map_err(|_| {
+            format!(
+                "depth {} is outside 1..={}",
+                self.depth,
+                gen_dataset::field::octree::MAX_DEPTH
+            )
+        })?;
+        let orient = match self.orient.as_str() {
+            "visibility" => OrientMode::Visibility,
+            "none" => OrientMode::None,
+            o => return Err(format!("orient {o:?}: expected \"visibility\" or \"none\"")),
+        };
+        let closest = match self.closest.as_str() {
+            "local" => Closest::Local,
+            "global" => Closest::Global,
+            c => return Err(format!("closest {c:?}: expected \"local\" or \"global\"")),
+        };
+        let samples = self
+            .samples
+            .iter()
+            .map(|s| s.parse().map_err(|e| format!("samples {s:?}: {e}")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let o = Overrides {
+            depth: Some(depth),
+            orient: Some(orient),
+            box_: self.box_.clone(),
+            margin: Some(self.margin),
+            closest: Some(closest),
+            scene: self.scene,
+            allow_empty: self.allow_empty,
+            surface_points: (!self.surface_points.is_empty()).then(|| self.surface_points.clone()),
+            samples,
+            ..Overrides::default()
+        };
+        config::resolve_params(&o, &PipelineFile::default()).map_err(|e| e.to_string())
+    }
+}
+
+/// What went wrong, before it becomes a Python exception.
+enum Failure {
+    /// Bad parameters: `ValueError`.
+    Params(String),
+    /// A mesh the pipeline refuses: `gen_dataset.MeshError`.
+    Mesh(String),
+    /// A panic (a bug): `RuntimeError`.
+    Panic(String),
+}
+
+impl Failure {
+    fn into_err(self, py: Python<'_>) -> PyErr {
+        match self {
+            Failure::Params(m) => PyValueError::new_err(m),
+            Failure::Mesh(m) => {
+                let error = py
+                    .import("gen_dataset.errors")
+                    .and_then(|e| e.getattr("MeshError"))
+                    .and_then(|class| class.call1((m.as_str(),)));
+                match error {
+                    Ok(e) => PyErr::from_value(e),
+                    Err(_) => PyValueError::new_err(m),
+                }
+            }
+            Failure::Panic(m) => PyRuntimeError::new_err(format!(
+                "gen-dataset failed unexpectedly (a bug; please report it with the mesh): {m}"
+            )),
+        }
+    }
+}
+
+/// Runs `f` on a pool of `threads` threads (the global pool when `None`), turning a panic
+/// into a [`Failure::Panic`].
+fn run<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> Result<T, Failure> + Send,
+) -> Result<T, Failure> {
+    let guarded = || match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(p) => Err(Failure::Panic(
+            p.downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "panic".to_string()),
+        )),
+    };
+    match threads {
+        None => guarded(),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .thread_name(|i| format!("gen-dataset-{i}"))
+            .build()
+            .map_err(|e| Failure::Params(format!("threads {n}: {e}")))?
+            .install(guarded),
+    }
+}
+
+/// Rows of three as one flat vector.
+fn flat<T: Copy>(rows: &[[T; 3]]) -> Vec<T> {
+    rows.iter().flatten().copied().collect()
+}
+
+/// An `(n, 3)` array from rows of three.
+fn array3<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    rows: &[[T; 3]],
+) -> Bound<'py, numpy::PyArray2<T>> {
+    Array2::from_shape_vec((rows.len(), 3), flat(rows))
+        .expect("n rows of 3")
+        .into_pyarray(py)
+}
+
+/// The rows of `(n, 3)` C-contiguous arrays, copied.
+fn rows<T: numpy::Element + Copy>(
+    a: &PyReadonlyArray2<'_, T>,
+    what: &str,
+) -> PyResult<Vec<[T; 3]>> {
+    let s = a
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{what} must be C-contiguous")))?;
+    if a.shape()[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{what} must have shape (n, 3)"
+        )));
+    }
+    Ok(s.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// Labels a mesh in memory; see `gen_dataset.label` for the arguments and the result.
+#[pyfunction]
+#[pyo3(signature = (vertices, faces, face_normals, depth, orient, box_, margin, closest, scene,
+                    allow_empty, surface_points, samples, shape_id, xyz, threads))]
+#[allow(clippy::too_many_arguments)]
+fn label<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'py, f32>,
+    faces: PyReadonlyArray2<'py, u32>,
+    face_normals: Option<PyReadonlyArray2<'py, f32>>,
+    depth: i64,
+    orient: String,
+    box_: Option<Vec<f64>>,
+    margin: f64,
+    closest: String,
+    scene: bool,
+    allow_empty: bool,
+    surface_points: Vec<u32>,
+    samples: Vec<String>,
+    shape_id: String,
+    xyz: bool,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let options = Options {
+        depth,
+        orient,
+        box_,
+        margin,
+        closest,
+        scene,
+        allow_empty,
+        surface_points,
+        samples,
+    };
+    let mesh = Mesh {
+        positions: rows(&vertices, "vertices")?,
+        triangles: rows(&faces, "faces")?,
+        faces: FaceData {
+            normals: match &face_normals {
+                Some(n) => rows(n, "face_normals")?,
+                None => Vec::new(),
+            },
+            ..FaceData::default()
+        },
+    };
+    drop((vertices, faces, face_normals));
+    let work = || {
+        let params = options.params().map_err(Failure::Params)?;
+        let out = in_memory::label(&mesh, &params, &shape_id, "the mesh")
+            .map_err(|e| Failure::Mesh(e.to_string()))?;
+        let positions = xyz.then(|| out.xyz());
+        Ok((out, positions))
+    };
+    let (out, positions) = py
+        .detach(|| run(threads, work))
+        .map_err(|f| f.into_err(py))?;
+    result(py, out, positions)
+}
+
+/// The dict `gen_dataset.label` returns.
+fn result<'py>(
+    py: Python<'py>,
+    out: InMemory,
+    xyz: Option<Vec<[f32; 3]>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let l = out.labels;
+    d.set_item("i", PyArray1::from_vec(py, l.i))?;
+    d.set_item("j", PyArray1::from_vec(py, l.j))?;
+    d.set_item("k", PyArray1::from_vec(py, l.k))?;
+    d.set_item("level", PyArray1::from_vec(py, l.level))?;
+    d.set_item("label", PyArray1::from_vec(py, l.label))?;
+    d.set_item("sdf", PyArray1::from_vec(py, l.sdf))?;
+    d.set_item("surface", PyArray1::from_vec(py, l.surface))?;
+    if let Some(p) = xyz {
+        d.set_item("xyz", array3(py, &p))?;
+    }
+    d.set_item("depth", out.depth)?;
+    d.set_item("scale", out.transform.scale)?;
+    d.set_item(
+        "offset",
+        PyArray1::from_vec(py, out.transform.offset.to_vec()),
+    )?;
+    let json = py.import("json")?;
+    d.set_item(
+        "stats",
+        json.call_method1("loads", (out.stats.to_string(),))?,
+    )?;
+    if !out.surface.is_empty() {
+        let sets = PyDict::new(py);
+        for s in out.surface {
+            let one = PyDict::new(py);
+            one.set_item("xyz", array3(py, &s.points))?;
+            one.set_item("normal", array3(py, &s.normals))?;
+            one.set_item("face", PyArray1::from_vec(py, s.faces))?;
+            sets.set_item(s.set, one)?;
+        }
+        d.set_item("surface_points", sets)?;
+    }
+    if !out.samples.is_empty() {
+        let sets = PyDict::new(py);
+        for s in out.samples {
+            let one = PyDict::new(py);
+            one.set_item("xyz", array3(py, &s.points))?;
+            one.set_item("label", PyArray1::from_vec(py, s.label))?;
+            one.set_item("sdf", PyArray1::from_vec(py, s.sdf))?;
+            one.set_item("udf", PyArray1::from_vec(py, s.udf))?;
+            one.set_item("occupancy", s.occupancy.map(|v| PyArray1::from_vec(py, v)))?;
+            one.set_item("sigma", s.sigma.map(|v| PyArray1::from_vec(py, v)))?;
+            one.set_item("set", &s.set)?;
+            sets.set_item(&s.set, one)?;
+        }
+        d.set_item("samples", sets)?;
+    }
+    Ok(d)
+}
+
+/// Loads a mesh file (or, with `models`, a 3D-FRONT scene) as a run reads it: vertices
+/// `(n, 3)` float32, faces `(m, 3)` uint32, and the authored face normals `(m, 3)` float32
+/// (None when the source has none).
+#[pyfunction]
+#[pyo3(signature = (path, models=None))]
+#[allow(clippy::type_complexity)]
+fn load_mesh<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    models: Option<PathBuf>,
+) -> PyResult<(
+    Bound<'py, numpy::PyArray2<f32>>,
+    Bound<'py, numpy::PyArray2<u32>>,
+    Option<Bound<'py, numpy::PyArray2<f32>>>,
+)> {
+    let mesh = py
+        .detach(|| {
+            run(None, || {
+                in_memory::load(&path, models.as_deref()).map_err(|e| Failure::Mesh(e.to_string()))
+            })
+        })
+        .map_err(|f| f.into_err(py))?;
+    let normals = (!mesh.faces.normals.is_empty()).then(|| array3(py, &mesh.faces.normals));
+    Ok((
+        array3(py, &mesh.positions),
+        array3(py, &mesh.triangles),
+        normals,
+    ))
+}
+
+/// The module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(label, m)?)?;
+    m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
