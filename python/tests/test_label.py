@@ -10,6 +10,7 @@ scripts/test-python.sh sets it after building the module), when they fail.
 import json
 import os
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -271,7 +272,7 @@ def test_the_gil_is_released_while_label_works():
         time.sleep(0.3)                         # sleeping releases the GIL: the free rate
         rate = (ticks[0] - n0) / (time.perf_counter() - t0)
         t0, n0 = time.perf_counter(), ticks[0]
-        gd.label(v, f, 7, threads=1)
+        gd.label(v, f, 8, threads=1)
         seconds, during = time.perf_counter() - t0, ticks[0] - n0
     finally:
         stop.set()
@@ -280,3 +281,13 @@ def test_the_gil_is_released_while_label_works():
     # slices of its few Python lines (a few ms); released, it runs the whole call.
     assert seconds > 0.05, "the call is too short to tell"
     assert during > 0.2 * rate * seconds, (during, rate, seconds)
+
+
+def test_the_augment_example_runs(tmp_path):
+    example = REPO / "python" / "examples" / "augment.py"
+    r = subprocess.run([sys.executable, str(example), str(SPOT), "--depth", "5", "--epochs", "2",
+                        "--batch", "300", "--steps", "2"],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert [x.split(":")[0] for x in lines] == ["epoch 0", "epoch 1"], r.stdout
