@@ -291,3 +291,32 @@ def test_the_augment_example_runs(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert [x.split(":")[0] for x in lines] == ["epoch 0", "epoch 1"], r.stdout
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+def test_threads_bounds_the_calls_own_pool():
+    v, f, _ = file_mesh(SPOT)
+    seen = set()
+    done = threading.Event()
+
+    def work():
+        try:
+            gd.label(v, f, 8, threads=2)
+        finally:
+            done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    while not done.is_set():
+        for task in Path("/proc/self/task").iterdir():
+            try:
+                name = (task / "comm").read_text().strip()
+            except OSError:
+                continue
+            if name.startswith("gen-dataset-"):
+                seen.add((task.name, name))
+        time.sleep(0.002)
+    t.join()
+    names = {name for _, name in seen}
+    assert names and names <= {"gen-dataset-0", "gen-dataset-1"}, seen
+    assert len({tid for tid, _ in seen}) <= 2, seen
