@@ -18,6 +18,9 @@ pub mod field;
 // Visibility orientation of faces.
 pub mod orient;
 
+// Rendered views: cameras, the rasteriser, materials and textures, PNG maps.
+pub mod views;
+
 // A dataset on disk: schema, parameters, shards written and read, manifest, check.
 pub mod dataset;
 

@@ -5,11 +5,12 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 /// The parts, lowest first, as `src/lib.rs` lists them.
-const PARTS: [&str; 8] = [
+const PARTS: [&str; 9] = [
     "geometry",
     "mesh",
     "field",
     "orient",
+    "views",
     "dataset",
     "run",
     "distributed",

@@ -30,7 +30,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// Schema versions this checker understands.
-pub const SUPPORTED_SCHEMAS: [&str; 3] = ["1.0.0", "1.1.0", schema::SCHEMA_VERSION];
+pub const SUPPORTED_SCHEMAS: [&str; 4] = ["1.0.0", "1.1.0", "1.2.0", schema::SCHEMA_VERSION];
 
 /// The kind of a problem (stable names, used in `--json`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -94,6 +94,9 @@ pub enum Kind {
     /// An occupancy outside {0, 1}, null in part of a shape, or against the mesh's inside
     /// test.
     Occupancy,
+    /// A shape's views differ from the parameters (count, size, maps) or a map or camera is
+    /// malformed (`dataset::check_views`).
+    View,
 }
 
 impl fmt::Display for Kind {

@@ -1,4 +1,5 @@
-//! Checks the per-shape tables of a dataset (`surface/`, `samples/`): their files, and every
+//! Checks the per-shape tables of a dataset (`surface/`, `samples/`, `views/`: its rules in
+//! [`crate::dataset::check_views`]): their files, and every
 //! row by its rules; with the shapes' meshes, where the values hold.
 //!
 //! Files: each table the parameters ask for has a shard next to every committed points
@@ -363,6 +364,22 @@ fn check_shape(
         "surface" => match read::read_surface(&path, rg) {
             Ok(rows) => {
                 surface_rules(&rows, params, geometry, &mut t);
+                rows.shape_id
+            }
+            Err(e) => {
+                return rep.push(
+                    Kind::Unreadable,
+                    Some(rel),
+                    Some(&row.shape_id),
+                    e.to_string(),
+                );
+            }
+        },
+        "views" => match read::read_views(&path, rg) {
+            Ok(rows) => {
+                let distance = geometry.map(|g| move |p: DVec3| g.distance(p));
+                let d = distance.as_ref().map(|f| f as &dyn Fn(DVec3) -> f64);
+                crate::dataset::check_views::rules(&rows, params, d, &mut t);
                 rows.shape_id
             }
             Err(e) => {

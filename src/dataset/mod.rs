@@ -1,14 +1,16 @@
 //! A dataset on disk: the output [`schema`], the row-affecting [`params`], the shard
 //! [`write`](mod@write)r and its records, [`read`]ing shards back, [`lookup`] of a dataset's
 //! shapes, the [`manifest`] and completion markers, the dataset [`card`] (`README.md`), and
-//! [`check`] (the per-shape tables in [`check_tables`]).
+//! [`check`] (the per-shape tables in [`check_tables`] and [`check_views`]).
 //!
 //! May use: [`geometry`](crate::geometry), [`mesh`](crate::mesh), [`field`](crate::field),
-//! [`orient`](crate::orient) (their statistics are columns of the shapes table).
+//! [`orient`](crate::orient) (their statistics are columns of the shapes table),
+//! [`views`](crate::views) (the rendered views are rows of `views/`).
 
 pub mod card;
 pub mod check;
 pub mod check_tables;
+pub mod check_views;
 pub mod lookup;
 pub mod manifest;
 pub mod params;

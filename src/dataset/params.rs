@@ -6,6 +6,7 @@ use crate::field::label::Closest;
 use crate::field::samples::SampleSpec;
 use crate::mesh::normalise::Normalisation;
 use crate::orient::OrientParams;
+use crate::views::ViewParams;
 use serde::{Deserialize, Serialize};
 
 /// Everything that changes the rows a shape produces. Two runs with equal `Params`
@@ -39,6 +40,9 @@ pub struct Params {
     /// Query point sets written to `samples/`, in the order given; none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub samples: Vec<SampleSpec>,
+    /// Rendered views written to `views/`; none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub views: Option<ViewParams>,
 }
 
 impl Default for Params {
@@ -53,6 +57,7 @@ impl Default for Params {
             allow_empty: false,
             surface_points: Vec::new(),
             samples: Vec::new(),
+            views: None,
         }
     }
 }
@@ -77,7 +82,7 @@ mod tests {
     fn parameters_added_later_leave_earlier_hashes_alone() {
         let p = Params::default();
         let json = p.to_json();
-        for key in ["surface_points", "samples", "allow_empty"] {
+        for key in ["surface_points", "samples", "allow_empty", "views"] {
             assert!(!json.contains(key), "{key} in {json}");
         }
         let with = Params {

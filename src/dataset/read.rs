@@ -393,6 +393,63 @@ pub fn read_surface(path: &Path, row_group: usize) -> Result<SurfaceRows, ReadEr
     })
 }
 
+/// One shape's rows of a views shard (`views/`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ViewRows {
+    /// `shape_id` of each row.
+    pub shape_id: Vec<String>,
+    /// View index of each row.
+    pub view: Vec<u32>,
+    /// Image width and height.
+    pub size: Vec<[u32; 2]>,
+    /// RGBA PNG bytes (None when not stored).
+    pub image: Vec<Option<Vec<u8>>>,
+    /// Depth PNG bytes.
+    pub depth: Vec<Option<Vec<u8>>>,
+    /// Normal PNG bytes.
+    pub normal: Vec<Option<Vec<u8>>>,
+    /// `K`, row-major.
+    pub k: Vec<[f64; 9]>,
+    /// `[R|t]`, row-major.
+    pub rt: Vec<[f64; 12]>,
+}
+
+/// Reads row group `row_group` of a views shard.
+pub fn read_views(path: &Path, row_group: usize) -> Result<ViewRows, ReadError> {
+    use arrow_array::{BinaryArray, FixedSizeListArray, Float64Array};
+    let b = read_row_group(path, row_group)?;
+    let u = |n: &str| column::<UInt32Array>(&b, n, path).map(|c| c.values().to_vec());
+    let bin = |n: &str| {
+        column::<BinaryArray>(&b, n, path)
+            .map(|c| c.iter().map(|v| v.map(<[u8]>::to_vec)).collect::<Vec<_>>())
+    };
+    let fixed = |n: &str| -> Result<Vec<f64>, ReadError> {
+        let c = column::<FixedSizeListArray>(&b, n, path)?;
+        Ok(c.values()
+            .as_any()
+            .downcast_ref::<Float64Array>()
+            .map(|v| v.values().to_vec())
+            .unwrap_or_default())
+    };
+    let (w, h) = (u("width")?, u("height")?);
+    let (k, rt) = (fixed("k")?, fixed("rt")?);
+    Ok(ViewRows {
+        shape_id: dictionary_strings(&b, "shape_id", path)?,
+        view: u("view")?,
+        size: w.iter().zip(&h).map(|(&w, &h)| [w, h]).collect(),
+        image: bin("image")?,
+        depth: bin("depth")?,
+        normal: bin("normal")?,
+        k: k.chunks_exact(9)
+            .map(|c| std::array::from_fn(|i| c[i]))
+            .collect(),
+        rt: rt
+            .chunks_exact(12)
+            .map(|c| std::array::from_fn(|i| c[i]))
+            .collect(),
+    })
+}
+
 /// One shape's rows of a samples shard (`samples/`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SampleRows {

@@ -1,4 +1,4 @@
-//! The output schemas (points, shapes, surface, samples), their versions and the Parquet metadata keys, defined once.
+//! The output schemas (points, shapes, surface, samples, views), their versions and the Parquet metadata keys, defined once.
 //!
 //! `schemas/` documents these; a golden test keeps `schemas/*.json` equal to what
 //! [`describe`] prints from the definitions here.
@@ -8,7 +8,7 @@ use serde::Serialize;
 use std::sync::Arc;
 
 /// Version of the Parquet schemas (points, shapes) and the manifest layout.
-pub const SCHEMA_VERSION: &str = "1.2.0";
+pub const SCHEMA_VERSION: &str = "1.3.0";
 /// Version of the label semantics (rules v1).
 pub const LABEL_SEMANTICS: &str = "2";
 /// Name and version of this generator.
@@ -150,6 +150,26 @@ pub fn samples_schema() -> Arc<Schema> {
     Arc::new(Schema::new(fields))
 }
 
+/// Columns of a views shard (`--views`): one row per rendered view, a shape's views in
+/// one row group, in view order. The maps are PNG bytes (null when not asked for); `k` is
+/// the intrinsic matrix and `rt` the world-to-camera `[R|t]`, row-major, OpenCV
+/// convention, in the normalised frame of the labels.
+pub fn views_schema() -> Arc<Schema> {
+    let list =
+        |n: i32| DataType::FixedSizeList(Arc::new(Field::new("item", DataType::Float64, false)), n);
+    Arc::new(Schema::new(vec![
+        Field::new_dictionary("shape_id", DataType::Int32, DataType::Utf8, false),
+        Field::new("view", DataType::UInt32, false),
+        Field::new("width", DataType::UInt32, false),
+        Field::new("height", DataType::UInt32, false),
+        Field::new("image", DataType::Binary, true),
+        Field::new("depth", DataType::Binary, true),
+        Field::new("normal", DataType::Binary, true),
+        Field::new("k", list(9), false),
+        Field::new("rt", list(12), false),
+    ]))
+}
+
 /// A column as documented in `schemas/*.json`.
 #[derive(Debug, Serialize)]
 pub struct ColumnDoc {
@@ -199,6 +219,7 @@ pub fn golden_files() -> Vec<(&'static str, String)> {
         ("shapes.json", describe("shapes", &shapes_schema())),
         ("surface.json", describe("surface", &surface_schema())),
         ("samples.json", describe("samples", &samples_schema())),
+        ("views.json", describe("views", &views_schema())),
     ];
     docs.into_iter()
         .map(|(n, d)| {

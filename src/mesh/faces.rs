@@ -15,7 +15,9 @@ pub struct FaceData {
     /// frame, not normalised; `[0, 0, 0]` where the source gives none for that face.
     pub normals: Vec<[f32; 3]>,
     /// Texture coordinates of each face's corners, in the order of its vertices (OBJ `vt`,
-    /// glTF `TEXCOORD_0`); `[0, 0]` corners where a face has none.
+    /// glTF `TEXCOORD_0`), in the OBJ convention: `(0, 0)` is the image's bottom-left
+    /// corner, v points up (glTF's `(u, v)` is stored as `(u, 1 - v)`); `[0, 0]` corners
+    /// where a face has none.
     pub uvs: Vec<[[f32; 2]; 3]>,
     /// Each face's index into [`FaceData::materials`].
     pub material: Vec<u32>,

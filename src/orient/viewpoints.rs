@@ -93,3 +93,41 @@ fn accept(hits: &[Hit], authored: &[i8], any_authored: bool) -> bool {
     }
     evidence >= MIN_EVIDENCE && agree as f64 >= AGREEMENT * evidence as f64
 }
+
+/// Points of a scene's room air, for cameras: the [`candidates`] (centres of the largest
+/// empty cells of a coarse octree, inside the scene's bounds, largest first) that the
+/// acceptance rule takes for the room, judged with the faces' winding as their authored
+/// side (the mesh has been oriented, so its faces front the free space they are seen
+/// from). At most `max` points, in candidate order; `rays_each` rays judge each one.
+pub fn room_points(pos: &[DVec3], tris: &[[u32; 3]], max: usize, rays_each: u32) -> Vec<DVec3> {
+    let candidates = candidates(pos, tris, max.saturating_mul(4));
+    if candidates.is_empty() {
+        return candidates;
+    }
+    let normals: Vec<DVec3> = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| pos[v as usize]);
+            (b - a).cross(c - a).normalize_or_zero()
+        })
+        .collect();
+    let bvh = crate::geometry::bvh::RayBvh::build(pos, tris);
+    let scene = Scene {
+        pos,
+        tris,
+        normals: &normals,
+        bvh: &bvh,
+    };
+    let dirs = rays::fibonacci_sphere(rays_each.max(1));
+    let winding = vec![1i8; tris.len()];
+    let keep: Vec<bool> = candidates
+        .par_iter()
+        .map(|&c| accept(&rays::from_point(&scene, c, &dirs), &winding, true))
+        .collect();
+    candidates
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(c, k)| k.then_some(c))
+        .take(max)
+        .collect()
+}

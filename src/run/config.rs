@@ -41,6 +41,10 @@ pub struct PipelineFile {
     /// Surface point clouds and query samples.
     #[serde(default)]
     pub samples: SamplesSection,
+    /// Rendered views (`[views]`: `count`, `size`, `maps`, `supersample`, `[views.cameras]`);
+    /// absent: none.
+    #[serde(default)]
+    pub views: Option<crate::views::ViewParams>,
     /// Output settings.
     #[serde(default)]
     pub output: OutputSection,
@@ -402,6 +406,9 @@ pub struct Overrides {
     pub surface_points: Option<Vec<u32>>,
     /// `--samples` (repeatable).
     pub samples: Vec<SampleSpec>,
+    /// `--views` and the other `--view-*` flags, resolved by the binary over the pipeline
+    /// file's `[views]` (`count` 0: none).
+    pub views: Option<crate::views::ViewParams>,
     /// `--threads`.
     pub threads: Option<usize>,
     /// `--in-flight`.
@@ -432,6 +439,7 @@ impl Overrides {
             || self.allow_empty
             || self.surface_points.is_some()
             || !self.samples.is_empty()
+            || self.views.is_some()
     }
 }
 
@@ -531,6 +539,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         allow_empty: o.allow_empty || file.normalise.allow_empty.unwrap_or(false),
         surface_points: surface_points(o, &file.samples)?,
         samples: sample_sets(o, &file.samples)?,
+        views: views(o, &file)?,
     };
     let run = RunOptions {
         params,
@@ -550,6 +559,21 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         planned: None,
     };
     Ok(Resolved { inputs, run })
+}
+
+/// `--views` over `[views]`: checked; none when absent or `count` is 0.
+fn views(
+    o: &Overrides,
+    file: &PipelineFile,
+) -> Result<Option<crate::views::ViewParams>, ConfigError> {
+    let v = o.views.clone().or_else(|| file.views.clone());
+    match v {
+        Some(v) if v.count > 0 => {
+            v.validate().map_err(ConfigError::Invalid)?;
+            Ok(Some(v))
+        }
+        _ => Ok(None),
+    }
 }
 
 /// `--surface-points` over `[samples] surface_points`: sorted, each size once.

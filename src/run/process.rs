@@ -66,6 +66,14 @@ pub enum ProcessError {
         /// The shape's bounding box in source units.
         bounds: String,
     },
+    /// The views could not be rendered.
+    #[error("{file}: rendering views: {source}")]
+    Views {
+        /// Source of the shape.
+        file: String,
+        /// Cause.
+        source: crate::views::ViewError,
+    },
     /// The rows of a per-shape table could not be assembled (a bug).
     #[error("{file}: building the per-shape tables: {message}")]
     Tables {
@@ -87,6 +95,7 @@ impl ProcessError {
             // The normalisation put the shape outside the cube.
             ProcessError::NoSurface { .. } => Stage::Normalise,
             ProcessError::Tables { .. } => Stage::Write,
+            ProcessError::Views { .. } => Stage::Views,
         }
     }
 }
@@ -172,6 +181,8 @@ pub struct Labelled<L = label::Labels> {
     /// The labelled corners: one block ([`label::Labels`]) from [`label_mesh`], per-plane
     /// runs ([`label::Planes`]) from [`label_mesh_planes`].
     pub labels: L,
+    /// What the source says per face (materials, UVs), face-parallel to `normalised`.
+    pub faces: crate::mesh::FaceData,
     /// What cleaning did.
     pub clean: clean::CleanStats,
     /// What orientation did.
@@ -192,6 +203,7 @@ pub fn label_mesh(
         normals: l.normals,
         tree: l.tree,
         labels: l.labels.concat(),
+        faces: l.faces,
         clean: l.clean,
         orient: l.orient,
         times: l.times,
@@ -257,6 +269,7 @@ pub fn label_mesh_planes(
         normals,
         tree,
         labels,
+        faces: mesh.faces,
         clean: clean_stats,
         orient: orient_stats,
         times,
@@ -282,11 +295,12 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
     let mut times = l.times;
     times.load = load;
     let t5 = Instant::now();
-    let tables = shape_tables(&l, params, &job.id, &file)?;
+    let (tables, view_warnings) = shape_tables(&l, params, &job.id, &file)?;
     times.samples = t5.elapsed().as_secs_f64();
     times.total = t0.elapsed().as_secs_f64();
     let mut warnings = warnings;
     warnings.extend(box_warnings(&l, params));
+    warnings.extend(view_warnings);
     let record = ShapeRecord {
         shape_id: job.id.clone(),
         source: file,
@@ -312,14 +326,16 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
 }
 
 /// The rows of the per-shape tables of a labelled shape (`surface_points`, `samples`),
-/// measured on the same cleaned, oriented, normalised mesh as its corners; none when the
-/// parameters ask for neither.
+/// measured (and its views rendered) on the same cleaned, oriented, normalised mesh as its
+/// corners; none when the parameters ask for none. Also the warnings of rendering (e.g. a
+/// texture that cannot be read).
 pub fn shape_tables<L>(
     l: &Labelled<L>,
     params: &Params,
     shape_id: &str,
     file: &str,
-) -> Result<Vec<TableRows>, ProcessError> {
+) -> Result<(Vec<TableRows>, Vec<String>), ProcessError> {
+    let mut view_warnings = Vec::new();
     let arrow = |source: arrow_schema::ArrowError| ProcessError::Tables {
         file: file.to_string(),
         message: source.to_string(),
@@ -337,7 +353,22 @@ pub fn shape_tables<L>(
     if !params.samples.is_empty() {
         out.push(sample_rows(l, params, shape_id).map_err(arrow)?);
     }
-    Ok(out)
+    if let Some(v) = &params.views {
+        let mesh = crate::views::ViewMesh {
+            positions,
+            triangles,
+            faces: &l.faces,
+        };
+        let scene = params.orientation.scene;
+        let (views, warnings) =
+            crate::views::render(shape_id, &mesh, scene, v).map_err(|e| ProcessError::Views {
+                file: file.to_string(),
+                source: e,
+            })?;
+        out.push(tables::views_rows(shape_id, &views).map_err(arrow)?);
+        view_warnings.extend(warnings);
+    }
+    Ok((out, view_warnings))
 }
 
 /// The samples rows of a labelled shape: the BVH, the inside test and the sets' positions

@@ -96,12 +96,79 @@ pub struct SettingsArgs {
     /// (surface points plus Gaussian offsets; NDF's: near-surface:100000:0.08/0.02/0.003:1/49/50).
     #[arg(long, value_name = "SET")]
     pub samples: Vec<List<SampleSpec>>,
+    /// Also render N views of each shape to OUT/views/ (24 is the usual choice; 0: none),
+    /// with their cameras (K and world-to-camera [R|t], OpenCV convention, in the labels'
+    /// frame). The --view-* flags replace the pipeline file's [views].
+    #[arg(long, value_name = "N")]
+    pub views: Option<u32>,
+    /// Width and height of each view in pixels (default 224; 3D-R2N2: 137).
+    #[arg(long, value_name = "PX")]
+    pub view_size: Option<u32>,
+    /// The maps stored per view: any of rgb (RGBA, alpha = silhouette), depth, normal
+    /// (default rgb,depth).
+    #[arg(long, value_name = "MAPS")]
+    pub view_maps: Option<gen_dataset::views::Maps>,
+    /// Camera elevation range in degrees (default 25,30).
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub view_elevation: Option<List<f64>>,
+    /// Camera azimuth range in degrees (default 0,360).
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub view_azimuth: Option<List<f64>>,
+    /// Field of view in degrees (default 30; scenes: 60).
+    #[arg(long, value_name = "DEG")]
+    pub view_fov: Option<f64>,
+    /// Camera distance from the cube's centre (default: the unit cube's bounding sphere
+    /// just fills the field of view).
+    #[arg(long, value_name = "D")]
+    pub view_distance: Option<f64>,
+    /// Cameras on a fixed ring (evenly spaced azimuths, the middle elevation) instead of
+    /// random draws seeded from the shape id.
+    #[arg(long)]
+    pub view_ring: bool,
+    /// 2x2 supersampling of the RGBA image.
+    #[arg(long)]
+    pub view_supersample: bool,
 }
 
 impl SettingsArgs {
+    /// The views the --view* flags ask for (None when none is given).
+    fn view_params(&self) -> Result<Option<gen_dataset::views::ViewParams>, String> {
+        let any = self.view_size.is_some()
+            || self.view_maps.is_some()
+            || self.view_elevation.is_some()
+            || self.view_azimuth.is_some()
+            || self.view_fov.is_some()
+            || self.view_distance.is_some()
+            || self.view_ring
+            || self.view_supersample;
+        if self.views.is_none() && !any {
+            return Ok(None);
+        }
+        let mut v = gen_dataset::views::ViewParams {
+            count: self.views.unwrap_or(24),
+            ..Default::default()
+        };
+        v.size = self.view_size.unwrap_or(v.size);
+        v.maps = self.view_maps.unwrap_or(v.maps);
+        let range = |l: &Option<List<f64>>, name: &str, d: [f64; 2]| match l {
+            None => Ok(d),
+            Some(List(x)) if x.len() == 2 => Ok([x[0], x[1]]),
+            Some(List(x)) if x.len() == 1 => Ok([x[0], x[0]]),
+            Some(_) => Err(format!("--view-{name} takes LO,HI")),
+        };
+        v.cameras.elevation = range(&self.view_elevation, "elevation", v.cameras.elevation)?;
+        v.cameras.azimuth = range(&self.view_azimuth, "azimuth", v.cameras.azimuth)?;
+        v.cameras.fov = self.view_fov.unwrap_or(v.cameras.fov);
+        v.cameras.distance = self.view_distance.unwrap_or(v.cameras.distance);
+        v.cameras.ring = self.view_ring;
+        v.supersample = self.view_supersample;
+        Ok(Some(v))
+    }
+
     /// The overrides these flags give (run options at their defaults).
-    pub fn overrides(self) -> Overrides {
-        Overrides {
+    pub fn overrides(self) -> Result<Overrides, String> {
+        let views = self.view_params()?;
+        Ok(Overrides {
             pipeline: self.pipeline,
             inputs: self.input,
             source: self.source,
@@ -123,8 +190,9 @@ impl SettingsArgs {
             allow_empty: self.allow_empty,
             surface_points: self.surface_points.map(|l| l.0),
             samples: self.samples.into_iter().flat_map(|l| l.0).collect(),
+            views,
             ..Overrides::default()
-        }
+        })
     }
 }
 
@@ -174,7 +242,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         shard_size: a.shard_size,
         overwrite: a.overwrite,
         progress: a.progress,
-        ..a.settings.overrides()
+        ..a.settings.overrides().map_err(anyhow::Error::msg)?
     };
     let mut resolved = config::resolve(&overrides)?;
     let output = resolved.run.output.clone();

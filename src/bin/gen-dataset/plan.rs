@@ -31,7 +31,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
     if world == Some(0) {
         anyhow::bail!("--world must be at least 1");
     }
-    let resolved = config::resolve(&a.settings.overrides())?;
+    let resolved = config::resolve(&a.settings.overrides().map_err(anyhow::Error::msg)?)?;
     let jobs: Vec<ShapeJob> = resolved.inputs.jobs()?.collect::<Result<_, _>>()?;
     let inputs: Vec<String> = match &resolved.inputs {
         SourceSpec::Demo => Vec::new(),

@@ -114,6 +114,8 @@ pub enum Stage {
     Label,
     /// Writing the shape's rows.
     Write,
+    /// Rendering its views.
+    Views,
     /// An internal error (a bug): the shape's processing panicked.
     Internal,
 }
@@ -127,6 +129,7 @@ impl fmt::Display for Stage {
             Stage::Octree => "octree",
             Stage::Label => "label",
             Stage::Write => "write",
+            Stage::Views => "views",
             Stage::Internal => "internal",
         };
         f.write_str(s)

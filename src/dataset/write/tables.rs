@@ -1,4 +1,4 @@
-//! Per-shape tables written next to `points/` (`surface/`, `samples/`): their specs, one
+//! Per-shape tables written next to `points/` (`surface/`, `samples/`, `views/`): their specs, one
 //! shape's rows as a batch, and an open shard of one table.
 //!
 //! A per-shape table has one shard per points shard, under the same name in its own folder
@@ -18,9 +18,10 @@ use super::shard::WriteError;
 use crate::dataset::params::Params;
 use crate::dataset::schema;
 use crate::field::samples::{SampleSet, SurfaceSet};
+use crate::views::View;
 use arrow_array::{
-    ArrayRef, DictionaryArray, Float32Array, RecordBatch, StringArray, UInt8Array, UInt32Array,
-    types::Int32Type,
+    ArrayRef, BinaryArray, DictionaryArray, FixedSizeListArray, Float32Array, Float64Array,
+    RecordBatch, StringArray, UInt8Array, UInt32Array, types::Int32Type,
 };
 use arrow_schema::{ArrowError, SchemaRef};
 use parquet::arrow::ArrowWriter;
@@ -35,7 +36,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 /// Every per-shape table, in the order a shard set writes them.
-pub const TABLES: [&str; 2] = ["surface", "samples"];
+pub const TABLES: [&str; 3] = ["surface", "samples", "views"];
 
 /// A per-shape table: its folder name and schema.
 #[derive(Clone, Debug)]
@@ -66,6 +67,15 @@ pub fn samples_table() -> TableSpec {
     }
 }
 
+/// `views/`: rendered views with their cameras.
+pub fn views_table() -> TableSpec {
+    TableSpec {
+        name: "views",
+        schema: schema::views_schema(),
+        plain: &["image", "depth", "normal", "k", "rt"],
+    }
+}
+
 /// The per-shape tables a run with `params` writes, in [`TABLES`] order.
 pub fn for_params(params: &Params) -> Vec<TableSpec> {
     let mut out = Vec::new();
@@ -74,6 +84,9 @@ pub fn for_params(params: &Params) -> Vec<TableSpec> {
     }
     if !params.samples.is_empty() {
         out.push(samples_table());
+    }
+    if params.views.is_some() {
+        out.push(views_table());
     }
     out
 }
@@ -179,6 +192,48 @@ pub fn samples_rows(shape_id: &str, sets: &[SampleSet]) -> Result<TableRows, Arr
     Ok(TableRows {
         table: "samples",
         batch: RecordBatch::try_new(schema::samples_schema(), cols)?,
+    })
+}
+
+/// The views rows of one shape, in view order.
+pub fn views_rows(shape_id: &str, views: &[View]) -> Result<TableRows, ArrowError> {
+    let n = views.len();
+    let bin = |f: fn(&View) -> &Option<Vec<u8>>| -> ArrayRef {
+        Arc::new(BinaryArray::from_iter(
+            views.iter().map(|v| f(v).as_deref()),
+        ))
+    };
+    let fixed = |len: i32, f: &dyn Fn(&View) -> Vec<f64>| -> Result<ArrayRef, ArrowError> {
+        let values = Float64Array::from(views.iter().flat_map(f).collect::<Vec<f64>>());
+        let item = Arc::new(arrow_schema::Field::new(
+            "item",
+            arrow_schema::DataType::Float64,
+            false,
+        ));
+        Ok(Arc::new(FixedSizeListArray::try_new(
+            item,
+            len,
+            Arc::new(values),
+            None,
+        )?))
+    };
+    let u32s = |f: fn(&View) -> u32| -> ArrayRef {
+        Arc::new(UInt32Array::from(views.iter().map(f).collect::<Vec<u32>>()))
+    };
+    let cols: Vec<ArrayRef> = vec![
+        one_value(shape_id, n),
+        Arc::new(UInt32Array::from((0..n as u32).collect::<Vec<u32>>())),
+        u32s(|v| v.camera.width),
+        u32s(|v| v.camera.height),
+        bin(|v| &v.image),
+        bin(|v| &v.depth),
+        bin(|v| &v.normal),
+        fixed(9, &|v| v.camera.k().to_vec())?,
+        fixed(12, &|v| v.camera.rt().to_vec())?,
+    ];
+    Ok(TableRows {
+        table: "views",
+        batch: RecordBatch::try_new(schema::views_schema(), cols)?,
     })
 }
 

@@ -20,7 +20,8 @@ use json::accessor::{ComponentType, GenericComponentType, Type};
 use json::mesh::{Mode, Semantic};
 
 use super::{LoadError, Loaded, index_base};
-use crate::mesh::{FaceData, Mesh, corner_normal_sum};
+use crate::mesh::{FaceData, Material, Mesh, TextureRef, corner_normal_sum};
+use std::sync::Arc;
 
 /// Extensions whose data this reader cannot decode; requiring one is an error.
 const COMPRESSION: &[(&str, &str)] = &[
@@ -459,6 +460,7 @@ impl<'a> Reader<'a> {
             }
             let base = index_base(local.positions.len(), self.name)?;
             index_base(local.positions.len().saturating_add(n), self.name)?;
+            let uvs = self.vertex_uvs(prim, n, &at)?;
             let faces = FaceData {
                 normals: match &normals {
                     Some(v) => tris
@@ -467,7 +469,12 @@ impl<'a> Reader<'a> {
                         .collect(),
                     None => Vec::new(),
                 },
-                ..FaceData::default()
+                uvs: match &uvs {
+                    Some(v) => tris.iter().map(|t| t.map(|i| v[i as usize])).collect(),
+                    None => Vec::new(),
+                },
+                material: vec![0; tris.len()],
+                materials: vec![self.material(prim.material.map(|m| m.value()), &at)],
             };
             local
                 .faces
@@ -514,6 +521,166 @@ impl<'a> Reader<'a> {
             flat.chunks_exact(3)
                 .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
                 .collect(),
+        ))
+    }
+
+    /// A primitive's `TEXCOORD_0`, one per position, flipped to the OBJ convention (v up:
+    /// `(u, 1 - v)`); `None` (with a warning when it is unusable) when it has none.
+    fn vertex_uvs(
+        &mut self,
+        prim: &json::mesh::Primitive,
+        n: usize,
+        at: &str,
+    ) -> Result<Option<Vec<[f32; 2]>>, LoadError> {
+        let Some(acc) = prim
+            .attributes
+            .get(&Checked::Valid(Semantic::TexCoords(0)))
+            .map(|a| a.value())
+        else {
+            return Ok(None);
+        };
+        let flat = match self.read_accessor(acc, Type::Vec2, &format!("{at} TEXCOORD_0")) {
+            Ok(f) => f,
+            Err(e) => {
+                self.warnings
+                    .push(format!("{e}; texture coordinates ignored"));
+                return Ok(None);
+            }
+        };
+        if flat.len() != 2 * n || flat.iter().any(|x| !x.is_finite()) {
+            self.warnings.push(format!(
+                "{}: {at}: TEXCOORD_0 has {} entries for {n} positions or is not finite, \
+                 texture coordinates ignored",
+                self.name.display(),
+                flat.len() / 2
+            ));
+            return Ok(None);
+        }
+        Ok(Some(
+            flat.chunks_exact(2)
+                .map(|c| [c[0] as f32, (1.0 - c[1]) as f32])
+                .collect(),
+        ))
+    }
+
+    /// Material `index` as the renderer sees it (`baseColorFactor`, `baseColorTexture`); the
+    /// neutral material for a primitive without one or one that does not exist.
+    fn material(&mut self, index: Option<usize>, at: &str) -> Material {
+        let root = self.root;
+        let Some(m) = index.and_then(|i| root.materials.get(i)) else {
+            if let Some(i) = index {
+                self.warnings.push(format!(
+                    "{}: {at}: material {i} does not exist, the neutral material is used",
+                    self.name.display()
+                ));
+            }
+            return Material::neutral();
+        };
+        let pbr = &m.pbr_metallic_roughness;
+        let f = pbr.base_color_factor.0;
+        let clamp = |x: f32| {
+            if x.is_finite() {
+                x.clamp(0.0, 1.0)
+            } else {
+                1.0
+            }
+        };
+        let texture = pbr.base_color_texture.as_ref().and_then(|t| {
+            if t.tex_coord != 0 {
+                self.warnings.push(format!(
+                    "{}: {at}: baseColorTexture uses TEXCOORD_{}, only TEXCOORD_0 is read; texture ignored",
+                    self.name.display(),
+                    t.tex_coord
+                ));
+                return None;
+            }
+            self.texture(t.index.value(), at)
+        });
+        Material {
+            name: m
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("material {}", index.unwrap_or(0))),
+            base_color: f.map(clamp),
+            texture,
+        }
+    }
+
+    /// Where texture `index`'s image is: a file next to the document, a `data:` URI or a
+    /// buffer view; `None` (with a warning) when it cannot be found.
+    fn texture(&mut self, index: usize, at: &str) -> Option<TextureRef> {
+        let root = self.root;
+        let warn = |s: &mut Self, what: String| {
+            s.warnings.push(format!(
+                "{}: {at}: {what}, texture ignored",
+                s.name.display()
+            ));
+            None
+        };
+        let Some(image) = root
+            .textures
+            .get(index)
+            .and_then(|t| root.images.get(t.source.value()))
+        else {
+            return warn(self, format!("texture {index} or its image does not exist"));
+        };
+        let mime = image.mime_type.as_ref().map(|m| m.0.clone());
+        if let Some(view) = image.buffer_view {
+            let Some(v) = root.buffer_views.get(view.value()) else {
+                return warn(
+                    self,
+                    format!("image buffer view {} does not exist", view.value()),
+                );
+            };
+            let buffer = v.buffer.value();
+            if let Err(e) = self.ensure_buffer(buffer) {
+                return warn(self, e.to_string());
+            }
+            let start = v.byte_offset.map_or(0, |o| o.0) as usize;
+            let end = start.saturating_add(v.byte_length.0 as usize);
+            let Some(bytes) = self.buffer_data(buffer).get(start..end) else {
+                return warn(
+                    self,
+                    format!("image buffer view {} is out of range", view.value()),
+                );
+            };
+            return Some(TextureRef::Embedded {
+                bytes: Arc::new(bytes.to_vec()),
+                mime,
+            });
+        }
+        let uri = image.uri.as_deref()?;
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let (header, payload) = rest.split_once(',')?;
+            let bytes = if header.ends_with(";base64") {
+                match base64::engine::general_purpose::STANDARD_PAD_INDIFFERENT
+                    .decode(payload.trim())
+                {
+                    Ok(b) => b,
+                    Err(e) => return warn(self, format!("invalid base64 in image data: URI: {e}")),
+                }
+            } else {
+                percent_decode(payload)
+            };
+            let mime = header
+                .split(';')
+                .next()
+                .filter(|m| !m.is_empty())
+                .map(str::to_string);
+            return Some(TextureRef::Embedded {
+                bytes: Arc::new(bytes),
+                mime,
+            });
+        }
+        let Some(dir) = self.dir.filter(|_| !uri.contains("://")) else {
+            return warn(
+                self,
+                format!("image '{uri}' is not a file next to the document"),
+            );
+        };
+        let decoded = percent_decode(uri);
+        Some(TextureRef::File(
+            dir.join(String::from_utf8_lossy(&decoded).as_ref()),
         ))
     }
 

@@ -176,7 +176,7 @@ impl LoadError {
 /// Loads the mesh at `path`, choosing the reader by extension ([`Format::from_path`]).
 ///
 /// External glTF buffers are resolved relative to the `.gltf` file; a `.mtl` referenced by an
-/// OBJ is read only to report whether it is usable (materials are never needed).
+/// OBJ is read for its materials (a missing or broken one gives a warning).
 pub fn load_path(path: &Path) -> Result<Loaded, LoadError> {
     load_path_impl(path, None)
 }

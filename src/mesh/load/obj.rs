@@ -1,21 +1,23 @@
 //! Wavefront OBJ reading: a validating pre-pass that keeps only positions, faces, groups and
-//! `mtllib`, then tobj for triangulation; `.mtl` files are only checked and reported on.
+//! `mtllib`, then tobj for triangulation; `.mtl` materials (`Kd`, `d`, `map_Kd`) for the
+//! faces' `usemtl`.
 //!
 //! The pre-pass exists because tobj 4.0.5 reports errors without a line or face number
 //! (`FaceVertexOutOfBounds`), overflows and panics in debug builds on an out-of-range negative
 //! texture/normal reference such as `f 1/-5/1`, rejects files in which only some vertices carry
 //! colours, fails on a bare `usemtl`, and triangulates `l` polylines of three or more points as
 //! if they were faces. Texture coordinates, colours, materials, points and lines are dropped
-//! before tobj sees the text; vertex normals (`vn`) are read by the pre-pass itself, which
-//! gives each triangle of tobj's fan triangulation the sum of its corner normals (the
-//! authored normals orientation weighs).
+//! before tobj sees the text; vertex normals (`vn`), texture coordinates (`vt`) and `usemtl`
+//! are read by the pre-pass itself, which gives each triangle of tobj's fan triangulation the
+//! sum of its corner normals (the authored normals orientation weighs), its corner UVs and
+//! its material.
 
 use std::cell::RefCell;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::{LoadError, Loaded, index_base};
-use crate::mesh::{Mesh, corner_normal_sum};
+use crate::mesh::{Material, Mesh, TextureRef, corner_normal_sum};
 
 /// Reads an OBJ from `bytes`. `dir` is where `mtllib` files are looked up (`None` for
 /// in-memory input: a `mtllib` then only gives a warning).
@@ -53,8 +55,9 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
     let result = tobj::load_obj_buf(&mut clean.text.as_bytes(), &options, |mtl| {
         material(mtl, name, dir, &mtl_warnings)
     });
-    // Materials are never used: a failed `.mtl` has already produced a warning.
-    let (models, _materials) = result.map_err(|e| LoadError::invalid(name, tobj_message(e)))?;
+    let (models, mtl) = result.map_err(|e| LoadError::invalid(name, tobj_message(e)))?;
+    // A failed `.mtl` has already produced a warning: its faces get the neutral material.
+    let mtl = mtl.unwrap_or_default();
     warnings.splice(0..0, mtl_warnings.into_inner());
 
     let mut mesh = Mesh::default();
@@ -99,11 +102,39 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
             clean.face_normals.len()
         ));
     }
+    if clean.face_uvs.len() == mesh.triangles.len() {
+        mesh.faces.uvs = clean.face_uvs;
+    }
+    if clean.face_materials.len() == mesh.triangles.len() {
+        let mtl_dir = mtl_dir(&clean.text, dir);
+        (mesh.faces.material, mesh.faces.materials) = face_materials(
+            &clean.material_names,
+            &clean.face_materials,
+            &mtl,
+            mtl_dir.as_deref(),
+            name,
+            &mut warnings,
+        );
+    }
     Ok(Loaded {
         mesh,
         files: Vec::new(),
         warnings,
     })
+}
+
+/// The folder of the first `mtllib` file (texture paths are relative to it).
+fn mtl_dir(text: &str, dir: Option<&Path>) -> Option<PathBuf> {
+    let dir = dir?;
+    let lib = text
+        .lines()
+        .find_map(|l| l.strip_prefix("mtllib "))
+        .map(str::trim)?;
+    let full = dir.join(lib);
+    Some(
+        full.parent()
+            .map_or_else(|| dir.to_path_buf(), Path::to_path_buf),
+    )
 }
 
 /// True when `bytes` do not look like text: a NUL byte, or more than a tenth of the first
@@ -132,6 +163,13 @@ struct Clean {
     /// Per triangle of the fan triangulation, the sum of its corner normals (`vn`); empty
     /// when the file has none or they are unusable.
     face_normals: Vec<[f32; 3]>,
+    /// Per triangle, its corners' texture coordinates (`vt`); empty when the file has none
+    /// or they are unusable.
+    face_uvs: Vec<[[f32; 2]; 3]>,
+    /// The names given to `usemtl`, in order of first use.
+    material_names: Vec<String>,
+    /// Per triangle, its index into `material_names` (`u32::MAX`: before any `usemtl`).
+    face_materials: Vec<u32>,
 }
 
 /// Validates positions and face references (reporting face and line numbers) and rewrites the
@@ -157,11 +195,20 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
         normal_refs: Vec::new(),
         corner_normals: Vec::new(),
         bad_normals: None,
+        total_texcoords: 0,
+        texcoords: Vec::new(),
+        uv_refs: Vec::new(),
+        corner_uvs: Vec::new(),
+        bad_uvs: None,
+        material_names: Vec::new(),
+        current_material: u32::MAX,
+        face_materials: Vec::new(),
     };
     for l in text.lines() {
         match l.split_whitespace().next() {
             Some("v") => s.total_vertices += 1,
             Some("vn") => s.total_normals += 1,
+            Some("vt") => s.total_texcoords += 1,
             _ => {}
         }
     }
@@ -173,6 +220,8 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
         match key {
             "v" => s.vertex(words, raw, line_no)?,
             "vn" => s.normal(words, line_no),
+            "vt" => s.texcoord(words, line_no),
+            "usemtl" => s.use_material(line.trim_start()[key.len()..].trim()),
             "f" => s.face(words, line_no)?,
             "l" | "p" => s.points_lines += 1,
             "o" | "g" | "mtllib" => {
@@ -181,17 +230,21 @@ fn sanitise(text: &str, name: &Path, warnings: &mut Vec<String>) -> Result<Clean
                     let _ = writeln!(s.out, "{key} {rest}");
                 }
             }
-            // vt, vp, usemtl, s, and anything unknown: not needed for positions.
+            // vp, s, and anything unknown: not needed.
             _ => {}
         }
     }
     s.warn(warnings);
     let face_normals = s.face_normals(warnings);
+    let face_uvs = s.face_uvs(warnings);
     Ok(Clean {
         text: s.out,
         vertices: s.vertices,
         faces: s.faces,
         face_normals,
+        face_uvs,
+        material_names: s.material_names,
+        face_materials: s.face_materials,
     })
 }
 
@@ -227,6 +280,22 @@ struct Sanitiser<'a> {
     corner_normals: Vec<[u32; 3]>,
     /// The first unusable `vn` line or reference, which turns the file's normals off.
     bad_normals: Option<String>,
+    /// `vt` lines in the whole file.
+    total_texcoords: usize,
+    /// The `vt` coordinates so far.
+    texcoords: Vec<[f32; 2]>,
+    /// The texture references of the current face (0-based, `u32::MAX`: none).
+    uv_refs: Vec<u32>,
+    /// Per triangle of the fan triangulation, its corners' texture references.
+    corner_uvs: Vec<[u32; 3]>,
+    /// The first unusable `vt` line or reference, which turns the file's UVs off.
+    bad_uvs: Option<String>,
+    /// The names given to `usemtl`, in order of first use.
+    material_names: Vec<String>,
+    /// The index of the current `usemtl` name (`u32::MAX`: none yet).
+    current_material: u32,
+    /// Per triangle of the fan triangulation, its material name's index.
+    face_materials: Vec<u32>,
 }
 
 impl Sanitiser<'_> {
@@ -280,11 +349,14 @@ impl Sanitiser<'_> {
         self.face_no += 1;
         self.refs.clear();
         self.normal_refs.clear();
+        self.uv_refs.clear();
         for tok in words {
             let r = self.reference(tok, line_no)?;
             self.refs.push(r);
             let n = self.normal_reference(tok, line_no);
             self.normal_refs.push(n);
+            let t = self.uv_reference(tok, line_no);
+            self.uv_refs.push(t);
         }
         let face_no = self.face_no;
         if let Some((v, at, t)) = self.refs.iter().find_map(|r| {
@@ -317,7 +389,83 @@ impl Sanitiser<'_> {
         for k in (1..n.len() - 1).filter(|_| self.total_normals > 0) {
             self.corner_normals.push([n[0], n[k], n[k + 1]]);
         }
+        let t = &self.uv_refs;
+        for k in (1..t.len() - 1).filter(|_| self.total_texcoords > 0) {
+            self.corner_uvs.push([t[0], t[k], t[k + 1]]);
+        }
+        let m = self.current_material;
+        self.face_materials
+            .extend(std::iter::repeat_n(m, self.refs.len() - 2));
         Ok(())
+    }
+
+    /// A `usemtl` line: the faces after it use material `name` (an empty name: none).
+    fn use_material(&mut self, name: &str) {
+        if name.is_empty() {
+            self.current_material = u32::MAX;
+            return;
+        }
+        let at = match self.material_names.iter().position(|n| n == name) {
+            Some(i) => i,
+            None => {
+                self.material_names.push(name.to_string());
+                self.material_names.len() - 1
+            }
+        };
+        self.current_material = at as u32;
+    }
+
+    /// A `vt` line: two finite numbers (a third, `w`, is ignored), else the file's UVs are
+    /// not used.
+    fn texcoord<'w>(&mut self, words: impl Iterator<Item = &'w str>, line_no: usize) {
+        let c: Vec<f32> = words.take(2).filter_map(|s| s.parse().ok()).collect();
+        if c.len() == 2 && c.iter().all(|x| x.is_finite()) {
+            self.texcoords.push([c[0], c[1]]);
+        } else if c.len() == 1 && c[0].is_finite() {
+            self.texcoords.push([c[0], 0.0]);
+        } else {
+            self.texcoords.push([0.0; 2]);
+            self.bad_uvs
+                .get_or_insert_with(|| format!("line {line_no}: unreadable texture coordinate"));
+        }
+    }
+
+    /// The texture reference of a face corner `v/vt/vn` (0-based), `u32::MAX` when it has
+    /// none; an unreadable or out-of-range one turns the file's UVs off.
+    fn uv_reference(&mut self, tok: &str, line_no: usize) -> u32 {
+        let Some(vt) = tok.split('/').nth(1).filter(|s| !s.is_empty()) else {
+            return u32::MAX;
+        };
+        match resolve(vt, self.total_texcoords, self.texcoords.len()) {
+            Some(r) => r,
+            None => {
+                self.bad_uvs.get_or_insert_with(|| {
+                    format!(
+                        "face {} (line {line_no}): texture reference '{vt}' is invalid",
+                        self.face_no
+                    )
+                });
+                u32::MAX
+            }
+        }
+    }
+
+    /// Each triangle's corner UVs, or nothing when the file has none or an unusable one
+    /// (with a warning). Corners without a reference get `[0, 0]`.
+    fn face_uvs(&self, warnings: &mut Vec<String>) -> Vec<[[f32; 2]; 3]> {
+        let any = self.corner_uvs.iter().flatten().any(|&r| r != u32::MAX);
+        if !any {
+            return Vec::new();
+        }
+        if let Some(why) = &self.bad_uvs {
+            warnings.push(format!(
+                "{}: texture coordinates ignored ({why})",
+                self.name.display()
+            ));
+            return Vec::new();
+        }
+        let get = |r: u32| self.texcoords.get(r as usize).copied().unwrap_or([0.0; 2]);
+        self.corner_uvs.iter().map(|c| c.map(get)).collect()
     }
 
     /// A `vn` line: three finite numbers, else the file's normals are not used.
@@ -449,7 +597,90 @@ impl Sanitiser<'_> {
     }
 }
 
-/// The material loader given to tobj: reads the `.mtl` only to warn when it is missing or
+/// A 1-based (or negative, counting back from the `so_far` defined before) OBJ reference
+/// `text` into `total` elements, 0-based; `None` when unreadable or out of range.
+fn resolve(text: &str, total: usize, so_far: usize) -> Option<u32> {
+    let r = match text.parse::<i64>() {
+        Ok(i) if i > 0 && (i as usize) <= total => Some(i as usize - 1),
+        Ok(i) if i < 0 && (i.unsigned_abs() as usize) <= so_far => {
+            Some(so_far - i.unsigned_abs() as usize)
+        }
+        _ => None,
+    };
+    r.and_then(|r| u32::try_from(r).ok())
+}
+
+/// The faces' materials: the file's `usemtl` names looked up in its `.mtl` materials
+/// (`Kd`, `d`, `map_Kd` relative to the `.mtl`'s folder); a name the `.mtl` does not define
+/// and faces before any `usemtl` get the neutral material. Nothing when the file names no
+/// material.
+fn face_materials(
+    names: &[String],
+    per_face: &[u32],
+    mtl: &[tobj::Material],
+    mtl_dir: Option<&Path>,
+    file: &Path,
+    warnings: &mut Vec<String>,
+) -> (Vec<u32>, Vec<Material>) {
+    if names.is_empty() {
+        return (Vec::new(), Vec::new());
+    }
+    let mut materials: Vec<Material> = names
+        .iter()
+        .map(|n| match mtl.iter().find(|m| &m.name == n) {
+            Some(m) => from_mtl(m, mtl_dir),
+            None => {
+                if !mtl.is_empty() {
+                    warnings.push(format!(
+                        "{}: material '{n}' is not in its .mtl, the neutral material is used",
+                        file.display()
+                    ));
+                }
+                Material {
+                    name: n.clone(),
+                    ..Material::neutral()
+                }
+            }
+        })
+        .collect();
+    let neutral = materials.len() as u32;
+    if per_face.contains(&u32::MAX) {
+        materials.push(Material::neutral());
+    }
+    let faces = per_face
+        .iter()
+        .map(|&m| if m == u32::MAX { neutral } else { m })
+        .collect();
+    (faces, materials)
+}
+
+/// One `.mtl` material as the renderer sees it.
+fn from_mtl(m: &tobj::Material, dir: Option<&Path>) -> Material {
+    let [r, g, b] = m.diffuse.unwrap_or([0.8; 3]);
+    let a = m.dissolve.unwrap_or(1.0);
+    let clamp = |x: f32| {
+        if x.is_finite() {
+            x.clamp(0.0, 1.0)
+        } else {
+            0.8
+        }
+    };
+    let texture = m.diffuse_texture.as_ref().and_then(|t| {
+        // `map_Kd -s 1 1 1 file.png`: the file is the last word.
+        let file = t.split_whitespace().last()?.replace('\\', "/");
+        Some(TextureRef::File(match dir {
+            Some(d) => d.join(file),
+            None => PathBuf::from(file),
+        }))
+    });
+    Material {
+        name: m.name.clone(),
+        base_color: [clamp(r), clamp(g), clamp(b), clamp(a)],
+        texture,
+    }
+}
+
+/// The material loader given to tobj: reads the `.mtl`, warning when it is missing or
 /// broken. Returning an error makes tobj carry on without materials.
 fn material(
     mtl: &Path,
