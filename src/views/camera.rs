@@ -240,9 +240,9 @@ pub fn object_cameras(shape_id: &str, p: &super::ViewParams) -> Vec<Camera> {
 const SCENE_HEADINGS: usize = 16;
 
 /// The cameras of a scene: each stands at a point of the room air (the points taken in
-/// turn) and looks, pitched down by the elevation range, along the heading (of
-/// [`SCENE_HEADINGS`], turned by a seeded offset) with the most room before the first
-/// surface. A scene with no such point is viewed like a shape.
+/// turn) and looks, pitched down by half the elevation range, along the heading (of
+/// [`SCENE_HEADINGS`], turned by a seeded offset) with the most room before the surface its
+/// central ray meets (headings that meet none are not taken). A scene with no such point is viewed like a shape.
 pub fn scene_cameras(
     shape_id: &str,
     pos: &[DVec3],
@@ -264,7 +264,8 @@ pub fn scene_cameras(
                 let a = std::f64::consts::TAU * (k as f64 + offset) / SCENE_HEADINGS as f64;
                 DVec3::new(pitch.cos() * a.sin(), pitch.sin(), pitch.cos() * a.cos())
             };
-            let room = |d: DVec3| bvh.ray_hit(eye, d, 0.0, 8.0).map_or(8.0, |h| h.1);
+            // A heading whose ray leaves the scene (an open side) looks at nothing.
+            let room = |d: DVec3| bvh.ray_hit(eye, d, 0.0, 8.0).map_or(0.0, |h| h.1);
             let best = (0..SCENE_HEADINGS)
                 .map(|k| (room(dir_at(k)), k))
                 .fold((f32::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });

@@ -1,0 +1,506 @@
+//! Rendered views (`--views`): depth lands on the mesh, the silhouette holds what is seen,
+//! materials and textures (OBJ+MTL, GLB) give the right colours at the right pixels, the
+//! bytes do not depend on the thread count, and scenes' cameras stand in the room air.
+
+mod common;
+
+use common::{fixture, run, shape_rows, shard_files};
+use gen_dataset::dataset::params::Params;
+use gen_dataset::dataset::read::{ViewRows, read_views};
+use gen_dataset::geometry::bvh::ClosestBvh;
+use gen_dataset::run::rebuild;
+use gen_dataset::views::DEPTH_SCALE;
+use gen_dataset::views::encode::decode;
+use glam::{DMat3, DVec3};
+use std::path::Path;
+
+fn ok(args: &[&str]) {
+    let o = run(args);
+    assert!(o.status.success(), "{}", common::text(&o));
+}
+
+/// Every shape's views: (shape row, its view rows).
+fn views(out: &Path) -> Vec<(gen_dataset::dataset::read::ShapeRow, ViewRows)> {
+    let files = shard_files(out, "views");
+    shape_rows(out)
+        .into_iter()
+        .map(|row| {
+            let file = files
+                .iter()
+                .find(|f| {
+                    f.file_name().unwrap().to_str()
+                        == Path::new(&row.points_shard)
+                            .file_name()
+                            .and_then(|n| n.to_str())
+                })
+                .unwrap_or(&files[0])
+                .clone();
+            let v = read_views(&file, row.row_group as usize).unwrap();
+            (row, v)
+        })
+        .collect()
+}
+
+struct Cam {
+    k: [f64; 9],
+    r: DMat3,
+    t: DVec3,
+}
+
+impl Cam {
+    fn new(k: [f64; 9], rt: [f64; 12]) -> Cam {
+        let r = DMat3::from_cols_array(&[
+            rt[0], rt[4], rt[8], rt[1], rt[5], rt[9], rt[2], rt[6], rt[10],
+        ]);
+        Cam {
+            k,
+            r,
+            t: DVec3::new(rt[3], rt[7], rt[11]),
+        }
+    }
+    /// Pixel coordinates and depth of world point `x`.
+    fn project(&self, x: DVec3) -> (f64, f64, f64) {
+        let c = self.r * x + self.t;
+        (
+            self.k[0] * c.x / c.z + self.k[2],
+            self.k[4] * c.y / c.z + self.k[5],
+            c.z,
+        )
+    }
+    fn unproject(&self, u: f64, v: f64, z: f64) -> DVec3 {
+        let c = DVec3::new(
+            (u - self.k[2]) / self.k[0] * z,
+            (v - self.k[5]) / self.k[4] * z,
+            z,
+        );
+        self.r.transpose() * (c - self.t)
+    }
+    fn centre(&self) -> DVec3 {
+        -(self.r.transpose() * self.t)
+    }
+}
+
+#[test]
+fn depth_unprojects_onto_the_mesh_and_seen_surface_points_fall_inside_the_silhouette() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let spot = fixture("classic/spot_triangulated.obj");
+    let blub = fixture("classic/blub_open.obj");
+    ok(&[
+        "-i",
+        spot.to_str().unwrap(),
+        "-i",
+        blub.to_str().unwrap(),
+        "-d",
+        "5",
+        "-o",
+        out.to_str().unwrap(),
+        "--views",
+        "5",
+        "--view-size",
+        "96",
+        "--view-maps",
+        "rgb,depth,normal",
+    ]);
+    // `check` rebuilds each mesh and measures the same rule.
+    let o = run(&["check", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let all = views(&out);
+    assert_eq!(all.len(), 2);
+    for (row, v) in all {
+        let mesh = rebuild::rebuild(&row, &Params::default()).unwrap();
+        let bvh = ClosestBvh::build(&mesh.positions, &mesh.triangles);
+        let dist = |p: DVec3| {
+            let (_, _, d2, _) = bvh.closest(p, &mesh.positions, &mesh.triangles).unwrap();
+            d2.sqrt()
+        };
+        assert_eq!(v.view, (0..5).collect::<Vec<u32>>());
+        for i in 0..5 {
+            let cam = Cam::new(v.k[i], v.rt[i]);
+            let depth = decode(v.depth[i].as_ref().unwrap()).unwrap();
+            let image = decode(v.image[i].as_ref().unwrap()).unwrap();
+            assert_eq!((image.width, image.height), (96, 96));
+            let d = depth.u16s();
+            let (mut seen, mut probed) = (0, 0);
+            for (p, &raw) in d.iter().enumerate() {
+                let (u, w) = ((p % 96) as f64, (p / 96) as f64);
+                let alpha = image.data[p * 4 + 3];
+                assert_eq!(
+                    raw > 0,
+                    alpha > 0,
+                    "{}: view {i} pixel {p}: depth and alpha agree",
+                    row.shape_id
+                );
+                if raw == 0 {
+                    continue;
+                }
+                let z = raw as f64 / DEPTH_SCALE;
+                let x = cam.unproject(u, w, z);
+                let footprint = z / cam.k[0];
+                assert!(
+                    dist(x) <= 0.5 * footprint,
+                    "{}: view {i} pixel ({u}, {w}): {:.2e} from the mesh",
+                    row.shape_id,
+                    dist(x)
+                );
+                probed += 1;
+            }
+            // Surface points (face centroids) that pass the depth test are in the silhouette.
+            for t in &mesh.triangles {
+                let c = t.iter().map(|&k| mesh.positions[k as usize]).sum::<DVec3>() / 3.0;
+                let (u, w, z) = cam.project(c);
+                let (pu, pw) = (u.round(), w.round());
+                if !(0.0..96.0).contains(&pu) || !(0.0..96.0).contains(&pw) {
+                    continue;
+                }
+                let p = pw as usize * 96 + pu as usize;
+                let stored = d[p] as f64 / DEPTH_SCALE;
+                let passes = d[p] == 0 || z <= stored + 2.0 * z / cam.k[0];
+                if !passes {
+                    continue;
+                }
+                seen += 1;
+                // The point's pixel, or one next to it (a point within a pixel of the
+                // outline may fall where the pixel centre's ray just misses), is covered.
+                let covered = (-1i64..=1).any(|dy| {
+                    (-1i64..=1).any(|dx| {
+                        let (x, y) = (pu as i64 + dx, pw as i64 + dy);
+                        (0..96).contains(&x)
+                            && (0..96).contains(&y)
+                            && image.data[(y * 96 + x) as usize * 4 + 3] > 0
+                    })
+                });
+                assert!(
+                    covered,
+                    "{}: view {i}: a seen surface point at ({u:.1}, {w:.1}) is outside the silhouette",
+                    row.shape_id
+                );
+            }
+            assert!(
+                probed > 100 && seen > 10,
+                "{}: {probed} depth pixels, {seen} seen points",
+                row.shape_id
+            );
+        }
+    }
+}
+
+/// A 64x64 texture in four quadrants: red top left, green top right, blue bottom left,
+/// white bottom right (rows top to bottom, as images store them).
+fn checker() -> image::RgbImage {
+    image::RgbImage::from_fn(64, 64, |x, y| {
+        image::Rgb(match (x < 32, y < 32) {
+            (true, true) => [255, 0, 0],
+            (false, true) => [0, 255, 0],
+            (true, false) => [0, 0, 255],
+            (false, false) => [255, 255, 255],
+        })
+    })
+}
+
+fn encoded(format: image::ImageFormat) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    checker().write_to(&mut out, format).unwrap();
+    out.into_inner()
+}
+
+/// The quad `[-1, 1]^2` at z = 0 with OBJ UVs (v up), facing +z, with `mtl` lines.
+fn quad_obj(dir: &Path, name: &str, mtl: Option<&str>) -> std::path::PathBuf {
+    let mut s = String::new();
+    if let Some(m) = mtl {
+        std::fs::write(dir.join(format!("{name}.mtl")), m).unwrap();
+        s += &format!("mtllib {name}.mtl\nusemtl look\n");
+    }
+    s += "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+          f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+    let p = dir.join(format!("{name}.obj"));
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+/// The same quad as a GLB whose texture is a PNG in its binary chunk (glTF UVs: v down).
+fn quad_glb(dir: &Path, png: &[u8]) -> std::path::PathBuf {
+    let mut bin: Vec<u8> = Vec::new();
+    for p in [
+        [-1f32, -1.0, 0.0],
+        [1.0, -1.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [-1.0, 1.0, 0.0],
+    ] {
+        p.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
+    for uv in [[0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]] {
+        uv.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend(i.to_le_bytes());
+    }
+    let image_at = bin.len();
+    bin.extend(png);
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2,"material":0}}]}}],
+"materials":[{{"name":"look","pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}}],
+"textures":[{{"source":0}}],"images":[{{"bufferView":3,"mimeType":"image/png"}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[-1,-1,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"}},{{"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":32}},
+{{"buffer":0,"byteOffset":80,"byteLength":12}},{{"buffer":0,"byteOffset":{image_at},"byteLength":{}}}],
+"buffers":[{{"byteLength":{}}}]}}"#,
+        png.len(),
+        bin.len()
+    );
+    let mut j = json.into_bytes();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let mut glb = Vec::new();
+    glb.extend(b"glTF");
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(((12 + 8 + j.len() + 8 + bin.len()) as u32).to_le_bytes());
+    glb.extend((j.len() as u32).to_le_bytes());
+    glb.extend(b"JSON");
+    glb.extend(&j);
+    glb.extend((bin.len() as u32).to_le_bytes());
+    glb.extend(b"BIN\0");
+    glb.extend(&bin);
+    let p = dir.join("quad.glb");
+    std::fs::write(&p, glb).unwrap();
+    p
+}
+
+/// The one RGBA view of `mesh` seen head-on from +z: (width, pixels).
+fn front_view(dir: &Path, mesh: &Path) -> (usize, Vec<u8>) {
+    let out = dir.join(format!(
+        "out-{}",
+        mesh.file_name().unwrap().to_string_lossy()
+    ));
+    ok(&[
+        "-i",
+        mesh.to_str().unwrap(),
+        "-d",
+        "4",
+        "-o",
+        out.to_str().unwrap(),
+        "--views",
+        "1",
+        "--view-ring",
+        "--view-elevation",
+        "0,0",
+        "--view-azimuth",
+        "0,0",
+        "--view-size",
+        "64",
+        "--view-maps",
+        "rgb",
+        "--orient",
+        "none",
+    ]);
+    let (_, v) = views(&out).remove(0);
+    let img = decode(v.image[0].as_ref().unwrap()).unwrap();
+    (img.width as usize, img.data)
+}
+
+/// The colour at the centre of each image quadrant (TL, TR, BL, BR).
+fn quadrants(w: usize, px: &[u8]) -> [[u8; 4]; 4] {
+    let at = |x: usize, y: usize| {
+        let i = (y * w + x) * 4;
+        [px[i], px[i + 1], px[i + 2], px[i + 3]]
+    };
+    let (a, b) = (w * 3 / 8 + 1, w * 5 / 8 - 1);
+    [at(a, a), at(b, a), at(a, b), at(b, b)]
+}
+
+/// `c`'s channel `k` clearly dominates the others.
+fn dominant(c: [u8; 4], k: usize) -> bool {
+    (0..3).all(|i| i == k || c[k] as u32 > 3 * c[i] as u32 + 20)
+}
+
+#[test]
+fn a_textured_quad_shows_its_texture_at_the_right_pixels_from_obj_mtl_png_jpeg_and_glb() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("checker.png"), encoded(image::ImageFormat::Png)).unwrap();
+    std::fs::write(d.join("checker.jpg"), encoded(image::ImageFormat::Jpeg)).unwrap();
+    let png = quad_obj(
+        d,
+        "png",
+        Some("newmtl look\nKd 1 1 1\nmap_Kd checker.png\n"),
+    );
+    let jpg = quad_obj(
+        d,
+        "jpg",
+        Some("newmtl look\nKd 1 1 1\nmap_Kd checker.jpg\n"),
+    );
+    let glb = quad_glb(d, &encoded(image::ImageFormat::Png));
+    for mesh in [png, jpg, glb] {
+        let (w, px) = front_view(d, &mesh);
+        let [tl, tr, bl, br] = quadrants(w, &px);
+        let name = mesh.display();
+        assert!(dominant(tl, 0), "{name}: top left {tl:?} is not red");
+        assert!(dominant(tr, 1), "{name}: top right {tr:?} is not green");
+        assert!(dominant(bl, 2), "{name}: bottom left {bl:?} is not blue");
+        assert!(
+            br[..3].iter().all(|&c| c > 180),
+            "{name}: bottom right {br:?} is not white"
+        );
+        assert!(
+            [tl, tr, bl, br].iter().all(|c| c[3] == 255),
+            "{name}: the quad is opaque"
+        );
+        assert_eq!(&px[..4], &[0, 0, 0, 0], "{name}: the corner is background");
+    }
+    // Kd alone colours the quad; no material at all gives the neutral grey.
+    let blue = quad_obj(d, "kd", Some("newmtl look\nKd 0 0 1\n"));
+    let (w, px) = front_view(d, &blue);
+    assert!(
+        quadrants(w, &px).iter().all(|&c| dominant(c, 2)),
+        "Kd 0 0 1 is blue"
+    );
+    let bare = quad_obj(d, "bare", None);
+    let (w, px) = front_view(d, &bare);
+    for c in quadrants(w, &px) {
+        let grey = c[0].abs_diff(c[1]) <= 1 && c[1].abs_diff(c[2]) <= 1;
+        assert!(
+            grey && (190..=240).contains(&c[0]),
+            "neutral grey, found {c:?}"
+        );
+    }
+}
+
+#[test]
+fn views_are_the_same_bytes_at_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let spot = fixture("classic/spot_triangulated.obj");
+    let garment = fixture("garments/makehuman/female_casualsuit01.obj");
+    let mut files = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}"));
+        ok(&[
+            "-i",
+            spot.to_str().unwrap(),
+            "-i",
+            garment.to_str().unwrap(),
+            "-d",
+            "5",
+            "-o",
+            out.to_str().unwrap(),
+            "--views",
+            "6",
+            "--view-size",
+            "64",
+            "--view-maps",
+            "rgb,depth,normal",
+            "--view-supersample",
+            "--threads",
+            threads,
+        ]);
+        let f = shard_files(&out, "views");
+        assert_eq!(f.len(), 1);
+        files.push(std::fs::read(&f[0]).unwrap());
+    }
+    assert!(
+        files[0] == files[1],
+        "views/ differs between 1 and 2 threads"
+    );
+}
+
+#[test]
+fn a_garment_and_a_3d_front_room_render_and_the_room_cameras_stand_in_its_air() {
+    let dir = tempfile::tempdir().unwrap();
+    let garment = fixture("garments/makehuman/male_casualsuit04.obj");
+    let out = dir.path().join("garment");
+    ok(&[
+        "-i",
+        garment.to_str().unwrap(),
+        "-d",
+        "5",
+        "-o",
+        out.to_str().unwrap(),
+        "--views",
+        "3",
+        "--view-size",
+        "64",
+    ]);
+    let (_, v) = views(&out).remove(0);
+    let img = decode(v.image[0].as_ref().unwrap()).unwrap();
+    assert!(
+        img.data.chunks(4).filter(|p| p[3] > 0).count() > 100,
+        "the garment is seen"
+    );
+
+    let (scenes, models) = (dir.path().join("scenes"), dir.path().join("models"));
+    common::layouts::front3d(&scenes, &models);
+    let out = dir.path().join("room");
+    ok(&[
+        "--source",
+        "3d-front",
+        "-i",
+        scenes.to_str().unwrap(),
+        "--models",
+        models.to_str().unwrap(),
+        "-d",
+        "5",
+        "-o",
+        out.to_str().unwrap(),
+        "--views",
+        "6",
+        "--view-size",
+        "64",
+    ]);
+    let o = run(&["check", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let json = std::fs::read_dir(&scenes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let job = gen_dataset::run::source::front3d::SceneJob {
+        json,
+        models: models.clone(),
+        room: None,
+        mesh_types: Vec::new(),
+        strict: false,
+    };
+    let mut hash = <sha2::Sha256 as sha2::Digest>::new();
+    let (scene, _, _) = gen_dataset::run::source::front3d::assemble(&job, &mut hash).unwrap();
+    let (scene, _) = gen_dataset::mesh::clean::clean(&scene).unwrap();
+    let mesh = gen_dataset::mesh::normalise::normalise(&scene, &Default::default()).unwrap();
+    let rows = views(&out);
+    assert_eq!(rows.len(), 1);
+    for (row, v) in rows {
+        assert!(
+            (mesh.transform.scale - row.scale).abs() < 1e-9,
+            "the same frame"
+        );
+        let bvh = ClosestBvh::build(&mesh.positions, &mesh.triangles);
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for p in &mesh.positions {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        for i in 0..v.view.len() {
+            let c = Cam::new(v.k[i], v.rt[i]).centre();
+            let (_, _, d2, _) = bvh.closest(c, &mesh.positions, &mesh.triangles).unwrap();
+            assert!(
+                c.cmpgt(lo).all() && c.cmplt(hi).all(),
+                "view {i}: camera {c} outside the room {lo}..{hi}"
+            );
+            assert!(
+                d2.sqrt() > 0.01,
+                "view {i}: camera {c} is {:.1e} from a surface",
+                d2.sqrt()
+            );
+            let depth = decode(v.depth[i].as_ref().unwrap()).unwrap().u16s();
+            let seen = depth.iter().filter(|&&z| z > 0).count();
+            assert!(
+                seen * 2 > depth.len(),
+                "view {i}: the room fills most of the image ({seen} pixels)"
+            );
+        }
+    }
+}
