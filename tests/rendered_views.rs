@@ -67,6 +67,9 @@ impl Cam {
             c.z,
         )
     }
+    fn centre(&self) -> DVec3 {
+        -(self.r.transpose() * self.t)
+    }
     fn unproject(&self, u: f64, v: f64, z: f64) -> DVec3 {
         let c = DVec3::new(
             (u - self.k[2]) / self.k[0] * z,
@@ -74,9 +77,6 @@ impl Cam {
             z,
         );
         self.r.transpose() * (c - self.t)
-    }
-    fn centre(&self) -> DVec3 {
-        -(self.r.transpose() * self.t)
     }
 }
 
@@ -237,7 +237,7 @@ fn quad_glb(dir: &Path, png: &[u8]) -> std::path::PathBuf {
     }
     let image_at = bin.len();
     bin.extend(png);
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let json = format!(
@@ -254,7 +254,7 @@ fn quad_glb(dir: &Path, png: &[u8]) -> std::path::PathBuf {
         bin.len()
     );
     let mut j = json.into_bytes();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut glb = Vec::new();

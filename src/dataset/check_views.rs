@@ -187,7 +187,7 @@ fn depth_rules(
         let x = r.transpose() * (cam - tr);
         let dist = distance(x);
         let tol = 0.5 * z / k[0];
-        if !(dist <= tol) {
+        if dist.is_nan() || dist > tol {
             t.add(Kind::OffMesh, || {
                 format!(
                     "view {v}: depth at pixel ({u}, {w}) unprojects to {x:?}, {dist:.2e} from the \

@@ -145,16 +145,6 @@ pub struct ViewMesh<'a> {
 /// Errors of rendering a shape's views.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
-    /// A texture could not be read or decoded.
-    #[error("material '{material}': texture {texture}: {message}")]
-    Texture {
-        /// The material's name.
-        material: String,
-        /// The texture (file or embedded).
-        texture: String,
-        /// What failed.
-        message: String,
-    },
     /// A PNG could not be encoded (a bug).
     #[error("encoding a view: {0}")]
     Encode(String),
@@ -162,7 +152,8 @@ pub enum ViewError {
 
 /// Renders `params.count` views of `mesh` for shape `shape_id` (cameras seeded from it); a
 /// scene's cameras stand in its free space. Views are rendered in parallel, each by one
-/// thread.
+/// thread. Also the warnings: a texture that cannot be read or decoded leaves its material
+/// with its base colour.
 pub fn render(
     shape_id: &str,
     mesh: &ViewMesh,
@@ -174,7 +165,7 @@ pub fn render(
     } else {
         camera::object_cameras(shape_id, params)
     };
-    let (textures, warnings) = texture::decode_all(&mesh.faces.materials)?;
+    let (textures, warnings) = texture::decode_all(&mesh.faces.materials);
     let tris = raster::Triangles::new(mesh.positions, mesh.triangles);
     let views = cameras
         .par_iter()

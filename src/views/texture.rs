@@ -111,9 +111,7 @@ fn read(t: &TextureRef) -> Result<Texture, String> {
 
 /// Every material's texture decoded (in parallel, each distinct one once); a texture that
 /// cannot be read or decoded leaves its material untextured, with a warning.
-pub fn decode_all(
-    materials: &[Material],
-) -> Result<(Vec<Option<std::sync::Arc<Texture>>>, Vec<String>), super::ViewError> {
+pub fn decode_all(materials: &[Material]) -> (Textures, Vec<String>) {
     let mut distinct: Vec<&TextureRef> = Vec::new();
     for t in materials.iter().filter_map(|m| m.texture.as_ref()) {
         if !distinct.contains(&t) {
@@ -146,5 +144,8 @@ pub fn decode_all(
             }
         })
         .collect();
-    Ok((out, warnings))
+    (out, warnings)
 }
+
+/// Each material's decoded texture, if it has one that could be read.
+pub type Textures = Vec<Option<std::sync::Arc<Texture>>>;
