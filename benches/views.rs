@@ -20,7 +20,10 @@ fn benches(c: &mut Criterion) {
     let base = spot();
     let meshes = [
         ("spot-1", gen_dataset::mesh::procedural::subdivide(&base, 1)),
-        ("sphere", gen_dataset::mesh::procedural::sphere(0.5, 240, 118)),
+        (
+            "sphere",
+            gen_dataset::mesh::procedural::sphere(0.5, 240, 118),
+        ),
         ("spot-2", gen_dataset::mesh::procedural::subdivide(&base, 2)),
     ];
     let mut g = c.benchmark_group("views");
@@ -43,7 +46,10 @@ fn benches(c: &mut Criterion) {
             supersample: true,
             ..ViewParams::default()
         };
-        for (what, p) in [("24x224 rgb+depth", &default), ("24x224 all maps, 2x2", &all)] {
+        for (what, p) in [
+            ("24x224 rgb+depth", &default),
+            ("24x224 all maps, 2x2", &all),
+        ] {
             g.bench_with_input(
                 BenchmarkId::new(what, format!("{name} {faces} faces")),
                 p,

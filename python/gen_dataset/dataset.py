@@ -402,6 +402,12 @@ class Dataset:
 
         return samples(self, shape, kind)
 
+    def views(self, shape: Union[int, str, Shape], decode: bool = True) -> Dict[str, Any]:
+        """A shape's rendered views and cameras (``--views``): see :func:`gen_dataset.views.views`."""
+        from .views import views
+
+        return views(self, shape, decode)
+
     # -- integrity ------------------------------------------------------------------------
 
     def verify(self) -> List[str]:

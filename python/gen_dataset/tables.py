@@ -41,7 +41,7 @@ def _row_group(ds: Dataset, shape: Shape, table: str, columns: Optional[List[str
     if not os.path.exists(path):
         raise DatasetError(
             f"{path}: no {table} shard for shape {shape.shape_id!r} (was the dataset generated "
-            f"with {'--surface-points' if table == 'surface' else '--samples'}?)"
+            f"with {dict(surface='--surface-points', views='--views').get(table, '--samples')}?)"
         )
     try:
         f = pq.ParquetFile(path)
