@@ -70,6 +70,15 @@ pub fn rasterise(cam: &Camera, tris: &Triangles) -> Raster {
         if a.z < NEAR && b.z < NEAR && c.z < NEAR {
             continue;
         }
+        let corners = [
+            Clip { p: a, w: DVec3::X },
+            Clip { p: b, w: DVec3::Y },
+            Clip { p: c, w: DVec3::Z },
+        ];
+        if a.z >= NEAR && b.z >= NEAR && c.z >= NEAR {
+            draw(cam, &mut r, f as u32, corners);
+            continue;
+        }
         clip(
             [
                 Clip { p: a, w: DVec3::X },
