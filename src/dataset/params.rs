@@ -83,7 +83,7 @@ mod tests {
         let p = Params::default();
         let json = p.to_json();
         for key in ["surface_points", "samples", "allow_empty", "views"] {
-            assert!(!json.contains(key), "{key} in {json}");
+            assert!(!json.contains(&format!("\"{key}\":")), "{key} in {json}");
         }
         let with = Params {
             surface_points: vec![300, 3000],

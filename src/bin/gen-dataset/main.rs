@@ -132,6 +132,9 @@ mod tests {
         if arg.get_id() == "samples" {
             return Some("near-surface:10:0.08/0.02:1/9".into());
         }
+        if arg.get_id() == "view_maps" {
+            return Some("rgb,depth".into());
+        }
         let possible = arg.get_possible_values();
         Some(match possible.first() {
             Some(p) => p.get_name().to_string(),
