@@ -94,7 +94,7 @@ fn accept(hits: &[Hit], authored: &[i8], any_authored: bool) -> bool {
     evidence >= MIN_EVIDENCE && agree as f64 >= AGREEMENT * evidence as f64
 }
 
-/// Points of a scene's room air, for cameras: the [`candidates`] (centres of the largest
+/// Points of a scene's room air, for cameras: the candidates (centres of the largest
 /// empty cells of a coarse octree, inside the scene's bounds, largest first) that the
 /// acceptance rule takes for the room, judged with the faces' winding as their authored
 /// side (the mesh has been oriented, so its faces front the free space they are seen

@@ -241,7 +241,7 @@ const SCENE_HEADINGS: usize = 16;
 
 /// The cameras of a scene: each stands at a point of the room air (the points taken in
 /// turn) and looks, pitched down by half the elevation range, along the heading (of
-/// [`SCENE_HEADINGS`], turned by a seeded offset) with the most room before the surface its
+/// 16 headings, turned by a seeded offset) with the most room before the surface its
 /// central ray meets (headings that meet none are not taken). A scene with no such point is viewed like a shape.
 pub fn scene_cameras(
     shape_id: &str,
