@@ -1,4 +1,5 @@
-//! Checks the per-shape tables of a dataset (`surface/`, `samples/`): their files, and every
+//! Checks the per-shape tables of a dataset (`surface/`, `samples/`, `views/`: its rules in
+//! [`crate::dataset::check_views`]): their files, and every
 //! row by its rules; with the shapes' meshes, where the values hold.
 //!
 //! Files: each table the parameters ask for has a shard next to every committed points
@@ -362,6 +363,12 @@ fn check_shape(
     let read = match table {
         "surface" => read::read_surface(&path, rg).map(|rows| {
             surface_rules(&rows, params, geometry, &mut t);
+            rows.shape_id
+        }),
+        "views" => read::read_views(&path, rg).map(|rows| {
+            let distance = geometry.map(|g| move |p: DVec3| g.distance(p));
+            let d = distance.as_ref().map(|f| f as &dyn Fn(DVec3) -> f64);
+            crate::dataset::check_views::rules(&rows, params, d, &mut t);
             rows.shape_id
         }),
         _ => read::read_samples(&path, rg).map(|rows| {
