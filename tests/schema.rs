@@ -116,7 +116,7 @@ fn every_column_round_trips() {
     w.write_shape(ShapeOutput {
         record: rec("b"),
         // Two runs: the writer must join them into one row group, in order.
-        labels: Planes::from_runs(vec![rows(&b, 0..3), Labels::default(), rows(&b, 3..7)]),
+        labels: Planes::from_runs(vec![rows(&b, 0..3), Labels::default(), rows(&b, 3..7)]).into(),
         tables: Vec::new(),
     })
     .unwrap();

@@ -409,50 +409,175 @@ pub fn label(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Labels {
 
 /// Labels the corners of `tree` against `surface`, one run per lattice plane.
 pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> Planes {
-    let depth = tree.depth;
-    let n = tree.resolution();
+    let index = PlaneIndex::new(tree);
+    index.label(tree, surface, closest, 0..index.planes())
+}
+
+/// Bytes of one labelled row in memory (`i`, `j`, `k`, `level`, `label`, `sdf`, `surface`).
+pub const ROW_BYTES: u64 = 13;
+
+/// The leaves of an octree bucketed by the lattice planes of their lower and upper faces:
+/// what labelling a plane needs, built once per shape, so that any range of planes can be
+/// labelled on its own ([`PlaneIndex::label`]) and its memory bounded before it is
+/// ([`PlaneIndex::plane_bytes`]).
+#[derive(Clone, Debug, Default)]
+pub struct PlaneIndex {
+    /// `bucket[start[z]..start[z + 1]]` are the leaves with a face on plane `z`.
+    start: Vec<u32>,
+    bucket: Vec<u32>,
+}
+
+impl PlaneIndex {
+    /// Buckets the leaves of `tree` (leaf `l < surface.len()` is surface cell `l`,
+    /// otherwise empty leaf `l - surface.len()`).
+    pub fn new(tree: &Octree) -> Self {
+        let n = tree.resolution();
+        let n_leaves = tree.surface.len() + tree.empty.len();
+        let mut start = vec![0u32; n as usize + 2];
+        for l in 0..n_leaves as u32 {
+            let (m, s, _) = leaf_of(tree, l);
+            start[m[2] as usize + 1] += 1;
+            start[m[2] as usize + s as usize + 1] += 1;
+        }
+        for z in 1..start.len() {
+            start[z] += start[z - 1];
+        }
+        let mut fill = start.clone();
+        let mut bucket = vec![0u32; 2 * n_leaves];
+        for l in 0..n_leaves as u32 {
+            let (m, s, _) = leaf_of(tree, l);
+            for z in [m[2] as usize, m[2] as usize + s as usize] {
+                bucket[fill[z] as usize] = l;
+                fill[z] += 1;
+            }
+        }
+        Self { start, bucket }
+    }
+
+    /// Number of lattice planes, `2^D + 1`.
+    pub fn planes(&self) -> u32 {
+        (self.start.len() - 1) as u32
+    }
+
+    /// Leaves with a face on plane `z`.
+    pub fn leaves(&self, z: u32) -> usize {
+        (self.start[z as usize + 1] - self.start[z as usize]) as usize
+    }
+
+    /// An upper bound on the rows of plane `z`: the corners of its leaves' faces on it,
+    /// four per leaf (shared corners make the true count smaller, about one per leaf where
+    /// the leaves are surface cells).
+    pub fn rows_bound(&self, z: u32) -> u64 {
+        4 * self.leaves(z) as u64
+    }
+
+    /// An upper bound on the bytes labelling plane `z` holds at its peak: its sort keys
+    /// and their radix scratch (two `u64` per leaf corner) and its rows.
+    pub fn plane_bytes(&self, z: u32) -> u64 {
+        16 * 4 * self.leaves(z) as u64 + ROW_BYTES * self.rows_bound(z)
+    }
+
+    /// Bytes of the index itself.
+    pub fn bytes(&self) -> u64 {
+        4 * (self.start.capacity() + self.bucket.capacity()) as u64
+    }
+
+    /// Labels the planes `range` of `tree` (this index's tree) against `surface`, one run
+    /// per plane with corners, in parallel; the runs are those [`label_planes`] gives for
+    /// these planes.
+    pub fn label(
+        &self,
+        tree: &Octree,
+        surface: &Surface<'_>,
+        closest: Closest,
+        range: std::ops::Range<u32>,
+    ) -> Planes {
+        let n_surface = tree.surface.len();
+        let leaf = |l: u32| leaf_of(tree, l);
+        let runs: Vec<Labels> = range
+            .into_par_iter()
+            .map(|z| {
+                let leaves = &self.bucket
+                    [self.start[z as usize] as usize..self.start[z as usize + 1] as usize];
+                plane(z, leaves, &leaf, n_surface, tree, surface, closest)
+            })
+            .collect();
+        Planes::from_runs(runs)
+    }
+}
+
+/// Everything labelling one shape's corners needs, owned: the octree, its [`PlaneIndex`] and
+/// the surface, so that the planes can be labelled later, a range at a time (the writer
+/// labels a shape too big to hold whole this way, encoding each range before the next).
+pub struct PlaneLabeller {
+    /// The shape's octree.
+    pub tree: Octree,
+    /// Its leaves by plane.
+    pub index: PlaneIndex,
+    positions: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    normals: PseudoNormals,
+    bvh: Option<ClosestBvh>,
+    closest: Closest,
+}
+
+impl std::fmt::Debug for PlaneLabeller {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlaneLabeller")
+            .field("depth", &self.tree.depth)
+            .field("surface_cells", &self.tree.surface.len())
+            .field("triangles", &self.triangles.len())
+            .finish()
+    }
+}
+
+impl PlaneLabeller {
+    /// A labeller of `tree`'s corners against the mesh (`bvh` is needed for
+    /// [`Closest::Global`]).
+    pub fn new(
+        tree: Octree,
+        index: PlaneIndex,
+        positions: Vec<DVec3>,
+        triangles: Vec<[u32; 3]>,
+        normals: PseudoNormals,
+        bvh: Option<ClosestBvh>,
+        closest: Closest,
+    ) -> Self {
+        Self {
+            tree,
+            index,
+            positions,
+            triangles,
+            normals,
+            bvh,
+            closest,
+        }
+    }
+
+    /// The runs of the planes `range`, as [`label_planes`] gives them.
+    pub fn label(&self, range: std::ops::Range<u32>) -> Planes {
+        let surface = Surface {
+            positions: &self.positions,
+            triangles: &self.triangles,
+            normals: &self.normals,
+            bvh: self.bvh.as_ref(),
+        };
+        self.index.label(&self.tree, &surface, self.closest, range)
+    }
+}
+
+/// Leaf `l` of `tree`: its minimum corner, side in finest cells and level (leaf
+/// `l < surface.len()` is surface cell `l`; otherwise empty leaf `l - surface.len()`).
+#[inline]
+fn leaf_of(tree: &Octree, l: u32) -> ([u16; 3], u32, u8) {
+    let l = l as usize;
     let n_surface = tree.surface.len();
-    // Leaf l < n_surface is surface cell l; otherwise empty leaf l - n_surface.
-    let leaf = |l: u32| -> ([u16; 3], u32, u8) {
-        let l = l as usize;
-        if l < n_surface {
-            (tree.surface[l], 1, depth)
-        } else {
-            let e = tree.empty[l - n_surface];
-            (e.min, 1u32 << (depth - e.level), e.level)
-        }
-    };
-    let n_leaves = n_surface + tree.empty.len();
-
-    // Bucket leaves by the planes of their lower and upper faces.
-    let mut start = vec![0u32; n as usize + 2];
-    for l in 0..n_leaves as u32 {
-        let (m, s, _) = leaf(l);
-        start[m[2] as usize + 1] += 1;
-        start[m[2] as usize + s as usize + 1] += 1;
+    if l < n_surface {
+        (tree.surface[l], 1, tree.depth)
+    } else {
+        let e = tree.empty[l - n_surface];
+        (e.min, 1u32 << (tree.depth - e.level), e.level)
     }
-    for z in 1..start.len() {
-        start[z] += start[z - 1];
-    }
-    let mut fill = start.clone();
-    let mut bucket = vec![0u32; 2 * n_leaves];
-    for l in 0..n_leaves as u32 {
-        let (m, s, _) = leaf(l);
-        for z in [m[2] as usize, m[2] as usize + s as usize] {
-            bucket[fill[z] as usize] = l;
-            fill[z] += 1;
-        }
-    }
-    drop(fill);
-
-    let runs: Vec<Labels> = (0..=n)
-        .into_par_iter()
-        .map(|z| {
-            let leaves = &bucket[start[z as usize] as usize..start[z as usize + 1] as usize];
-            plane(z, leaves, &leaf, n_surface, tree, surface, closest)
-        })
-        .collect();
-    Planes::from_runs(runs)
 }
 
 /// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending

@@ -10,6 +10,7 @@
 use crate::geometry::{Aabb3, TriangleTest, triangle_overlaps_box};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// The deepest supported level: lattice coordinates `0..=2^15` fit in `u16`.
 pub const MAX_DEPTH: u8 = 15;
@@ -53,6 +54,22 @@ impl Octree {
     pub fn resolution(&self) -> u32 {
         1u32 << self.depth
     }
+
+    /// Bytes the octree holds (its vectors' capacities).
+    pub fn bytes(&self) -> u64 {
+        (6 * self.surface.capacity()
+            + 4 * self.surface_offsets.capacity()
+            + 4 * self.surface_tris.capacity()
+            + std::mem::size_of::<EmptyLeaf>() * self.empty.capacity()) as u64
+    }
+}
+
+/// Bytes a leaf adds to an octree: a surface cell with `tris` triangles, or an empty leaf.
+fn leaf_bytes(tris: Option<usize>) -> u64 {
+    match tris {
+        Some(t) => (6 + 4 + 4 * t) as u64,
+        None => std::mem::size_of::<EmptyLeaf>() as u64,
+    }
 }
 
 /// The closed box of the cell at `level` with minimum lattice corner `min`, for an
@@ -78,6 +95,19 @@ pub enum OctreeError {
     /// The depth is outside `1..=MAX_DEPTH`.
     #[error("depth {0} is outside 1..={MAX_DEPTH}")]
     Depth(u8),
+    /// The octree outgrew the bytes it was allowed ([`build_within`]).
+    #[error(
+        "the depth-{depth} octree passed {limit_text} after {cells} surface cells \
+         (it peaks at twice its size while its parts are joined)"
+    )]
+    Memory {
+        /// The depth.
+        depth: u8,
+        /// Surface cells built when it stopped.
+        cells: u64,
+        /// The limit, in words.
+        limit_text: String,
+    },
 }
 
 struct Ctx<'a> {
@@ -85,6 +115,12 @@ struct Ctx<'a> {
     triangles: &'a [[u32; 3]],
     bounds: Vec<(DVec3, DVec3)>,
     depth: u8,
+    /// Bytes of the leaves built so far, over every thread.
+    used: AtomicU64,
+    /// Stop once `used` passes this.
+    max_bytes: u64,
+    /// Set once `used` passed `max_bytes`: every thread stops.
+    over: AtomicBool,
 }
 
 #[derive(Default)]
@@ -93,9 +129,33 @@ struct Out {
     offsets: Vec<u32>,
     tris: Vec<u32>,
     empty: Vec<EmptyLeaf>,
+    /// Bytes of leaves not yet added to the shared count.
+    pending: u64,
 }
 
 impl Out {
+    /// Joins `parts` in order into one, each vector allocated once at its exact size.
+    fn join(parts: Vec<Out>) -> Out {
+        let mut out = Out {
+            surface: Vec::with_capacity(parts.iter().map(|p| p.surface.len()).sum()),
+            offsets: Vec::with_capacity(parts.iter().map(|p| p.offsets.len()).sum::<usize>() + 1),
+            tris: Vec::with_capacity(parts.iter().map(|p| p.tris.len()).sum()),
+            empty: Vec::with_capacity(parts.iter().map(|p| p.empty.len()).sum()),
+            pending: 0,
+        };
+        for p in parts {
+            out.append(p);
+        }
+        out
+    }
+
+    fn shrink(&mut self) {
+        self.surface.shrink_to_fit();
+        self.offsets.shrink_to_fit();
+        self.tris.shrink_to_fit();
+        self.empty.shrink_to_fit();
+    }
+
     fn append(&mut self, other: Out) {
         let base = self.tris.len() as u32;
         self.surface.extend(other.surface);
@@ -121,6 +181,19 @@ pub fn build(
     triangles: &[[u32; 3]],
     depth: u8,
 ) -> Result<Octree, OctreeError> {
+    build_within(positions, triangles, depth, u64::MAX, String::new)
+}
+
+/// [`build`], stopping with [`OctreeError::Memory`] (whose message says `limit_text()`)
+/// once the leaves built hold more than `max_bytes / 2`: joining the parallel parts holds
+/// the tree twice for a moment.
+pub fn build_within(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    depth: u8,
+    max_bytes: u64,
+    limit_text: impl FnOnce() -> String,
+) -> Result<Octree, OctreeError> {
     if depth == 0 || depth > MAX_DEPTH {
         return Err(OctreeError::Depth(depth));
     }
@@ -136,6 +209,9 @@ pub fn build(
         triangles,
         bounds,
         depth,
+        used: AtomicU64::new(0),
+        max_bytes: max_bytes / 2,
+        over: AtomicBool::new(false),
     };
     let root = cell_box([0, 0, 0], 0, depth);
     let root_tris: Vec<u32> = (0..triangles.len() as u32)
@@ -151,6 +227,13 @@ pub fn build(
     } else {
         out = ctx.subtree([0, 0, 0], 0, &root_tris);
     }
+    if ctx.over.load(Ordering::Relaxed) {
+        return Err(OctreeError::Memory {
+            depth,
+            cells: out.surface.len() as u64,
+            limit_text: limit_text(),
+        });
+    }
     out.offsets.push(out.tris.len() as u32);
     Ok(Octree {
         depth,
@@ -162,6 +245,20 @@ pub fn build(
 }
 
 impl Ctx<'_> {
+    /// Counts `bytes` more of leaves in `out`, adding them to the shared count a
+    /// megabyte at a time; past the limit, every thread stops.
+    #[inline]
+    fn count(&self, out: &mut Out, bytes: u64) {
+        out.pending += bytes;
+        if out.pending >= 1 << 20 {
+            let total = self.used.fetch_add(out.pending, Ordering::Relaxed) + out.pending;
+            out.pending = 0;
+            if total > self.max_bytes {
+                self.over.store(true, Ordering::Relaxed);
+            }
+        }
+    }
+
     #[inline]
     fn overlaps(&self, t: u32, bx: &Aabb3) -> bool {
         let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
@@ -236,16 +333,13 @@ impl Ctx<'_> {
                     }
                 })
                 .collect();
-            let mut out = Out::default();
-            for p in parts {
-                out.append(p);
-            }
-            out
+            Out::join(parts)
         } else {
             let mut out = Out::default();
             let mut scratch: Vec<[Vec<u32>; 8]> =
                 (level..self.depth).map(|_| Default::default()).collect();
             self.serial(min, level, tris, &mut scratch, &mut out);
+            out.shrink();
             out
         }
     }
@@ -262,6 +356,10 @@ impl Ctx<'_> {
             out.surface.push(min.map(|v| v as u16));
             out.offsets.push(out.tris.len() as u32);
             out.tris.extend_from_slice(tris);
+            self.count(out, leaf_bytes(Some(tris.len())));
+            return;
+        }
+        if self.over.load(Ordering::Relaxed) {
             return;
         }
         let (mine, deeper) = scratch
@@ -276,6 +374,7 @@ impl Ctx<'_> {
                     min: cm.map(|v| v as u16),
                     level: level + 1,
                 });
+                self.count(out, leaf_bytes(None));
             } else {
                 // Move the list out so the recursion may reuse deeper buffers.
                 let list = std::mem::take(slot);

@@ -200,6 +200,8 @@ pub struct RunSection {
     pub threads: Option<usize>,
     /// Shapes in flight at once, 0 for threads + 1.
     pub in_flight: Option<usize>,
+    /// Memory bound of the shapes in flight, e.g. `"8GiB"` or a byte count.
+    pub max_memory: Option<SizeValue>,
 }
 
 /// Errors of configuration.
@@ -276,6 +278,18 @@ pub fn parse_size(s: &str) -> Result<u64, ConfigError> {
         )));
     }
     Ok(v as u64)
+}
+
+/// Parses a memory bound (`--max-memory`, `[run] max_memory`): a size as [`parse_size`]
+/// takes it, at least 1 MB; `what` names the setting in errors.
+pub fn parse_memory(s: &str, what: &str) -> Result<u64, ConfigError> {
+    let v = parse_size(s).map_err(|e| ConfigError::Invalid(format!("{what}: {e}")))?;
+    if v < 1_000_000 {
+        return Err(ConfigError::Invalid(format!(
+            "{what}: {s:?} is less than 1 MB; give the memory the run may use, e.g. 2G or 500M"
+        )));
+    }
+    Ok(v)
 }
 
 /// Parses `--box`: six numbers `xmin,ymin,zmin,xmax,ymax,zmax`, or one number `s`
@@ -406,6 +420,8 @@ pub struct Overrides {
     pub threads: Option<usize>,
     /// `--in-flight`.
     pub in_flight: Option<usize>,
+    /// `--max-memory`.
+    pub max_memory: Option<String>,
     /// `--zstd-level`.
     pub zstd_level: Option<i32>,
     /// `--shard-size`.
@@ -486,6 +502,12 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
             "margin {margin} is outside [0, 0.5)"
         )));
     }
+    let max_memory = match (&o.max_memory, &file.run.max_memory) {
+        (Some(s), _) => parse_memory(s, "--max-memory")?,
+        (None, Some(SizeValue::Text(s))) => parse_memory(s, "[run] max_memory")?,
+        (None, Some(SizeValue::Bytes(b))) => parse_memory(&b.to_string(), "[run] max_memory")?,
+        (None, None) => 0,
+    };
     let shard_size = match (&o.shard_size, &file.output.shard_size) {
         (Some(s), _) => parse_size(s)?,
         (None, Some(SizeValue::Text(s))) => parse_size(s)?,
@@ -545,6 +567,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         zstd_level,
         shard_size,
         in_flight: o.in_flight.or(file.run.in_flight).unwrap_or(0),
+        max_memory,
         progress: o.progress,
         overwrite: o.overwrite,
         planned: None,
@@ -868,5 +891,30 @@ mod tests {
             })
             .is_err()
         );
+    }
+
+    #[test]
+    fn max_memory_from_the_flag_over_the_pipeline_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.toml");
+        std::fs::write(&p, "[run]\nmax_memory = \"2G\"\n").unwrap();
+        let with = |flag: Option<&str>| {
+            resolve(&Overrides {
+                pipeline: Some(p.clone()),
+                max_memory: flag.map(String::from),
+                ..Default::default()
+            })
+        };
+        assert_eq!(with(None).unwrap().run.max_memory, 2_000_000_000);
+        assert_eq!(with(Some("500M")).unwrap().run.max_memory, 500_000_000);
+        assert_eq!(with(Some("1GiB")).unwrap().run.max_memory, 1 << 30);
+        let e = with(Some("100k")).unwrap_err().to_string();
+        assert!(
+            e.contains("--max-memory") && e.contains("less than 1 MB"),
+            "{e}"
+        );
+        std::fs::write(&p, "[run]\nmax_memory = 3000000\n").unwrap();
+        assert_eq!(with(None).unwrap().run.max_memory, 3_000_000);
+        assert_eq!(resolve(&Overrides::default()).unwrap().run.max_memory, 0);
     }
 }

@@ -20,7 +20,9 @@ use crate::dataset::write::{
     Guard, Layout, RankStats, RankWriter, ShapeFailure, ShapeOutput, ShardInfo, Stage, WriteError,
     WriterOptions, remove_manifest, write_atomic,
 };
+use crate::dataset::write::{MemoryShare, Rows};
 use crate::run::lock::{self, LockWatch, RankLock};
+use crate::run::memory;
 use crate::run::process;
 use crate::run::progress::{Progress, ProgressMode};
 use crate::run::source::ShapeJob;
@@ -57,6 +59,9 @@ pub struct RunOptions {
     pub shard_size: u64,
     /// Shapes in flight at once (0: threads + 1).
     pub in_flight: usize,
+    /// Bound on the memory of the shapes in flight, in bytes, divided among them (0: the
+    /// default from the machine, [`memory::default_max_memory`]).
+    pub max_memory: u64,
     /// Progress display.
     pub progress: ProgressMode,
     /// Delete this rank's earlier output instead of resuming or refusing.
@@ -77,6 +82,7 @@ impl Default for RunOptions {
             zstd_level: DEFAULT_ZSTD_LEVEL,
             shard_size: DEFAULT_SHARD_SIZE,
             in_flight: 0,
+            max_memory: 0,
             progress: ProgressMode::Auto,
             overwrite: false,
             planned: None,
@@ -435,7 +441,16 @@ pub fn run(
     let watch = existing.lock.watch();
     let guard = watch.clone();
     writer.set_guard(Guard::new(move || guard.check().map_err(|e| e.to_string())));
-    let fed = feed(jobs, &existing.committed, opts, threads, writer, progress)?;
+    let to_do = known_total.map(|t| t.saturating_sub(existing.committed.len() as u64));
+    let fed = feed(
+        jobs,
+        &existing.committed,
+        opts,
+        threads,
+        to_do,
+        writer,
+        progress,
+    )?;
     let written = match fed.written {
         Ok(r) => r,
         Err(e) => {
@@ -496,6 +511,7 @@ fn feed(
     committed: &HashSet<String>,
     opts: &RunOptions,
     threads: usize,
+    to_do: Option<u64>,
     writer: RankWriter,
     progress: Progress,
 ) -> Result<Fed, RunError> {
@@ -503,6 +519,15 @@ fn feed(
         threads + 1
     } else {
         opts.in_flight
+    };
+    // The bound is divided among the shapes that can be in flight at once.
+    let limit = MemoryShare {
+        max_memory: if opts.max_memory == 0 {
+            memory::default_max_memory()
+        } else {
+            opts.max_memory
+        },
+        in_flight: to_do.map_or(in_flight, |n| in_flight.min(n.max(1) as usize)),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -540,7 +565,7 @@ fn feed(
             let outcome = if abort.load(Ordering::SeqCst) {
                 Outcome::Aborted
             } else {
-                run_one(&job, &params, planned.as_ref())
+                run_one(&job, &params, planned.as_ref(), &limit)
             };
             let _ = tx.send((idx, outcome));
         });
@@ -587,11 +612,6 @@ fn spawn_writer(
             for (idx, outcome) in results {
                 if result.is_err() {
                     continue; // drain what is in flight
-                }
-                match &outcome {
-                    Outcome::Done(s) => w.progress.shape_done(false, s.labels.len() as u64),
-                    Outcome::Failed(_) => w.progress.shape_done(true, 0),
-                    Outcome::Aborted => {}
                 }
                 pending.insert(idx, outcome);
                 while let Some(o) = pending.remove(&next) {
@@ -728,31 +748,60 @@ impl WriterState {
         match o {
             Outcome::Done(s) => {
                 let t = Instant::now();
+                let (shape_id, source) = (s.record.shape_id.clone(), s.record.source.clone());
+                let deferred = matches!(s.labels, Rows::Deferred(_));
+                let mut table_stats = RankStats::default();
+                table_stats.count_tables(&s.tables);
+                // A shape labelled plane by plane by the writer may not fit after all.
+                let record = match self.writer.write_shape(*s) {
+                    Ok(r) => r,
+                    Err(WriteError::OverLimit { message, .. }) => {
+                        return Ok(self.failed(ShapeFailure {
+                            shape_id,
+                            source,
+                            stage: Stage::Label,
+                            error: message,
+                        }));
+                    }
+                    Err(e) => return Err(e),
+                };
                 self.stats.shapes_done += 1;
-                self.stats.points += s.labels.len() as u64;
-                for (a, b) in self.stats.counts.iter_mut().zip(s.record.counts) {
+                self.stats.shapes_plane_by_plane += deferred as u64;
+                self.stats.points += record.counts.iter().sum::<u64>();
+                for (a, b) in self.stats.counts.iter_mut().zip(record.counts) {
                     *a += b;
                 }
-                self.stats.stage_seconds.add(&s.record.times);
-                self.stats.count_box(&s.record);
-                self.stats.count_tables(&s.tables);
-                self.writer.write_shape(*s)?;
+                self.stats.stage_seconds.add(&record.times);
+                self.stats.count_box(&record);
+                for (table, rows) in table_stats.table_rows {
+                    *self.stats.table_rows.entry(table).or_default() += rows;
+                }
                 self.stats.write_seconds += t.elapsed().as_secs_f64();
+                self.progress
+                    .shape_done(false, record.counts.iter().sum::<u64>());
             }
-            Outcome::Failed(f) => {
-                self.stats.shapes_failed += 1;
-                self.progress.println(&format!("failed: {f}"));
-                self.failures.push(f);
-            }
+            Outcome::Failed(f) => self.failed(f),
             Outcome::Aborted => {}
         }
         Ok(())
+    }
+
+    fn failed(&mut self, f: ShapeFailure) {
+        self.stats.shapes_failed += 1;
+        self.progress.shape_done(true, 0);
+        self.progress.println(&format!("failed: {f}"));
+        self.failures.push(f);
     }
 }
 
 /// Processes one job; a planned job whose files changed since planning (checked before and
 /// after, so a file rewritten while it is read is caught too) fails at stage load.
-fn run_one(job: &ShapeJob, params: &Params, planned: Option<&Stamp>) -> Outcome {
+fn run_one(
+    job: &ShapeJob,
+    params: &Params,
+    planned: Option<&Stamp>,
+    limit: &MemoryShare,
+) -> Outcome {
     let source = job.origin.describe();
     let changed = |error: String| {
         Outcome::Failed(ShapeFailure {
@@ -766,7 +815,9 @@ fn run_one(job: &ShapeJob, params: &Params, planned: Option<&Stamp>) -> Outcome 
     if let Err(e) = check() {
         return changed(e);
     }
-    let result = catch_unwind(AssertUnwindSafe(|| process::process(job, params)));
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        process::process_within(job, params, Some(limit))
+    }));
     if let Err(e) = check() {
         return changed(e);
     }

@@ -1,8 +1,8 @@
 //! Running: the [`source`] layouts that list shapes (files, ShapeNet, MGN, 3D-FRONT, the
 //! demo set), [`process`]ing one shape through every stage, the rank [`driver`] (shapes in
-//! parallel, one writer), its [`lock`], pipeline [`config`] files, [`progress`], the
-//! [`rebuild`] of a shape's input from its recorded source, and the [`stamp`] a planned
-//! shape's files must still have.
+//! parallel, one writer), its [`lock`], its [`memory`] bound, pipeline [`config`] files,
+//! [`progress`], the [`rebuild`] of a shape's input from its recorded source, and the
+//! [`stamp`] a planned shape's files must still have.
 //!
 //! May use every lower part: [`geometry`](crate::geometry), [`mesh`](crate::mesh),
 //! [`field`](crate::field), [`orient`](crate::orient), [`dataset`](crate::dataset).
@@ -10,6 +10,7 @@
 pub mod config;
 pub mod driver;
 pub mod lock;
+pub mod memory;
 pub mod process;
 pub mod progress;
 pub mod rebuild;

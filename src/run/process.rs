@@ -5,7 +5,9 @@ use crate::dataset::params::Params;
 use crate::dataset::write::TableRows;
 use crate::dataset::write::hashing::sha256_hex;
 use crate::dataset::write::tables;
-use crate::dataset::write::{ShapeOutput, ShapeRecord, Stage, StageTimes};
+use crate::dataset::write::{
+    Deferred, MemoryShare, Rows, ShapeOutput, ShapeRecord, Stage, StageTimes,
+};
 use crate::field::label::{self, Closest, Surface};
 use crate::field::occupancy::Occupancy;
 use crate::field::octree::{self, OctreeError};
@@ -16,6 +18,7 @@ use crate::geometry::pseudonormal::PseudoNormals;
 use crate::mesh::clean::{self, CleanError};
 use crate::mesh::load::{self, LoadError};
 use crate::mesh::normalise::{self, NormaliseError};
+use crate::run::memory;
 use crate::run::source::{Origin, ShapeJob};
 use sha2::{Digest, Sha256};
 use std::path::Path;
@@ -66,6 +69,15 @@ pub enum ProcessError {
         /// The shape's bounding box in source units.
         bounds: String,
     },
+    /// The shape's rows cannot be labelled within its share of `--max-memory`, even plane
+    /// by plane.
+    #[error("{file}: {message}")]
+    Memory {
+        /// Source of the shape.
+        file: String,
+        /// What is needed and the limit.
+        message: String,
+    },
     /// The rows of a per-shape table could not be assembled (a bug).
     #[error("{file}: building the per-shape tables: {message}")]
     Tables {
@@ -86,6 +98,7 @@ impl ProcessError {
             ProcessError::Octree { .. } => Stage::Octree,
             // The normalisation put the shape outside the cube.
             ProcessError::NoSurface { .. } => Stage::Normalise,
+            ProcessError::Memory { .. } => Stage::Label,
             ProcessError::Tables { .. } => Stage::Write,
         }
     }
@@ -204,6 +217,37 @@ pub fn label_mesh_planes(
     params: &Params,
     file: &str,
 ) -> Result<Labelled<label::Planes>, ProcessError> {
+    let (l, bvh) = octree_mesh(mesh, params, file, None)?;
+    let t = Instant::now();
+    let surface = Surface {
+        positions: &l.normalised.positions,
+        triangles: &l.normalised.triangles,
+        normals: &l.normals,
+        bvh: bvh.as_ref(),
+    };
+    let labels = label::label_planes(&l.tree, &surface, params.closest);
+    let mut times = l.times;
+    times.label = t.elapsed().as_secs_f64();
+    Ok(Labelled {
+        normalised: l.normalised,
+        normals: l.normals,
+        tree: l.tree,
+        labels,
+        clean: l.clean,
+        orient: l.orient,
+        times,
+    })
+}
+
+/// Cleans, orients, normalises and builds the octree of `mesh`, with the BVH global
+/// closest points need; the octree stops with an error past `limit`'s share less the
+/// mesh.
+pub fn octree_mesh(
+    mesh: &crate::mesh::Mesh,
+    params: &Params,
+    file: &str,
+    limit: Option<&MemoryShare>,
+) -> Result<(Labelled<()>, Option<ClosestBvh>), ProcessError> {
     let mut times = StageTimes::default();
     let t1 = Instant::now();
     let (mesh, clean_stats) = clean::clean(mesh).map_err(|source| ProcessError::Clean {
@@ -227,14 +271,28 @@ pub fn label_mesh_planes(
     let t3 = Instant::now();
     times.normalise = (t3 - t2).as_secs_f64();
 
-    let tree = octree::build(&norm.positions, &norm.triangles, params.depth).map_err(|source| {
-        ProcessError::Octree {
-            file: file.to_string(),
-            source,
-        }
+    let mesh_bytes = memory::fixed_bytes(
+        &norm.positions,
+        &norm.triangles,
+        &normals,
+        bvh.as_ref(),
+        &octree::Octree::default(),
+        &label::PlaneIndex::default(),
+        0,
+    );
+    let max_tree = limit.map_or(u64::MAX, |l| l.bytes().saturating_sub(mesh_bytes));
+    let tree = octree::build_within(
+        &norm.positions,
+        &norm.triangles,
+        params.depth,
+        max_tree,
+        || limit.map_or_else(String::new, ToString::to_string),
+    )
+    .map_err(|source| ProcessError::Octree {
+        file: file.to_string(),
+        source,
     })?;
-    let t4 = Instant::now();
-    times.octree = (t4 - t3).as_secs_f64();
+    times.octree = t3.elapsed().as_secs_f64();
     if tree.surface.is_empty() && !params.allow_empty {
         let (lo, hi) = mesh.bounds().unwrap_or_default();
         return Err(ProcessError::NoSurface {
@@ -243,28 +301,98 @@ pub fn label_mesh_planes(
             bounds: bounds_text(lo, hi),
         });
     }
-
-    let surface = Surface {
-        positions: &norm.positions,
-        triangles: &norm.triangles,
-        normals: &normals,
-        bvh: bvh.as_ref(),
-    };
-    let labels = label::label_planes(&tree, &surface, params.closest);
-    times.label = t4.elapsed().as_secs_f64();
-    Ok(Labelled {
+    let l = Labelled {
         normalised: norm,
         normals,
         tree,
-        labels,
+        labels: (),
         clean: clean_stats,
         orient: orient_stats,
         times,
-    })
+    };
+    Ok((l, bvh))
 }
 
-/// Processes one shape. A 3D-FRONT shape is oriented as a scene whatever `params` says.
+/// The rows of a shape with its octree built: labelled now when they fit in `limit`'s
+/// share (or without a limit), left to the writer to label plane by plane when only that
+/// fits, else the error naming the limit. Adds the labelling time to `times`.
+fn shape_rows(
+    l: Labelled<()>,
+    bvh: Option<ClosestBvh>,
+    params: &Params,
+    limit: Option<&MemoryShare>,
+    file: &str,
+) -> Result<(Rows, f64), ProcessError> {
+    let t = Instant::now();
+    let index = label::PlaneIndex::new(&l.tree);
+    let (norm, normals) = (l.normalised, l.normals);
+    let fixed = memory::fixed_bytes(
+        &norm.positions,
+        &norm.triangles,
+        &normals,
+        bvh.as_ref(),
+        &l.tree,
+        &index,
+        crate::dataset::schema::points_schema(params.xyz)
+            .fields()
+            .len(),
+    );
+    let fit = limit.map_or(memory::Fit::Whole, |lim| {
+        memory::fit(&index, fixed, lim, rayon::current_num_threads())
+    });
+    match fit {
+        memory::Fit::Whole => {
+            let surface = Surface {
+                positions: &norm.positions,
+                triangles: &norm.triangles,
+                normals: &normals,
+                bvh: bvh.as_ref(),
+            };
+            let rows = index.label(&l.tree, &surface, params.closest, 0..index.planes());
+            Ok((Rows::Planes(rows), t.elapsed().as_secs_f64()))
+        }
+        memory::Fit::PlaneByPlane => {
+            let labeller = label::PlaneLabeller::new(
+                l.tree,
+                index,
+                norm.positions,
+                norm.triangles,
+                normals,
+                bvh,
+                params.closest,
+            );
+            let limit = *limit.expect("a limit when plane by plane");
+            let deferred = Deferred {
+                labeller,
+                fixed,
+                limit,
+            };
+            Ok((
+                Rows::Deferred(Box::new(deferred)),
+                t.elapsed().as_secs_f64(),
+            ))
+        }
+        memory::Fit::Over(message) => Err(ProcessError::Memory {
+            file: file.to_string(),
+            message,
+        }),
+    }
+}
+
+/// Processes one shape with no memory bound. A 3D-FRONT shape is oriented as a scene
+/// whatever `params` says.
 pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
+    process_within(job, params, None)
+}
+
+/// Processes one shape within `limit` (its share of `--max-memory`): its rows labelled at
+/// once when they fit, else left to the writer to label plane by plane, else an error
+/// naming the limit ([`memory::fit`]).
+pub fn process_within(
+    job: &ShapeJob,
+    params: &Params,
+    limit: Option<&MemoryShare>,
+) -> Result<ShapeOutput, ProcessError> {
     let file = job.origin.describe();
     let t0 = Instant::now();
     let (mesh, source_sha256, warnings) = load_job(job)?;
@@ -278,23 +406,23 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
     } else {
         params
     };
-    let l = label_mesh_planes(&mesh, params, &file)?;
+    let (l, bvh) = octree_mesh(&mesh, params, &file, limit)?;
+    drop(mesh);
     let mut times = l.times;
     times.load = load;
     let t5 = Instant::now();
     let tables = shape_tables(&l, params, &job.id, &file)?;
     times.samples = t5.elapsed().as_secs_f64();
-    times.total = t0.elapsed().as_secs_f64();
     let mut warnings = warnings;
     warnings.extend(box_warnings(&l, params));
-    let record = ShapeRecord {
+    let mut record = ShapeRecord {
         shape_id: job.id.clone(),
-        source: file,
+        source: file.clone(),
         dataset: job.dataset.clone(),
         category: job.category.clone(),
         depth: params.depth,
         transform: l.normalised.transform,
-        counts: l.labels.counts(),
+        counts: [0; 3],
         surface_cells: l.tree.surface.len() as u64,
         empty_leaves: l.tree.empty.len() as u64,
         clean: l.clean,
@@ -304,9 +432,15 @@ pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessEr
         source_sha256,
         warnings,
     };
+    let (labels, label_s) = shape_rows(l, bvh, params, limit, &file)?;
+    if let Rows::Planes(p) = &labels {
+        record.counts = p.counts();
+    }
+    record.times.label = label_s;
+    record.times.total = t0.elapsed().as_secs_f64();
     Ok(ShapeOutput {
         record,
-        labels: l.labels,
+        labels,
         tables,
     })
 }

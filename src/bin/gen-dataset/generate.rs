@@ -139,6 +139,13 @@ pub struct GenerateArgs {
     /// Shapes processed or waiting to be written at once; bounds memory [default: threads + 1].
     #[arg(long, value_name = "N")]
     pub in_flight: Option<usize>,
+    /// Memory the shapes in flight may use together, e.g. 2G, 500M, 8GiB (decimal units,
+    /// KiB/MiB/GiB binary), divided among them. A shape whose rows would not fit in its
+    /// share is labelled and written plane by plane (the same bytes); one that cannot fit
+    /// even so fails (stage label) and the run goes on [default: 3/4 of the memory
+    /// available at start].
+    #[arg(long, value_name = "SIZE")]
+    pub max_memory: Option<String>,
     /// zstd compression level of the shards, 1 to 22 [default: 3].
     #[arg(long, value_name = "L")]
     pub zstd_level: Option<i32>,
@@ -170,6 +177,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     let overrides = Overrides {
         threads: a.threads,
         in_flight: a.in_flight,
+        max_memory: a.max_memory,
         zstd_level: a.zstd_level,
         shard_size: a.shard_size,
         overwrite: a.overwrite,

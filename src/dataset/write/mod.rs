@@ -21,6 +21,9 @@ pub mod shard;
 pub mod tables;
 
 pub use files::{Layout, write_atomic};
-pub use record::{RankStats, ShapeFailure, ShapeOutput, ShapeRecord, Stage, StageTimes};
+pub use record::{
+    Deferred, MemoryShare, RankStats, Rows, ShapeFailure, ShapeOutput, ShapeRecord, Stage,
+    StageTimes,
+};
 pub use shard::{Guard, RankWriter, ShardInfo, WriteError, WriterOptions, remove_manifest};
 pub use tables::{TableFile, TableRows, TableSpec};

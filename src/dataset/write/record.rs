@@ -2,7 +2,7 @@
 //! its failure) and the counters of a rank.
 
 use super::tables::TableRows;
-use crate::field::label::Planes;
+use crate::field::label::{Labels, PlaneLabeller, Planes};
 use crate::mesh::clean::CleanStats;
 use crate::mesh::normalise::Transform;
 use crate::orient::OrientStats;
@@ -35,6 +35,10 @@ pub struct StageTimes {
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn is_zero_count(x: &u64) -> bool {
+    *x == 0
 }
 
 impl StageTimes {
@@ -87,15 +91,105 @@ pub struct ShapeRecord {
 }
 
 /// One processed shape.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct ShapeOutput {
     /// Its shapes-table row.
     pub record: ShapeRecord,
-    /// Its labelled corners, as per-plane runs.
-    pub labels: Planes,
+    /// Its labelled corners, as per-plane runs, or what labels them plane by plane.
+    pub labels: Rows,
     /// Its rows of the per-shape tables the run writes (`surface`, `samples`), in any
     /// order; empty without them.
     pub tables: Vec<TableRows>,
+}
+
+/// The rows of a shape as the writer receives them: labelled, or to be labelled by the
+/// writer a range of planes at a time within the shape's memory share (a shape whose rows
+/// would not fit in memory at once).
+#[derive(Debug)]
+pub enum Rows {
+    /// Every row, as per-plane runs.
+    Planes(Planes),
+    /// The labeller of a shape written plane by plane.
+    Deferred(Box<Deferred>),
+}
+
+impl Rows {
+    /// Rows held now (none for a deferred shape).
+    pub fn len(&self) -> usize {
+        match self {
+            Rows::Planes(p) => p.len(),
+            Rows::Deferred(_) => 0,
+        }
+    }
+
+    /// True when no row is held now.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl From<Planes> for Rows {
+    fn from(p: Planes) -> Self {
+        Rows::Planes(p)
+    }
+}
+
+impl From<Labels> for Rows {
+    fn from(l: Labels) -> Self {
+        Rows::Planes(l.into())
+    }
+}
+
+/// A shape labelled plane by plane by the writer: its labeller, the bytes it holds
+/// besides its rows, and the memory it may use.
+#[derive(Debug)]
+pub struct Deferred {
+    /// The octree, its plane index and the surface.
+    pub labeller: PlaneLabeller,
+    /// Bytes held whatever the planes: mesh, normals, octree, plane index.
+    pub fixed: u64,
+    /// The memory the shape may use.
+    pub limit: MemoryShare,
+}
+
+/// A shape's share of the run's memory bound.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryShare {
+    /// The run's bound (`--max-memory`).
+    pub max_memory: u64,
+    /// Shapes in flight that divide it.
+    pub in_flight: usize,
+}
+
+impl MemoryShare {
+    /// Bytes one shape may use: the bound divided among the shapes in flight.
+    pub fn bytes(&self) -> u64 {
+        self.max_memory / self.in_flight.max(1) as u64
+    }
+}
+
+impl fmt::Display for MemoryShare {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "its share {} of --max-memory {} ({} shape{} in flight)",
+            human_bytes(self.bytes()),
+            human_bytes(self.max_memory),
+            self.in_flight,
+            if self.in_flight == 1 { "" } else { "s" }
+        )
+    }
+}
+
+/// A byte count with a decimal unit: `512 B`, `1.5 MB`, `2.00 GB`.
+pub fn human_bytes(b: u64) -> String {
+    let units = [(1e12, "TB"), (1e9, "GB"), (1e6, "MB"), (1e3, "kB")];
+    for (scale, unit) in units {
+        if b as f64 >= scale {
+            return format!("{:.2} {unit}", b as f64 / scale);
+        }
+    }
+    format!("{b} B")
 }
 
 /// The stage a shape failed in.
@@ -169,6 +263,10 @@ pub struct RankStats {
     pub shapes_done: u64,
     /// Shapes that failed in this run.
     pub shapes_failed: u64,
+    /// Shapes of this run labelled and written plane by plane, their rows too many for
+    /// their share of `--max-memory` at once; left out of the JSON when none.
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub shapes_plane_by_plane: u64,
     /// Shapes skipped because an earlier run committed them.
     pub shapes_skipped: u64,
     /// Rows written by this run.

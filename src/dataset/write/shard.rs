@@ -3,7 +3,7 @@
 
 use super::files::{Layout, temp_path};
 use super::hashing::HashingWriter;
-use super::record::{ShapeOutput, ShapeRecord};
+use super::record::{Deferred, Rows, ShapeOutput, ShapeRecord, human_bytes};
 use super::tables::{TableFile, TableShard, TableSpec};
 use crate::dataset::schema::{self, keys};
 use arrow_array::{
@@ -59,6 +59,15 @@ pub enum WriteError {
     /// The writer's [`Guard`] refused to go on (the worker lost the rank's lock).
     #[error("{0}")]
     Stopped(String),
+    /// A shape written plane by plane would pass its memory share: that shape fails
+    /// (stage label), nothing of it is written, and the run goes on.
+    #[error("{message}")]
+    OverLimit {
+        /// The shape.
+        shape: String,
+        /// What would not fit, and the limit.
+        message: String,
+    },
 }
 
 /// A check the writer runs before it creates a file and before it commits a shard pair
@@ -151,6 +160,8 @@ pub struct RankWriter {
     next_seq: u32,
     closed: Vec<ShardInfo>,
     pool: Option<rayon::ThreadPool>,
+    /// Labels shapes written plane by plane: `pool`'s threads, or one.
+    label_pool: Option<rayon::ThreadPool>,
     guard: Option<Guard>,
 }
 
@@ -186,6 +197,7 @@ impl RankWriter {
             next_seq,
             closed: Vec::new(),
             pool,
+            label_pool: None,
             guard: None,
         })
     }
@@ -276,8 +288,12 @@ impl RankWriter {
     /// Appends one shape as a row group; rotates the shard when it has grown past the
     /// size bound. The columns are encoded and compressed in parallel, each from the
     /// shape's per-plane runs, then written in schema order: the bytes do not depend on
-    /// the thread count.
-    pub fn write_shape(&mut self, shape: ShapeOutput) -> Result<(), WriteError> {
+    /// the thread count. A shape left to label ([`Rows::Deferred`]) is labelled here a
+    /// range of planes at a time, each range encoded before the next, giving the same
+    /// bytes; one that passes its memory share fails with [`WriteError::OverLimit`] and
+    /// nothing of it is written. Returns the shape's record as written (its counts and
+    /// labelling time filled in for a deferred shape).
+    pub fn write_shape(&mut self, shape: ShapeOutput) -> Result<ShapeRecord, WriteError> {
         self.check_guard()?;
         if self.open.is_none() {
             self.open_shard()?;
@@ -308,32 +324,58 @@ impl RankWriter {
                 record.shape_id, spec.name
             )));
         }
-        let rows = labels.len() as u64;
-        let columns = points_columns(&record, labels, self.opts.xyz);
+        if matches!(labels, Rows::Deferred(_)) && self.label_pool.is_none() {
+            self.label_pool = Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(self.opts.threads.max(1))
+                    .thread_name(|i| format!("gen-dataset-label-{i}"))
+                    .build()
+                    .map_err(|e| WriteError::Option(format!("labelling threads: {e}")))?,
+            );
+        }
+        let mut record = record;
+        let xyz = self.opts.xyz;
         let open = self.open.as_mut().expect("opened above");
         let tmp = temp_path(&self.layout.points(self.opts.rank, open.seq));
         let perr = |source| WriteError::Parquet {
             path: tmp.clone(),
             source,
         };
-        let writers = open
+        let mut writers = open
             .columns
             .create_column_writers(open.records.len())
             .map_err(perr)?;
-        let schema = schema::points_schema(self.opts.xyz);
-        let jobs: Vec<_> = writers
-            .into_iter()
-            .zip(columns)
-            .zip(schema.fields().iter().cloned())
-            .collect();
-        let encode = || -> Vec<parquet::errors::Result<ArrowColumnChunk>> {
-            jobs.into_par_iter()
-                .map(|((w, col), field)| encode_column(w, col, &field))
+        let schema = schema::points_schema(xyz);
+        let fields: Vec<_> = schema.fields().iter().cloned().collect();
+        let pool = self.pool.as_ref();
+        let rows = match labels {
+            Rows::Planes(planes) => {
+                let rows = planes.len() as u64;
+                let columns = points_columns(&record, planes, xyz);
+                encode_batch(pool, &mut writers, columns, &fields).map_err(perr)?;
+                rows
+            }
+            Rows::Deferred(d) => {
+                let label_pool = self.label_pool.as_ref().expect("built above");
+                let mut enc = Encoder {
+                    pool,
+                    writers: &mut writers,
+                    fields: &fields,
+                    xyz,
+                };
+                enc.deferred(label_pool, &mut record, *d)
+                    .map_err(|e| e.into_write_error(&tmp))?
+            }
+        };
+        let close = || -> Vec<parquet::errors::Result<ArrowColumnChunk>> {
+            writers
+                .into_par_iter()
+                .map(ArrowColumnWriter::close)
                 .collect()
         };
-        let chunks = match &self.pool {
-            Some(pool) => pool.install(encode),
-            None => encode(),
+        let chunks = match pool {
+            Some(pool) => pool.install(close),
+            None => close(),
         };
         let mut group = open.writer.next_row_group().map_err(perr)?;
         for chunk in chunks {
@@ -350,11 +392,11 @@ impl RankWriter {
             shard.write(&rows.batch, self.pool.as_ref())?;
         }
         open.rows += rows;
-        open.records.push(record);
+        open.records.push(record.clone());
         if open.writer.bytes_written() as u64 >= self.opts.shard_size {
             self.close_shard()?;
         }
-        Ok(())
+        Ok(record)
     }
 
     /// Closes the open shard pair: points file, then shapes file, each renamed when
@@ -365,6 +407,16 @@ impl RankWriter {
             return Ok(());
         };
         let rank = self.opts.rank;
+        if open.records.is_empty() {
+            // Opened for a shape that then failed (over its memory share): nothing to commit.
+            drop(open.writer);
+            for t in open.tables {
+                t.discard();
+            }
+            let _ = fs::remove_file(temp_path(&self.layout.points(rank, open.seq)));
+            self.next_seq = open.seq;
+            return Ok(());
+        }
         let points_path = self.layout.points(rank, open.seq);
         let points_tmp = temp_path(&points_path);
         let inner = open
@@ -520,12 +572,120 @@ fn points_columns(
         .collect()
 }
 
-/// Encodes and compresses one column of a shape into a chunk.
+/// Encodes one batch of a shape's columns (schema order) into its column writers, the
+/// columns in parallel. A shape's bytes depend only on the arrays each writer receives, in
+/// order, not on how they are batched.
+fn encode_batch(
+    pool: Option<&rayon::ThreadPool>,
+    writers: &mut [ArrowColumnWriter],
+    columns: Vec<Column>,
+    fields: &[arrow_schema::FieldRef],
+) -> parquet::errors::Result<()> {
+    let run = || -> parquet::errors::Result<()> {
+        writers
+            .par_iter_mut()
+            .zip(columns)
+            .zip(fields)
+            .map(|((w, col), field)| encode_column(w, col, field))
+            .collect()
+    };
+    match pool {
+        Some(pool) => pool.install(run),
+        None => run(),
+    }
+}
+
+/// Why a shape written plane by plane stopped.
+enum DeferredError {
+    Parquet(parquet::errors::ParquetError),
+    OverLimit { shape: String, message: String },
+}
+
+impl DeferredError {
+    fn into_write_error(self, path: &std::path::Path) -> WriteError {
+        match self {
+            DeferredError::Parquet(source) => WriteError::Parquet {
+                path: path.to_path_buf(),
+                source,
+            },
+            DeferredError::OverLimit { shape, message } => WriteError::OverLimit { shape, message },
+        }
+    }
+}
+
+/// The column writers of one shape's row group.
+struct Encoder<'a> {
+    pool: Option<&'a rayon::ThreadPool>,
+    writers: &'a mut [ArrowColumnWriter],
+    fields: &'a [arrow_schema::FieldRef],
+    xyz: bool,
+}
+
+impl Encoder<'_> {
+    /// Labels a deferred shape a range of planes at a time, each range as large as its
+    /// share allows once the fixed bytes and the rows encoded so far are counted, and
+    /// encodes it before the next. Sets the record's counts and adds the labelling time;
+    /// returns the rows written.
+    fn deferred(
+        &mut self,
+        label_pool: &rayon::ThreadPool,
+        record: &mut ShapeRecord,
+        d: Deferred,
+    ) -> Result<u64, DeferredError> {
+        let t = std::time::Instant::now();
+        let index = &d.labeller.index;
+        let n = index.planes();
+        let share = d.limit.bytes();
+        let (mut z, mut rows, mut counts) = (0u32, 0u64, [0u64; 3]);
+        while z < n {
+            let encoded: u64 = self.writers.iter().map(|w| w.memory_size() as u64).sum();
+            let avail = share.saturating_sub(d.fixed + encoded);
+            let (mut end, mut bytes) = (z, 0u64);
+            while end < n && bytes + index.plane_bytes(end) <= avail {
+                bytes += index.plane_bytes(end);
+                end += 1;
+            }
+            if end == z {
+                return Err(DeferredError::OverLimit {
+                    shape: record.shape_id.clone(),
+                    message: format!(
+                        "{}: does not fit in {} even plane by plane: plane {z} of {n} \
+                         needs up to {} to label, and the mesh, octree and column writers ({}) \
+                         and the rows encoded so far ({}, planes 0..{z}) leave {}; raise \
+                         --max-memory, lower --in-flight or --depth",
+                        record.source,
+                        d.limit,
+                        human_bytes(index.plane_bytes(z)),
+                        human_bytes(d.fixed),
+                        human_bytes(encoded),
+                        human_bytes(avail)
+                    ),
+                });
+            }
+            let planes = label_pool.install(|| d.labeller.label(z..end));
+            for (a, b) in counts.iter_mut().zip(planes.counts()) {
+                *a += b;
+            }
+            rows += planes.len() as u64;
+            let columns = points_columns(record, planes, self.xyz);
+            encode_batch(self.pool, self.writers, columns, self.fields)
+                .map_err(DeferredError::Parquet)?;
+            z = end;
+        }
+        record.counts = counts;
+        let secs = t.elapsed().as_secs_f64();
+        record.times.label += secs;
+        record.times.total += secs;
+        Ok(rows)
+    }
+}
+
+/// Encodes one column's arrays of a batch into its writer.
 fn encode_column(
-    mut w: ArrowColumnWriter,
+    w: &mut ArrowColumnWriter,
     col: Column,
     field: &arrow_schema::FieldRef,
-) -> parquet::errors::Result<ArrowColumnChunk> {
+) -> parquet::errors::Result<()> {
     let mut put = |a: &ArrayRef| -> parquet::errors::Result<()> {
         for leaf in compute_leaves(field, a)? {
             w.write(&leaf)?;
@@ -553,7 +713,7 @@ fn encode_column(
             }
         }
     }
-    w.close()
+    Ok(())
 }
 
 fn shapes_batch(records: &[ShapeRecord], points_shard: &str) -> Result<RecordBatch, WriteError> {

@@ -303,6 +303,13 @@ impl TableShard {
         Ok(())
     }
 
+    /// Drops the shard and removes its temporary file (a shard set with no shape).
+    pub fn discard(self) {
+        let tmp = temp_path(&self.path);
+        drop(self.writer);
+        let _ = std::fs::remove_file(tmp);
+    }
+
     /// Finishes the file, makes it durable and renames it to its final name.
     pub fn close(self) -> Result<TableFile, WriteError> {
         let tmp = temp_path(&self.path);

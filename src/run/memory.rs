@@ -1,0 +1,154 @@
+//! The run's memory bound (`--max-memory`): its default from the machine, and whether a shape
+//! is labelled whole, plane by plane, or not at all within its share.
+//!
+//! Every figure here is an upper bound computed from the octree before any corner is
+//! labelled: a plane's rows are bounded by the corners of its leaves' faces
+//! ([`PlaneIndex::rows_bound`]), so a shape goes plane by plane sooner than strictly needed,
+//! never later; the bytes written are the same either way.
+
+use crate::dataset::write::MemoryShare;
+use crate::dataset::write::record::human_bytes;
+use crate::field::label::{PlaneIndex, ROW_BYTES};
+use crate::field::octree::Octree;
+use crate::geometry::bvh::ClosestBvh;
+use crate::geometry::pseudonormal::PseudoNormals;
+use glam::DVec3;
+
+/// Share of the memory available at start that the default bound takes.
+pub const DEFAULT_SHARE: f64 = 0.75;
+
+/// The bound when the machine's memory cannot be read: 4 GiB.
+pub const FALLBACK: u64 = 4 << 30;
+
+/// The default `--max-memory`: [`DEFAULT_SHARE`] of the memory available now (Linux
+/// `MemAvailable`, or the cgroup's limit less its use when that is smaller, as under
+/// Slurm or in a container), else [`FALLBACK`].
+pub fn default_max_memory() -> u64 {
+    let meminfo = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| mem_available(&t));
+    let cgroup = cgroup_free();
+    match (meminfo, cgroup) {
+        (Some(a), Some(b)) => (a.min(b) as f64 * DEFAULT_SHARE) as u64,
+        (Some(a), None) | (None, Some(a)) => (a as f64 * DEFAULT_SHARE) as u64,
+        (None, None) => FALLBACK,
+    }
+}
+
+/// `MemAvailable` of a `/proc/meminfo` text, in bytes.
+pub fn mem_available(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// The cgroup v2 limit of this process less its current use, when it has a limit.
+fn cgroup_free() -> Option<u64> {
+    let read = |name: &str| std::fs::read_to_string(format!("/sys/fs/cgroup/{name}")).ok();
+    let max: u64 = read("memory.max")?.trim().parse().ok()?;
+    let current: u64 = read("memory.current")
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or(0);
+    Some(max.saturating_sub(current))
+}
+
+/// How a shape's rows are labelled and written.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Fit {
+    /// Every row at once, in memory.
+    Whole,
+    /// A range of planes at a time, by the writer.
+    PlaneByPlane,
+    /// Not even one plane fits: the message says what is needed and the limit.
+    Over(String),
+}
+
+/// Bytes the writer's column writers of one shape hold besides its encoded rows, per
+/// column: a data page of values not yet encoded and a dictionary page (1 MiB each by
+/// default in the Parquet writer).
+pub const WRITER_BYTES_PER_COLUMN: u64 = 2 << 20;
+
+/// Bytes a shape holds whatever its rows: the normalised mesh, its pseudo-normals, the BVH
+/// (global closest points), the octree and its plane index, and the column writers of its
+/// `columns` columns.
+#[allow(clippy::too_many_arguments)]
+pub fn fixed_bytes(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    normals: &PseudoNormals,
+    bvh: Option<&ClosestBvh>,
+    tree: &Octree,
+    index: &PlaneIndex,
+    columns: usize,
+) -> u64 {
+    let v = 24 * (positions.len() + normals.vertex.len()) as u64;
+    let t = (12 + 24 + 72) * triangles.len().max(normals.face.len()) as u64;
+    // A BVH holds a node and a reordered triangle per triangle, about 64 bytes each.
+    let b = bvh.map_or(0, |_| 64 * triangles.len() as u64);
+    v + t + b + tree.bytes() + index.bytes() + WRITER_BYTES_PER_COLUMN * columns as u64
+}
+
+/// Decides how a shape with `fixed` bytes and the planes of `index` is labelled within
+/// `limit`; `threads` planes are labelled at once.
+pub fn fit(index: &PlaneIndex, fixed: u64, limit: &MemoryShare, threads: usize) -> Fit {
+    let n = index.planes();
+    let rows: u64 = (0..n).map(|z| index.rows_bound(z)).sum();
+    let (peak_z, peak) = (0..n)
+        .map(|z| (z, index.plane_bytes(z)))
+        .max_by_key(|&(z, b)| (b, std::cmp::Reverse(z)))
+        .unwrap_or((0, 0));
+    // Whole: the rows, their encoded form (no larger), and the planes being labelled.
+    let whole = fixed + 2 * ROW_BYTES * rows + peak * threads.max(1) as u64;
+    let share = limit.bytes();
+    if whole <= share {
+        Fit::Whole
+    } else if fixed + peak <= share {
+        Fit::PlaneByPlane
+    } else {
+        Fit::Over(format!(
+            "does not fit in {limit} even plane by plane: the mesh, octree and plane index \
+             take {} with the column writers, and its largest plane (z = {peak_z} of {n}) needs up to {} to label; \
+             raise --max-memory, lower --in-flight or --depth",
+            human_bytes(fixed),
+            human_bytes(peak)
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_mem_available() {
+        let text = "MemTotal:       32000000 kB\nMemFree: 1000 kB\nMemAvailable:   22665836 kB\n";
+        assert_eq!(mem_available(text), Some(22665836 * 1024));
+        assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
+        assert!(default_max_memory() > 0);
+    }
+
+    #[test]
+    fn a_small_tree_fits_whole_and_a_tiny_share_does_not() {
+        let p = vec![
+            DVec3::new(-0.3, -0.2, 0.01),
+            DVec3::new(0.3, -0.25, 0.02),
+            DVec3::new(0.0, 0.35, -0.03),
+        ];
+        let tree = crate::field::octree::build(&p, &[[0, 1, 2]], 5).unwrap();
+        let index = PlaneIndex::new(&tree);
+        let share = |b: u64| MemoryShare {
+            max_memory: b,
+            in_flight: 1,
+        };
+        assert_eq!(fit(&index, 1000, &share(1 << 30), 2), Fit::Whole);
+        let peak = (0..index.planes())
+            .map(|z| index.plane_bytes(z))
+            .max()
+            .unwrap();
+        assert_eq!(fit(&index, 1000, &share(1000 + peak), 2), Fit::PlaneByPlane);
+        match fit(&index, 1000, &share(1000 + peak - 1), 2) {
+            Fit::Over(m) => assert!(m.contains("--max-memory"), "{m}"),
+            other => panic!("{other:?}"),
+        }
+    }
+}
