@@ -134,9 +134,10 @@ fn a_shape_over_the_limit_fails_with_the_limit_while_the_others_are_written() {
         .iter()
         .map(|f| f["shape_id"].as_str().unwrap())
         .collect();
+    // In job order (sorted paths).
     assert_eq!(
         ids,
-        ["spot_triangulated.obj", "blub_open.obj"],
+        ["blub_open.obj", "spot_triangulated.obj"],
         "{failures}"
     );
     for f in &lines {
