@@ -416,24 +416,23 @@ pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> P
 /// Bytes of one labelled row in memory (`i`, `j`, `k`, `level`, `label`, `sdf`, `surface`).
 pub const ROW_BYTES: u64 = 13;
 
-/// The leaves of an octree bucketed by the lattice planes of their lower and upper faces:
-/// what labelling a plane needs, built once per shape, so that any range of planes can be
-/// labelled on its own ([`PlaneIndex::label`]) and its memory bounded before it is
-/// ([`PlaneIndex::plane_bytes`]).
+/// How many leaves of an octree have a face on each lattice plane (their lower or upper
+/// face): what bounds the memory of labelling a plane before it is labelled
+/// ([`PlaneIndex::plane_bytes`]), so that any range of planes can be labelled on its own
+/// ([`PlaneIndex::label`]). It holds one count per plane; a range's leaves are gathered
+/// when the range is labelled, by one pass over the leaves.
 #[derive(Clone, Debug, Default)]
 pub struct PlaneIndex {
-    /// `bucket[start[z]..start[z + 1]]` are the leaves with a face on plane `z`.
-    start: Vec<u32>,
-    bucket: Vec<u32>,
+    /// Leaves with a face on the planes before `z`: `start[z + 1] - start[z]` on plane `z`.
+    start: Vec<u64>,
 }
 
 impl PlaneIndex {
-    /// Buckets the leaves of `tree` (leaf `l < surface.len()` is surface cell `l`,
-    /// otherwise empty leaf `l - surface.len()`).
+    /// Counts the leaves of `tree` on each plane.
     pub fn new(tree: &Octree) -> Self {
         let n = tree.resolution();
         let n_leaves = tree.surface.len() + tree.empty.len();
-        let mut start = vec![0u32; n as usize + 2];
+        let mut start = vec![0u64; n as usize + 2];
         for l in 0..n_leaves as u32 {
             let (m, s, _) = leaf_of(tree, l);
             start[m[2] as usize + 1] += 1;
@@ -442,16 +441,7 @@ impl PlaneIndex {
         for z in 1..start.len() {
             start[z] += start[z - 1];
         }
-        let mut fill = start.clone();
-        let mut bucket = vec![0u32; 2 * n_leaves];
-        for l in 0..n_leaves as u32 {
-            let (m, s, _) = leaf_of(tree, l);
-            for z in [m[2] as usize, m[2] as usize + s as usize] {
-                bucket[fill[z] as usize] = l;
-                fill[z] += 1;
-            }
-        }
-        Self { start, bucket }
+        Self { start }
     }
 
     /// Number of lattice planes, `2^D + 1`.
@@ -471,15 +461,15 @@ impl PlaneIndex {
         4 * self.leaves(z) as u64
     }
 
-    /// An upper bound on the bytes labelling plane `z` holds at its peak: its sort keys
-    /// and their radix scratch (two `u64` per leaf corner) and its rows.
+    /// An upper bound on the bytes labelling plane `z` holds at its peak: its leaves' ids,
+    /// its sort keys and their radix scratch (two `u64` per leaf corner) and its rows.
     pub fn plane_bytes(&self, z: u32) -> u64 {
-        16 * 4 * self.leaves(z) as u64 + ROW_BYTES * self.rows_bound(z)
+        (4 + 16 * 4) * self.leaves(z) as u64 + ROW_BYTES * self.rows_bound(z)
     }
 
     /// Bytes of the index itself.
     pub fn bytes(&self) -> u64 {
-        4 * (self.start.capacity() + self.bucket.capacity()) as u64
+        8 * self.start.capacity() as u64
     }
 
     /// Labels the planes `range` of `tree` (this index's tree) against `surface`, one run
@@ -492,13 +482,33 @@ impl PlaneIndex {
         closest: Closest,
         range: std::ops::Range<u32>,
     ) -> Planes {
+        let (lo, hi) = (range.start as usize, range.end as usize);
+        // The range's leaves by plane, each plane's in ascending leaf order.
+        let base = self.start[lo];
+        let mut fill: Vec<usize> = self.start[lo..=hi]
+            .iter()
+            .map(|&s| (s - base) as usize)
+            .collect();
+        let offsets = fill.clone();
+        let mut bucket = vec![0u32; (self.start[hi] - base) as usize];
+        let n_leaves = tree.surface.len() + tree.empty.len();
+        for l in 0..n_leaves as u32 {
+            let (m, s, _) = leaf_of(tree, l);
+            for z in [m[2] as usize, m[2] as usize + s as usize] {
+                if (lo..hi).contains(&z) {
+                    bucket[fill[z - lo]] = l;
+                    fill[z - lo] += 1;
+                }
+            }
+        }
+        drop(fill);
         let n_surface = tree.surface.len();
         let leaf = |l: u32| leaf_of(tree, l);
         let runs: Vec<Labels> = range
             .into_par_iter()
             .map(|z| {
-                let leaves = &self.bucket
-                    [self.start[z as usize] as usize..self.start[z as usize + 1] as usize];
+                let i = z as usize - lo;
+                let leaves = &bucket[offsets[i]..offsets[i + 1]];
                 plane(z, leaves, &leaf, n_surface, tree, surface, closest)
             })
             .collect();

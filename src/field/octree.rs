@@ -15,8 +15,13 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 /// The deepest supported level: lattice coordinates `0..=2^15` fit in `u16`.
 pub const MAX_DEPTH: u8 = 15;
 
-/// Levels above this one build their eight subtrees in parallel.
-const PARALLEL_LEVELS: u8 = 3;
+/// Levels above this one build their children one after the other, straight into the
+/// tree's vectors, so no more than a part of the tree is ever held twice.
+const SEQUENTIAL_LEVELS: u8 = 2;
+
+/// Levels below [`SEQUENTIAL_LEVELS`] and above this one build their eight subtrees in
+/// parallel, then join them.
+const PARALLEL_LEVELS: u8 = SEQUENTIAL_LEVELS + 3;
 
 /// An empty leaf: its minimum lattice corner and its level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -97,8 +102,7 @@ pub enum OctreeError {
     Depth(u8),
     /// The octree outgrew the bytes it was allowed ([`build_within`]).
     #[error(
-        "the depth-{depth} octree passed {limit_text} after {cells} surface cells \
-         (it peaks at twice its size while its parts are joined)"
+        "the depth-{depth} octree passed {limit_text} after {cells} surface cells"
     )]
     Memory {
         /// The depth.
@@ -185,8 +189,7 @@ pub fn build(
 }
 
 /// [`build`], stopping with [`OctreeError::Memory`] (whose message says `limit_text()`)
-/// once the leaves built hold more than `max_bytes / 2`: joining the parallel parts holds
-/// the tree twice for a moment.
+/// once the leaves built hold more than `max_bytes`.
 pub fn build_within(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
@@ -210,7 +213,7 @@ pub fn build_within(
         bounds,
         depth,
         used: AtomicU64::new(0),
-        max_bytes: max_bytes / 2,
+        max_bytes,
         over: AtomicBool::new(false),
     };
     let root = cell_box([0, 0, 0], 0, depth);
@@ -225,7 +228,7 @@ pub fn build_within(
             level: 0,
         });
     } else {
-        out = ctx.subtree([0, 0, 0], 0, &root_tris);
+        ctx.subtree_into([0, 0, 0], 0, &root_tris, &mut out);
     }
     if ctx.over.load(Ordering::Relaxed) {
         return Err(OctreeError::Memory {
@@ -235,6 +238,7 @@ pub fn build_within(
         });
     }
     out.offsets.push(out.tris.len() as u32);
+    out.shrink();
     Ok(Octree {
         depth,
         surface: out.surface,
@@ -306,6 +310,29 @@ impl Ctx<'_> {
                 if test.overlaps(&boxes[c]) {
                     children[c].push(t);
                 }
+            }
+        }
+    }
+
+    /// Appends the leaves below an occupied cell to `out`: near the root one child after
+    /// the other, below that a subtree at a time, built in parallel.
+    fn subtree_into(&self, min: [u32; 3], level: u8, tris: &[u32], out: &mut Out) {
+        if level >= SEQUENTIAL_LEVELS || level >= self.depth {
+            out.append(self.subtree(min, level, tris));
+            return;
+        }
+        let mut children: [Vec<u32>; 8] = Default::default();
+        self.split(min, level, tris, &mut children);
+        let half = 1u32 << (self.depth - level - 1);
+        for (c, list) in children.iter().enumerate() {
+            let cm = child_min(min, half, c);
+            if list.is_empty() {
+                out.empty.push(EmptyLeaf {
+                    min: cm.map(|v| v as u16),
+                    level: level + 1,
+                });
+            } else {
+                self.subtree_into(cm, level + 1, list, out);
             }
         }
     }

@@ -97,8 +97,10 @@ pub fn fit(index: &PlaneIndex, fixed: u64, limit: &MemoryShare, threads: usize) 
         .map(|z| (z, index.plane_bytes(z)))
         .max_by_key(|&(z, b)| (b, std::cmp::Reverse(z)))
         .unwrap_or((0, 0));
-    // Whole: the rows, their encoded form (no larger), and the planes being labelled.
-    let whole = fixed + 2 * ROW_BYTES * rows + peak * threads.max(1) as u64;
+    let leaves: u64 = (0..n).map(|z| index.leaves(z) as u64).sum();
+    // Whole: every plane's leaf ids, the rows, their encoded form (no larger), and the
+    // planes being labelled.
+    let whole = fixed + 4 * leaves + 2 * ROW_BYTES * rows + peak * threads.max(1) as u64;
     let share = limit.bytes();
     if whole <= share {
         Fit::Whole
