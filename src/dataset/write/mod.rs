@@ -18,6 +18,7 @@ pub mod files;
 pub mod hashing;
 pub mod record;
 pub mod shard;
+pub mod spill;
 pub mod tables;
 
 pub use files::{Layout, write_atomic};

@@ -10,9 +10,11 @@ use arrow_array::{
     ArrayRef, DictionaryArray, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array,
     UInt16Array, UInt32Array, UInt64Array, types::Int32Type,
 };
+use super::spill::{SpillFactory, SpillSwitch};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_writer::{
-    ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, compute_leaves,
+    ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, ArrowWriterOptions,
+    compute_leaves,
 };
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
@@ -162,6 +164,9 @@ pub struct RankWriter {
     pool: Option<rayon::ThreadPool>,
     /// Labels shapes written plane by plane: `pool`'s threads, or one.
     label_pool: Option<rayon::ThreadPool>,
+    /// On while the column writers of a shape written plane by plane are made: their
+    /// pages go to a temporary file.
+    spill: SpillSwitch,
     guard: Option<Guard>,
 }
 
@@ -198,6 +203,7 @@ impl RankWriter {
             closed: Vec::new(),
             pool,
             label_pool: None,
+            spill: SpillSwitch::default(),
             guard: None,
         })
     }
@@ -253,10 +259,19 @@ impl RankWriter {
         })?;
         // The Arrow writer embeds the Arrow schema; its low-level parts then let each
         // shape's columns be encoded in parallel.
-        let (writer, columns) = ArrowWriter::try_new(
+        // Pages of shapes written plane by plane are spilled next to the shard.
+        let spill = SpillFactory::new(
+            self.spill.clone(),
+            tmp.parent().map(PathBuf::from).unwrap_or_default(),
+            format!("{}-{seq:03}", self.opts.rank),
+        );
+        let options = ArrowWriterOptions::new()
+            .with_properties(self.properties("points"))
+            .with_page_store_factory(Arc::new(spill));
+        let (writer, columns) = ArrowWriter::try_new_with_options(
             HashingWriter::new(BufWriter::with_capacity(1 << 20, file)),
             schema::points_schema(self.opts.xyz),
-            Some(self.properties("points")),
+            options,
         )
         .and_then(ArrowWriter::into_serialized_writer)
         .map_err(|source| WriteError::Parquet { path: tmp, source })?;
@@ -341,10 +356,11 @@ impl RankWriter {
             path: tmp.clone(),
             source,
         };
-        let mut writers = open
-            .columns
-            .create_column_writers(open.records.len())
-            .map_err(perr)?;
+        let deferred = matches!(labels, Rows::Deferred(_));
+        self.spill.set(deferred);
+        let writers = open.columns.create_column_writers(open.records.len());
+        self.spill.set(false);
+        let mut writers = writers.map_err(perr)?;
         let schema = schema::points_schema(xyz);
         let fields: Vec<_> = schema.fields().iter().cloned().collect();
         let pool = self.pool.as_ref();
