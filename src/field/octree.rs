@@ -101,9 +101,7 @@ pub enum OctreeError {
     #[error("depth {0} is outside 1..={MAX_DEPTH}")]
     Depth(u8),
     /// The octree outgrew the bytes it was allowed ([`build_within`]).
-    #[error(
-        "the depth-{depth} octree passed {limit_text} after {cells} surface cells"
-    )]
+    #[error("the depth-{depth} octree passed {limit_text} after {cells} surface cells")]
     Memory {
         /// The depth.
         depth: u8,

@@ -756,12 +756,13 @@ impl WriterState {
                 let record = match self.writer.write_shape(*s) {
                     Ok(r) => r,
                     Err(WriteError::OverLimit { message, .. }) => {
-                        return Ok(self.failed(ShapeFailure {
+                        self.failed(ShapeFailure {
                             shape_id,
                             source,
                             stage: Stage::Label,
                             error: message,
-                        }));
+                        });
+                        return Ok(());
                     }
                     Err(e) => return Err(e),
                 };

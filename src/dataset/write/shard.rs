@@ -4,13 +4,13 @@
 use super::files::{Layout, temp_path};
 use super::hashing::HashingWriter;
 use super::record::{Deferred, Rows, ShapeOutput, ShapeRecord, human_bytes};
+use super::spill::{SpillFactory, SpillSwitch};
 use super::tables::{TableFile, TableShard, TableSpec};
 use crate::dataset::schema::{self, keys};
 use arrow_array::{
     ArrayRef, DictionaryArray, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array,
     UInt16Array, UInt32Array, UInt64Array, types::Int32Type,
 };
-use super::spill::{SpillFactory, SpillSwitch};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_writer::{
     ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, ArrowWriterOptions,
