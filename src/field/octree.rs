@@ -253,11 +253,16 @@ impl Ctx<'_> {
     fn count(&self, out: &mut Out, bytes: u64) {
         out.pending += bytes;
         if out.pending >= 1 << 20 {
-            let total = self.used.fetch_add(out.pending, Ordering::Relaxed) + out.pending;
-            out.pending = 0;
-            if total > self.max_bytes {
-                self.over.store(true, Ordering::Relaxed);
-            }
+            self.flush(out);
+        }
+    }
+
+    /// Adds `out`'s pending bytes to the shared count.
+    fn flush(&self, out: &mut Out) {
+        let total = self.used.fetch_add(out.pending, Ordering::Relaxed) + out.pending;
+        out.pending = 0;
+        if total > self.max_bytes {
+            self.over.store(true, Ordering::Relaxed);
         }
     }
 
@@ -364,6 +369,7 @@ impl Ctx<'_> {
             let mut scratch: Vec<[Vec<u32>; 8]> =
                 (level..self.depth).map(|_| Default::default()).collect();
             self.serial(min, level, tris, &mut scratch, &mut out);
+            self.flush(&mut out);
             out.shrink();
             out
         }

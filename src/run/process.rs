@@ -280,7 +280,10 @@ pub fn octree_mesh(
         &label::PlaneIndex::default(),
         0,
     );
-    let max_tree = limit.map_or(u64::MAX, |l| l.bytes().saturating_sub(mesh_bytes));
+    // The build holds more than its leaves for a while (parts being joined, thread-local
+    // vectors, allocator slack): about 1.2x at depth 13 on a 100k-face scan, so its leaves
+    // may take 3/4 of what the mesh leaves of the share.
+    let max_tree = limit.map_or(u64::MAX, |l| l.bytes().saturating_sub(mesh_bytes) / 4 * 3);
     let tree = octree::build_within(
         &norm.positions,
         &norm.triangles,
