@@ -101,12 +101,12 @@ pub enum OctreeError {
     #[error("depth {0} is outside 1..={MAX_DEPTH}")]
     Depth(u8),
     /// The octree outgrew the bytes it was allowed ([`build_within`]).
-    #[error("the depth-{depth} octree passed {limit_text} after {cells} surface cells")]
+    #[error("the depth-{depth} octree passed {limit_text} after {mb} MB of leaves")]
     Memory {
         /// The depth.
         depth: u8,
-        /// Surface cells built when it stopped.
-        cells: u64,
+        /// Megabytes of leaves built when it stopped.
+        mb: u64,
         /// The limit, in words.
         limit_text: String,
     },
@@ -231,7 +231,7 @@ pub fn build_within(
     if ctx.over.load(Ordering::Relaxed) {
         return Err(OctreeError::Memory {
             depth,
-            cells: out.surface.len() as u64,
+            mb: ctx.used.load(Ordering::Relaxed) / 1_000_000,
             limit_text: limit_text(),
         });
     }
@@ -320,6 +320,9 @@ impl Ctx<'_> {
     /// Appends the leaves below an occupied cell to `out`: near the root one child after
     /// the other, below that a subtree at a time, built in parallel.
     fn subtree_into(&self, min: [u32; 3], level: u8, tris: &[u32], out: &mut Out) {
+        if self.over.load(Ordering::Relaxed) {
+            return;
+        }
         if level >= SEQUENTIAL_LEVELS || level >= self.depth {
             out.append(self.subtree(min, level, tris));
             return;
@@ -363,6 +366,10 @@ impl Ctx<'_> {
                     }
                 })
                 .collect();
+            if self.over.load(Ordering::Relaxed) {
+                // Past the limit: the parts are dropped, not joined (twice their size).
+                return Out::default();
+            }
             Out::join(parts)
         } else {
             let mut out = Out::default();
