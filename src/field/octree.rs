@@ -10,12 +10,18 @@
 use crate::geometry::{Aabb3, TriangleTest, triangle_overlaps_box};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// The deepest supported level: lattice coordinates `0..=2^15` fit in `u16`.
 pub const MAX_DEPTH: u8 = 15;
 
-/// Levels above this one build their eight subtrees in parallel.
-const PARALLEL_LEVELS: u8 = 3;
+/// Levels above this one build their children one after the other, straight into the
+/// tree's vectors, so no more than a part of the tree is ever held twice.
+const SEQUENTIAL_LEVELS: u8 = 2;
+
+/// Levels below [`SEQUENTIAL_LEVELS`] and above this one build their eight subtrees in
+/// parallel, then join them.
+const PARALLEL_LEVELS: u8 = SEQUENTIAL_LEVELS + 3;
 
 /// An empty leaf: its minimum lattice corner and its level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,6 +59,22 @@ impl Octree {
     pub fn resolution(&self) -> u32 {
         1u32 << self.depth
     }
+
+    /// Bytes the octree holds (its vectors' capacities).
+    pub fn bytes(&self) -> u64 {
+        (6 * self.surface.capacity()
+            + 4 * self.surface_offsets.capacity()
+            + 4 * self.surface_tris.capacity()
+            + std::mem::size_of::<EmptyLeaf>() * self.empty.capacity()) as u64
+    }
+}
+
+/// Bytes a leaf adds to an octree: a surface cell with `tris` triangles, or an empty leaf.
+fn leaf_bytes(tris: Option<usize>) -> u64 {
+    match tris {
+        Some(t) => (6 + 4 + 4 * t) as u64,
+        None => std::mem::size_of::<EmptyLeaf>() as u64,
+    }
 }
 
 /// The closed box of the cell at `level` with minimum lattice corner `min`, for an
@@ -78,6 +100,16 @@ pub enum OctreeError {
     /// The depth is outside `1..=MAX_DEPTH`.
     #[error("depth {0} is outside 1..={MAX_DEPTH}")]
     Depth(u8),
+    /// The octree outgrew the bytes it was allowed ([`build_within`]).
+    #[error("the depth-{depth} octree passed {limit_text} after {mb} MB of leaves")]
+    Memory {
+        /// The depth.
+        depth: u8,
+        /// Megabytes of leaves built when it stopped.
+        mb: u64,
+        /// The limit, in words.
+        limit_text: String,
+    },
 }
 
 struct Ctx<'a> {
@@ -85,6 +117,12 @@ struct Ctx<'a> {
     triangles: &'a [[u32; 3]],
     bounds: Vec<(DVec3, DVec3)>,
     depth: u8,
+    /// Bytes of the leaves built so far, over every thread.
+    used: AtomicU64,
+    /// Stop once `used` passes this.
+    max_bytes: u64,
+    /// Set once `used` passed `max_bytes`: every thread stops.
+    over: AtomicBool,
 }
 
 #[derive(Default)]
@@ -93,9 +131,33 @@ struct Out {
     offsets: Vec<u32>,
     tris: Vec<u32>,
     empty: Vec<EmptyLeaf>,
+    /// Bytes of leaves not yet added to the shared count.
+    pending: u64,
 }
 
 impl Out {
+    /// Joins `parts` in order into one, each vector allocated once at its exact size.
+    fn join(parts: Vec<Out>) -> Out {
+        let mut out = Out {
+            surface: Vec::with_capacity(parts.iter().map(|p| p.surface.len()).sum()),
+            offsets: Vec::with_capacity(parts.iter().map(|p| p.offsets.len()).sum::<usize>() + 1),
+            tris: Vec::with_capacity(parts.iter().map(|p| p.tris.len()).sum()),
+            empty: Vec::with_capacity(parts.iter().map(|p| p.empty.len()).sum()),
+            pending: 0,
+        };
+        for p in parts {
+            out.append(p);
+        }
+        out
+    }
+
+    fn shrink(&mut self) {
+        self.surface.shrink_to_fit();
+        self.offsets.shrink_to_fit();
+        self.tris.shrink_to_fit();
+        self.empty.shrink_to_fit();
+    }
+
     fn append(&mut self, other: Out) {
         let base = self.tris.len() as u32;
         self.surface.extend(other.surface);
@@ -121,6 +183,18 @@ pub fn build(
     triangles: &[[u32; 3]],
     depth: u8,
 ) -> Result<Octree, OctreeError> {
+    build_within(positions, triangles, depth, u64::MAX, String::new)
+}
+
+/// [`build`], stopping with [`OctreeError::Memory`] (whose message says `limit_text()`)
+/// once the leaves built hold more than `max_bytes`.
+pub fn build_within(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    depth: u8,
+    max_bytes: u64,
+    limit_text: impl FnOnce() -> String,
+) -> Result<Octree, OctreeError> {
     if depth == 0 || depth > MAX_DEPTH {
         return Err(OctreeError::Depth(depth));
     }
@@ -136,6 +210,9 @@ pub fn build(
         triangles,
         bounds,
         depth,
+        used: AtomicU64::new(0),
+        max_bytes,
+        over: AtomicBool::new(false),
     };
     let root = cell_box([0, 0, 0], 0, depth);
     let root_tris: Vec<u32> = (0..triangles.len() as u32)
@@ -149,9 +226,17 @@ pub fn build(
             level: 0,
         });
     } else {
-        out = ctx.subtree([0, 0, 0], 0, &root_tris);
+        ctx.subtree_into([0, 0, 0], 0, &root_tris, &mut out);
+    }
+    if ctx.over.load(Ordering::Relaxed) {
+        return Err(OctreeError::Memory {
+            depth,
+            mb: ctx.used.load(Ordering::Relaxed) / 1_000_000,
+            limit_text: limit_text(),
+        });
     }
     out.offsets.push(out.tris.len() as u32);
+    out.shrink();
     Ok(Octree {
         depth,
         surface: out.surface,
@@ -162,6 +247,25 @@ pub fn build(
 }
 
 impl Ctx<'_> {
+    /// Counts `bytes` more of leaves in `out`, adding them to the shared count a
+    /// megabyte at a time; past the limit, every thread stops.
+    #[inline]
+    fn count(&self, out: &mut Out, bytes: u64) {
+        out.pending += bytes;
+        if out.pending >= 1 << 20 {
+            self.flush(out);
+        }
+    }
+
+    /// Adds `out`'s pending bytes to the shared count.
+    fn flush(&self, out: &mut Out) {
+        let total = self.used.fetch_add(out.pending, Ordering::Relaxed) + out.pending;
+        out.pending = 0;
+        if total > self.max_bytes {
+            self.over.store(true, Ordering::Relaxed);
+        }
+    }
+
     #[inline]
     fn overlaps(&self, t: u32, bx: &Aabb3) -> bool {
         let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
@@ -213,6 +317,32 @@ impl Ctx<'_> {
         }
     }
 
+    /// Appends the leaves below an occupied cell to `out`: near the root one child after
+    /// the other, below that a subtree at a time, built in parallel.
+    fn subtree_into(&self, min: [u32; 3], level: u8, tris: &[u32], out: &mut Out) {
+        if self.over.load(Ordering::Relaxed) {
+            return;
+        }
+        if level >= SEQUENTIAL_LEVELS || level >= self.depth {
+            out.append(self.subtree(min, level, tris));
+            return;
+        }
+        let mut children: [Vec<u32>; 8] = Default::default();
+        self.split(min, level, tris, &mut children);
+        let half = 1u32 << (self.depth - level - 1);
+        for (c, list) in children.iter().enumerate() {
+            let cm = child_min(min, half, c);
+            if list.is_empty() {
+                out.empty.push(EmptyLeaf {
+                    min: cm.map(|v| v as u16),
+                    level: level + 1,
+                });
+            } else {
+                self.subtree_into(cm, level + 1, list, out);
+            }
+        }
+    }
+
     /// The leaves below an occupied cell.
     fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Out {
         if level < PARALLEL_LEVELS && level < self.depth {
@@ -236,16 +366,18 @@ impl Ctx<'_> {
                     }
                 })
                 .collect();
-            let mut out = Out::default();
-            for p in parts {
-                out.append(p);
+            if self.over.load(Ordering::Relaxed) {
+                // Past the limit: the parts are dropped, not joined (twice their size).
+                return Out::default();
             }
-            out
+            Out::join(parts)
         } else {
             let mut out = Out::default();
             let mut scratch: Vec<[Vec<u32>; 8]> =
                 (level..self.depth).map(|_| Default::default()).collect();
             self.serial(min, level, tris, &mut scratch, &mut out);
+            self.flush(&mut out);
+            out.shrink();
             out
         }
     }
@@ -262,6 +394,10 @@ impl Ctx<'_> {
             out.surface.push(min.map(|v| v as u16));
             out.offsets.push(out.tris.len() as u32);
             out.tris.extend_from_slice(tris);
+            self.count(out, leaf_bytes(Some(tris.len())));
+            return;
+        }
+        if self.over.load(Ordering::Relaxed) {
             return;
         }
         let (mine, deeper) = scratch
@@ -276,6 +412,7 @@ impl Ctx<'_> {
                     min: cm.map(|v| v as u16),
                     level: level + 1,
                 });
+                self.count(out, leaf_bytes(None));
             } else {
                 // Move the list out so the recursion may reuse deeper buffers.
                 let list = std::mem::take(slot);

@@ -18,9 +18,13 @@ pub mod files;
 pub mod hashing;
 pub mod record;
 pub mod shard;
+pub mod spill;
 pub mod tables;
 
 pub use files::{Layout, write_atomic};
-pub use record::{RankStats, ShapeFailure, ShapeOutput, ShapeRecord, Stage, StageTimes};
+pub use record::{
+    Deferred, MemoryShare, RankStats, Rows, ShapeFailure, ShapeOutput, ShapeRecord, Stage,
+    StageTimes,
+};
 pub use shard::{Guard, RankWriter, ShardInfo, WriteError, WriterOptions, remove_manifest};
 pub use tables::{TableFile, TableRows, TableSpec};
