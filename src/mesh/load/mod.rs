@@ -7,6 +7,7 @@
 
 mod gltf;
 mod obj;
+mod obj_fast;
 mod ply;
 
 use sha2::{Digest, Sha256};

@@ -1,4 +1,5 @@
-//! Wavefront OBJ reading: a validating pre-pass that keeps only positions, faces, groups and
+//! Wavefront OBJ reading: the fast parallel path ([`super::obj_fast`]) for files it can
+//! read exactly, else (the careful path) a validating pre-pass that keeps only positions, faces, groups and
 //! `mtllib`, then tobj for triangulation; `.mtl` files are only checked and reported on.
 //!
 //! The pre-pass exists because tobj 4.0.5 reports errors without a line or face number
@@ -19,7 +20,40 @@ use crate::mesh::{Mesh, corner_normal_sum};
 
 /// Reads an OBJ from `bytes`. `dir` is where `mtllib` files are looked up (`None` for
 /// in-memory input: a `mtllib` then only gives a warning).
+///
+/// The fast parallel path ([`super::obj_fast`]) reads most files; whatever it declines (any
+/// error, any warning that names a line) is read again by the careful path, which finds and
+/// reports it. Both give the same mesh and warnings.
 pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Loaded, LoadError> {
+    match load_fast(bytes, name, dir) {
+        Some(loaded) => Ok(loaded),
+        None => load_careful(bytes, name, dir),
+    }
+}
+
+/// The fast path: `None` when the careful path must read the file.
+pub(super) fn load_fast(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Option<Loaded> {
+    let fast = super::obj_fast::parse(std::str::from_utf8(bytes).ok()?)?;
+    let mtl_warnings = RefCell::new(Vec::new());
+    for lib in &fast.mtllibs {
+        // As tobj does: each `mtllib` in turn; a broken one leaves only its warning.
+        let _ = material(Path::new(lib), name, dir, &mtl_warnings);
+    }
+    let mut warnings = mtl_warnings.into_inner();
+    warnings.extend(points_lines_warning(name, fast.points_lines));
+    Some(Loaded {
+        mesh: fast.mesh,
+        files: Vec::new(),
+        warnings,
+    })
+}
+
+/// The careful path: the validating pre-pass (errors with line numbers) and tobj.
+pub(super) fn load_careful(
+    bytes: &[u8],
+    name: &Path,
+    dir: Option<&Path>,
+) -> Result<Loaded, LoadError> {
     let text = String::from_utf8_lossy(bytes);
     let mut warnings = Vec::new();
     let clean = sanitise(&text, name, &mut warnings)?;
@@ -434,12 +468,7 @@ impl Sanitiser<'_> {
                 self.short_faces
             ));
         }
-        if self.points_lines > 0 {
-            warnings.push(format!(
-                "{file}: {} point ('p') and line ('l') elements ignored",
-                self.points_lines
-            ));
-        }
+        warnings.extend(points_lines_warning(self.name, self.points_lines));
         if self.ignored_w > 0 {
             warnings.push(format!(
                 "{file}: {} vertices with a zero or unreadable w ignored the w",
@@ -447,6 +476,16 @@ impl Sanitiser<'_> {
             ));
         }
     }
+}
+
+/// The warning for `count` ignored `p` and `l` elements, if any.
+fn points_lines_warning(name: &Path, count: usize) -> Option<String> {
+    (count > 0).then(|| {
+        format!(
+            "{}: {count} point ('p') and line ('l') elements ignored",
+            name.display()
+        )
+    })
 }
 
 /// The material loader given to tobj: reads the `.mtl` only to warn when it is missing or
