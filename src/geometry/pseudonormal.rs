@@ -18,6 +18,7 @@
 
 use crate::geometry::Feature;
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// A normal sum whose length is at most this fraction of the summed lengths of its terms
 /// has cancelled (its terms point in opposite directions up to rounding): far above the
@@ -51,40 +52,56 @@ impl PseudoNormals {
     /// Computes every pseudo-normal of the mesh `(positions, triangles)`.
     pub fn compute(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
         let face: Vec<DVec3> = triangles
-            .iter()
+            .par_iter()
             .map(|t| {
                 let [a, b, c] = t.map(|v| positions[v as usize]);
                 (b - a).cross(c - a).normalize_or_zero()
             })
             .collect();
 
-        // Vertex normals: angle-weighted sums.
+        // Vertex normals: angle-weighted sums, added in triangle order (so the bits do not
+        // depend on the thread count); the angles of a block are computed in parallel.
         let mut vertex = vec![DVec3::ZERO; positions.len()];
         let mut weight = vec![0.0; positions.len()];
-        for (t, n) in triangles.iter().zip(&face) {
-            let p = t.map(|v| positions[v as usize]);
-            for k in 0..3 {
-                let u = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
-                let w = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
-                let angle = u.dot(w).clamp(-1.0, 1.0).acos();
-                vertex[t[k] as usize] += *n * angle;
-                weight[t[k] as usize] += angle * n.length();
+        const BLOCK: usize = 1 << 16;
+        for (b, block) in triangles.chunks(BLOCK).enumerate() {
+            let angles: Vec<[f64; 3]> = block
+                .par_iter()
+                .map(|t| {
+                    let p = t.map(|v| positions[v as usize]);
+                    std::array::from_fn(|k| {
+                        let u = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
+                        let w = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
+                        u.dot(w).clamp(-1.0, 1.0).acos()
+                    })
+                })
+                .collect();
+            for ((t, n), a) in block.iter().zip(&face[b * BLOCK..]).zip(&angles) {
+                for k in 0..3 {
+                    vertex[t[k] as usize] += *n * a[k];
+                    weight[t[k] as usize] += a[k] * n.length();
+                }
             }
         }
-        for (v, &m) in vertex.iter_mut().zip(&weight) {
-            *v = direction(*v, m);
-        }
+        vertex
+            .par_iter_mut()
+            .zip(&weight)
+            .for_each(|(v, &m)| *v = direction(*v, m));
 
-        // Edge normals: group the (undirected edge, triangle, slot) records.
-        let mut records: Vec<(u32, u32, u32)> = Vec::with_capacity(triangles.len() * 3);
-        for (ti, t) in triangles.iter().enumerate() {
-            for e in 0..3 {
-                let (a, b) = (t[e], t[(e + 1) % 3]);
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                records.push((lo, hi, (ti as u32) * 3 + e as u32));
-            }
-        }
-        records.sort_unstable();
+        // Edge normals: group the (undirected edge, triangle, slot) records (distinct, so
+        // the parallel sort gives one order).
+        let mut records: Vec<(u32, u32, u32)> = triangles
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(ti, t)| {
+                (0..3).map(move |e| {
+                    let (a, b) = (t[e], t[(e + 1) % 3]);
+                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                    (lo, hi, (ti as u32) * 3 + e as u32)
+                })
+            })
+            .collect();
+        records.par_sort_unstable();
         let mut edge = vec![[DVec3::ZERO; 3]; triangles.len()];
         let mut start = 0;
         while start < records.len() {

@@ -3,6 +3,7 @@
 use crate::geometry::exact::sum_sign;
 use crate::mesh::Mesh;
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 
@@ -163,14 +164,14 @@ pub fn normalise(mesh: &Mesh, mode: &Normalisation) -> Result<Normalised, Normal
         },
         Normalisation::Box { min, max } => Some(SourceCube::new(min, max)),
     };
-    let mut vertices_outside = 0;
-    let positions: Vec<DVec3> = mesh
+    // Each vertex on its own, in parallel (order kept by the indexed collect).
+    let placed: Vec<(DVec3, bool)> = mesh
         .positions
-        .iter()
+        .par_iter()
         .map(|&p| {
             let q = transform.apply(p);
             let Some(cube) = &cube else {
-                return q.clamp(DVec3::splat(-0.5), DVec3::splat(0.5));
+                return (q.clamp(DVec3::splat(-0.5), DVec3::splat(0.5)), false);
             };
             let mut outside = false;
             let q = DVec3::from_array(std::array::from_fn(|a| {
@@ -178,10 +179,11 @@ pub fn normalise(mesh: &Mesh, mode: &Normalisation) -> Result<Normalised, Normal
                 outside |= side != Ordering::Equal;
                 x
             }));
-            vertices_outside += outside as usize;
-            q
+            (q, outside)
         })
         .collect();
+    let vertices_outside = placed.par_iter().filter(|v| v.1).count();
+    let positions: Vec<DVec3> = placed.into_par_iter().map(|v| v.0).collect();
     Ok(Normalised {
         positions,
         triangles: mesh.triangles.clone(),
