@@ -20,7 +20,11 @@ schemas/README.md "Label semantics, version 1" with the best tools a Python rese
   if the signed distance is negative, else 1; null corners (every touching leaf empty) get label 2;
 - pyarrow for the Parquet output (zstd), columns as in gen-dataset's points table.
 
-Usage: py3psdf.py -i MESH -o OUT --depth D [--closest open3d|numpy] [--margin 0.05]
+`--closest global` is the cheaper variant most Python pipelines use (and not rules v1): Open3D's
+global closest point for every signed corner, no local candidates, the sign from the closest
+triangle's face normal (no pseudo-normals). Same octree, corners, null rule and output.
+
+Usage: py3psdf.py -i MESH -o OUT --depth D [--closest open3d|numpy|global] [--margin 0.05]
 Prints one JSON line with stage seconds and counts on stdout.
 """
 
@@ -369,7 +373,11 @@ def label(pos, f, depth, closest="open3d"):
     times["octree"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
-    face, edge, vert = pseudo_normals(pos, f)
+    if closest == "global":
+        a, b, c = pos[f[:, 0]], pos[f[:, 1]], pos[f[:, 2]]
+        face, edge, vert = _unit(np.cross(b - a, c - a)), None, None
+    else:
+        face, edge, vert = pseudo_normals(pos, f)
     signed = np.unique(corner_keys(cells, 1, n1))
     ekeys = corner_keys(emin, 1 << (depth - elvl), n1)
     elev = np.repeat(elvl, 8)
@@ -382,6 +390,52 @@ def label(pos, f, depth, closest="open3d"):
     nkeys, nlev = ekeys[null], elev[null]
 
     p = np.stack([signed % n1, (signed // n1) % n1, signed // (n1 * n1)], axis=1) * h - 0.5
+    if closest == "global":
+        sdf = _global_face_sdf(pos, f, face, p)
+    else:
+        sdf = _rules_v1_sdf(pos, f, (face, edge, vert), p, signed, closest, depth, cells,
+                            (pair_cell, pair_tri), times)
+    keys = np.concatenate([signed, nkeys])
+    lab = np.concatenate([np.where(sdf < 0, INSIDE, OUTSIDE), np.full(len(nkeys), NULL)])
+    lev = np.concatenate([np.full(len(signed), depth), nlev])
+    sd = np.concatenate([sdf, np.full(len(nkeys), np.nan)])
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    out = {
+        "i": (keys % n1).astype(np.uint16),
+        "j": ((keys // n1) % n1).astype(np.uint16),
+        "k": (keys // (n1 * n1)).astype(np.uint16),
+        "level": lev[order].astype(np.uint8),
+        "label": lab[order].astype(np.uint8),
+        "sdf": sd[order].astype(np.float32),
+    }
+    times["label"] = time.perf_counter() - t1
+    out["_surface_cells"] = len(cells)
+    out["_empty_leaves"] = len(emin)
+    return out, times
+
+
+def _global_face_sdf(pos, f, face, p):
+    """The cheaper variant: Open3D's global closest point, signed by that face's normal."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(pos.astype(np.float32)),
+                        o3d.core.Tensor(f.astype(np.uint32)))
+    ans = scene.compute_closest_points(o3d.core.Tensor(p.astype(np.float32)))
+    tri = ans["primitive_ids"].numpy().astype(np.int64)
+    q = ans["points"].numpy().astype(np.float64)
+    d = np.sqrt(_dot(p - q, p - q))
+    return np.where(_dot(face[tri], p - q) < 0.0, -d, d)
+
+
+def _rules_v1_sdf(pos, f, normals, p, signed, closest, depth, cells, pairs, times):
+    """Rules v1: the local closest point (Open3D where it provably agrees), pseudo-normal sign."""
+    face, edge, vert = normals
+    pair_cell, pair_tri = pairs
+    n = 1 << depth
+    n1 = n + 1
+    h = 1.0 / n
     surf_keys = (cells[:, 2] * n + cells[:, 1]) * n + cells[:, 0]
     so = np.argsort(surf_keys)
     remap = np.empty(len(so), dtype=np.int64)
@@ -419,26 +473,7 @@ def label(pos, f, depth, closest="open3d"):
     zero = ~np.any(nrm != 0.0, axis=1)
     nrm[zero] = face[tri[zero]]
     d = np.sqrt(d2)
-    sdf = np.where(_dot(nrm, p - q) < 0.0, -d, d)
-
-    keys = np.concatenate([signed, nkeys])
-    lab = np.concatenate([np.where(sdf < 0, INSIDE, OUTSIDE), np.full(len(nkeys), NULL)])
-    lev = np.concatenate([np.full(len(signed), depth), nlev])
-    sd = np.concatenate([sdf, np.full(len(nkeys), np.nan)])
-    order = np.argsort(keys, kind="stable")
-    keys = keys[order]
-    out = {
-        "i": (keys % n1).astype(np.uint16),
-        "j": ((keys // n1) % n1).astype(np.uint16),
-        "k": (keys // (n1 * n1)).astype(np.uint16),
-        "level": lev[order].astype(np.uint8),
-        "label": lab[order].astype(np.uint8),
-        "sdf": sd[order].astype(np.float32),
-    }
-    times["label"] = time.perf_counter() - t1
-    out["_surface_cells"] = len(cells)
-    out["_empty_leaves"] = len(emin)
-    return out, times
+    return np.where(_dot(nrm, p - q) < 0.0, -d, d)
 
 
 def write_parquet(out_dir, shape_id, cols, depth):
@@ -464,9 +499,10 @@ def main(argv=None):
     ap.add_argument("-o", "--output", required=True)
     ap.add_argument("-d", "--depth", type=int, required=True)
     ap.add_argument("--margin", type=float, default=0.05)
-    ap.add_argument("--closest", choices=["open3d", "numpy"], default="open3d",
+    ap.add_argument("--closest", choices=["open3d", "numpy", "global"], default="open3d",
                     help="open3d: Embree closest points where they provably equal the local "
-                    "rule, numpy for the rest; numpy: local candidates for every corner")
+                    "rule, numpy for the rest; numpy: local candidates for every corner; "
+                    "global: the cheaper variant (global closest point, face-normal sign)")
     a = ap.parse_args(argv)
     if not 1 <= a.depth <= 15:
         ap.error("depth must be in 1..=15")
@@ -476,7 +512,7 @@ def main(argv=None):
     import pyarrow.parquet  # noqa: F401 - imports are a stage of their own
     import trimesh  # noqa: F401
 
-    if a.closest == "open3d":
+    if a.closest in ("open3d", "global"):
         import open3d  # noqa: F401
     times["import"] = time.perf_counter() - t
     t = time.perf_counter()
