@@ -339,8 +339,8 @@ fn resolve_chunk(
     for (&end, b) in c.face_ends.iter().zip(&c.before) {
         let end = end as usize;
         let so_far = [before[0] + b[0] as usize, before[1] + b[1] as usize];
-        for i in start..end {
-            refs[i] = absolute(c.refs[i], so_far[0], total[0])?;
+        for (i, out_ref) in refs.iter_mut().enumerate().take(end).skip(start) {
+            *out_ref = absolute(c.refs[i], so_far[0], total[0])?;
             if let Some(out) = nrefs.get_mut(i) {
                 let n = c.nrefs.get(i).copied().unwrap_or(0);
                 if n != 0 {
@@ -392,7 +392,9 @@ mod tests {
     }
 
     /// The mesh's bits, so `-0.0` and `0.0` differ and the comparison is exact.
-    fn bits(m: &Mesh) -> (Vec<[u32; 3]>, &[[u32; 3]], Vec<[u32; 3]>) {
+    type Bits<'a> = (Vec<[u32; 3]>, &'a [[u32; 3]], Vec<[u32; 3]>);
+
+    fn bits(m: &Mesh) -> Bits<'_> {
         let b = |v: &[[f32; 3]]| v.iter().map(|p| p.map(f32::to_bits)).collect();
         (b(&m.positions), &m.triangles, b(&m.faces.normals))
     }
