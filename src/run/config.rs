@@ -587,7 +587,7 @@ pub fn resolve_params(o: &Overrides, file: &PipelineFile) -> Result<Params, Conf
         allow_empty: o.allow_empty || file.normalise.allow_empty.unwrap_or(false),
         surface_points: surface_points(o, &file.samples)?,
         samples: sample_sets(o, &file.samples)?,
-        views: views(o, &file)?,
+        views: views(o, file)?,
     };
     Ok(params)
 }
