@@ -6,7 +6,7 @@ use arrow_array::{
     Array, ArrayRef, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array, UInt16Array,
     UInt32Array, UInt64Array, cast::AsArray, types::Int32Type,
 };
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -104,6 +104,15 @@ pub fn read_all(path: &Path) -> Result<Option<RecordBatch>, ReadError> {
         path: path.to_path_buf(),
         source,
     })?;
+    collect(reader, &schema, path)
+}
+
+/// Every batch `reader` yields, as one batch; `None` when it yields none.
+fn collect(
+    reader: ParquetRecordBatchReader,
+    schema: &arrow_schema::SchemaRef,
+    path: &Path,
+) -> Result<Option<RecordBatch>, ReadError> {
     let mut batches = Vec::new();
     for batch in reader {
         batches.push(batch.map_err(|e| ReadError::Parquet {
@@ -114,7 +123,7 @@ pub fn read_all(path: &Path) -> Result<Option<RecordBatch>, ReadError> {
     if batches.is_empty() {
         return Ok(None);
     }
-    arrow_select_concat(&schema, &batches, path).map(Some)
+    arrow_select_concat(schema, &batches, path).map(Some)
 }
 
 fn arrow_select_concat(
@@ -299,17 +308,7 @@ pub fn read_row_group(path: &Path, row_group: usize) -> Result<RecordBatch, Read
             path: path.to_path_buf(),
             source,
         })?;
-    let mut batches = Vec::new();
-    for batch in reader {
-        batches.push(batch.map_err(|e| ReadError::Parquet {
-            path: path.to_path_buf(),
-            source: e.into(),
-        })?);
-    }
-    if batches.is_empty() {
-        return Ok(RecordBatch::new_empty(schema));
-    }
-    arrow_select_concat(&schema, &batches, path)
+    Ok(collect(reader, &schema, path)?.unwrap_or_else(|| RecordBatch::new_empty(schema)))
 }
 
 /// The values of a dictionary-encoded string column, one per row.
