@@ -261,6 +261,7 @@ fn scene_job(models: PathBuf, json: PathBuf, room: Option<String>) -> SceneJob {
         room,
         mesh_types: Vec::new(),
         strict: false,
+        textures: None,
     }
 }
 
@@ -438,4 +439,7 @@ fn demo_and_files_pipeline_files_run() {
     let o = run(&["--pipeline", "pipelines/demo.toml", "--models", "x"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("models"));
+    let o = run(&["--pipeline", "pipelines/demo.toml", "--textures", "x"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("textures"));
 }

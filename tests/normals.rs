@@ -201,6 +201,7 @@ fn front3d_normals_are_kept_and_turned_with_each_placement() {
         room: None,
         mesh_types: Vec::new(),
         strict: true,
+        textures: None,
     };
     let mut h = <sha2::Sha256 as sha2::Digest>::new();
     let (m, _, _) = assemble(&job, &mut h).unwrap();
@@ -230,6 +231,7 @@ fn front3d_normals_are_kept_and_turned_with_each_placement() {
         room: None,
         mesh_types: Vec::new(),
         strict: true,
+        textures: None,
     };
     let mut h = <sha2::Sha256 as sha2::Digest>::new();
     let (m, _, _) = assemble(&job, &mut h).unwrap();

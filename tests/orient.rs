@@ -437,6 +437,7 @@ fn assemble_scene(root: &Path) -> Mesh {
         room: None,
         mesh_types: Vec::new(),
         strict: true,
+        textures: None,
     };
     let mut h = <sha2::Sha256 as sha2::Digest>::new();
     assemble(&job, &mut h).expect("scene assembles").0

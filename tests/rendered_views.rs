@@ -465,6 +465,7 @@ fn a_garment_and_a_3d_front_room_render_and_the_room_cameras_stand_in_its_air() 
         room: None,
         mesh_types: Vec::new(),
         strict: false,
+        textures: None,
     };
     let mut hash = <sha2::Sha256 as sha2::Digest>::new();
     let (scene, _, _) = gen_dataset::run::source::front3d::assemble(&job, &mut hash).unwrap();
@@ -503,4 +504,163 @@ fn a_garment_and_a_3d_front_room_render_and_the_room_cameras_stand_in_its_air() 
             );
         }
     }
+}
+
+/// The 3D-FRONT mini scene in `dir`, its floor material (`3000/0`) textured by the URL
+/// `.../floorhash/texture.png` when `textured`; returns (scenes, models).
+fn front_scene(dir: &Path, textured: bool) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (scenes, models) = (dir.join("scenes"), dir.join("models"));
+    common::layouts::front3d(&scenes, &models);
+    if textured {
+        let json = std::fs::read_dir(&scenes)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        for m in v["material"].as_array_mut().unwrap() {
+            if m["uid"] == "3000/0" {
+                m["texture"] = "https://example.com/tex/floorhash/texture.png".into();
+            }
+        }
+        std::fs::write(&json, serde_json::to_vec(&v).unwrap()).unwrap();
+    }
+    (scenes, models)
+}
+
+/// Pixels of `out`'s views (RGBA) seen (alpha > 0) and "clearly red" or "warm" (r > g > b
+/// with a margin), summed over all views.
+fn room_colours(out: &Path) -> (usize, usize, usize) {
+    let (_, v) = views(out).remove(0);
+    let (mut seen, mut red, mut warm) = (0, 0, 0);
+    for png in v.image.iter().flatten() {
+        let img = decode(png).unwrap();
+        for p in img.data.chunks(4).filter(|p| p[3] > 0) {
+            seen += 1;
+            red += usize::from(p[0] > 100 && p[1] < 40 && p[2] < 40);
+            warm += usize::from(p[0] > p[1] + 3 && p[1] > p[2] + 3);
+        }
+    }
+    (seen, red, warm)
+}
+
+#[test]
+fn front3d_floors_and_walls_take_their_json_colours_and_textures() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scenes, models) = front_scene(&dir.path().join("plain"), false);
+    let job = |textures: Option<std::path::PathBuf>, scenes: &Path, models: &Path| {
+        gen_dataset::run::source::front3d::SceneJob {
+            json: std::fs::read_dir(scenes)
+                .unwrap()
+                .next()
+                .unwrap()
+                .unwrap()
+                .path(),
+            models: models.to_path_buf(),
+            room: None,
+            mesh_types: vec!["Floor".into()],
+            strict: false,
+            textures,
+        }
+    };
+    let mut hash = <sha2::Sha256 as sha2::Digest>::new();
+    let (floor, _, _) =
+        gen_dataset::run::source::front3d::assemble(&job(None, &scenes, &models), &mut hash)
+            .unwrap();
+    let lin = gen_dataset::views::texture::srgb_to_linear;
+    let want = [lin(210), lin(200), lin(190), 1.0];
+    assert_eq!(floor.faces.material.len(), floor.triangles.len());
+    let floor_faces = |m: &gen_dataset::mesh::Mesh| -> Vec<usize> {
+        (0..m.triangles.len())
+            .filter(|&f| m.faces.materials[m.faces.material[f] as usize].name == "Floor 3000/0")
+            .collect()
+    };
+    let faces = floor_faces(&floor);
+    assert!(!faces.is_empty(), "the floor has its own material");
+    for &f in &faces {
+        let mat = &floor.faces.materials[floor.faces.material[f] as usize];
+        assert_eq!((mat.base_color, mat.texture.is_none()), (want, true));
+        assert!(
+            floor.faces.uvs[f].iter().any(|uv| *uv != [0.0, 0.0]),
+            "uv read"
+        );
+    }
+
+    let args = |scenes: &Path, models: &Path, out: &Path| {
+        vec![
+            "--source".to_string(),
+            "3d-front".into(),
+            "-i".into(),
+            scenes.display().to_string(),
+            "--models".into(),
+            models.display().to_string(),
+            "-d".into(),
+            "4".into(),
+            "-o".into(),
+            out.display().to_string(),
+            "--views".into(),
+            "4".into(),
+            "--view-size".into(),
+            "48".into(),
+        ]
+    };
+    let plain = dir.path().join("plain/out");
+    let a = args(&scenes, &models, &plain);
+    ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let (seen, red, warm) = room_colours(&plain);
+    assert!(seen > 1000, "the room is seen ({seen} pixels)");
+    assert_eq!(red, 0, "nothing is red without the texture");
+    assert!(
+        warm > 20,
+        "the floor's warm colour (210, 200, 190) shows: {warm} pixels"
+    );
+
+    let (scenes, models) = front_scene(&dir.path().join("tex"), true);
+    let textures = dir.path().join("tex/3D-FRONT-texture");
+    std::fs::create_dir_all(textures.join("floorhash")).unwrap();
+    image::RgbImage::from_pixel(4, 4, image::Rgb([230, 0, 0]))
+        .save(textures.join("floorhash/texture.png"))
+        .unwrap();
+    let (floor, _, _) = gen_dataset::run::source::front3d::assemble(
+        &job(Some(textures.clone()), &scenes, &models),
+        &mut hash,
+    )
+    .unwrap();
+    let f = floor_faces(&floor)[0];
+    let mat = &floor.faces.materials[floor.faces.material[f] as usize];
+    assert_eq!(
+        mat.texture,
+        Some(gen_dataset::mesh::TextureRef::File(
+            textures.join("floorhash/texture.png")
+        ))
+    );
+    let out = dir.path().join("tex/out");
+    let mut a = args(&scenes, &models, &out);
+    a.extend(["--textures".into(), textures.display().to_string()]);
+    ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let (_, red, _) = room_colours(&out);
+    assert!(red > 20, "the red floor texture shows: {red} pixels");
+
+    // A texture named but missing: the colour is used and the shape records a warning.
+    std::fs::remove_dir_all(textures.join("floorhash")).unwrap();
+    let out = dir.path().join("tex/missing");
+    let mut a = args(&scenes, &models, &out);
+    a.extend(["--textures".into(), textures.display().to_string()]);
+    ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let (_, red, warm) = room_colours(&out);
+    assert_eq!(red, 0);
+    assert!(warm > 20, "{warm}");
+    let (_, _, warnings) = gen_dataset::run::source::front3d::assemble(
+        &job(Some(textures.clone()), &scenes, &models),
+        &mut hash,
+    )
+    .unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("floorhash") && w.contains("not found")),
+        "{warnings:?}"
+    );
 }

@@ -80,6 +80,8 @@ pub struct SourceSection {
     pub mesh_types: Option<Vec<String>>,
     /// 3d-front: fail scenes with missing models.
     pub strict: Option<bool>,
+    /// 3d-front: the 3D-FRONT-texture folder (floor and wall textures).
+    pub textures: Option<String>,
 }
 
 /// Source kinds.
@@ -386,6 +388,8 @@ pub struct Overrides {
     pub source: Option<SourceKind>,
     /// `--models`.
     pub models: Option<String>,
+    /// `--textures`.
+    pub textures: Option<String>,
     /// `--unit`.
     pub unit: Option<String>,
     /// `--strict`.
@@ -718,7 +722,10 @@ fn resolve_source(
         SourceKind::Mgn => SourceSpec::Mgn(roots()?, mgn_options(o, src, unit.as_deref())?),
         SourceKind::Front3d => {
             let models = o.models.clone().or(src.models.as_deref().map(rel));
-            SourceSpec::Front3d(roots()?, front_options(o, src, unit.as_deref(), models)?)
+            let textures = o.textures.clone().or(src.textures.as_deref().map(rel));
+            let mut opts = front_options(o, src, unit.as_deref(), models)?;
+            opts.textures = textures.map(PathBuf::from);
+            SourceSpec::Front3d(roots()?, opts)
         }
     })
 }
@@ -782,6 +789,11 @@ fn check_kind_options(
         &[Front3d],
     )?;
     given(src.mesh_types.is_some(), "mesh_types", &[Front3d])?;
+    given(
+        src.textures.is_some() || o.textures.is_some(),
+        "textures",
+        &[Front3d],
+    )?;
     given(src.strict.is_some() || o.strict, "strict", &[Front3d])
 }
 
@@ -830,6 +842,7 @@ fn front_options(
         },
         mesh_types: src.mesh_types.clone().unwrap_or_default(),
         strict: o.strict || src.strict.unwrap_or(false),
+        textures: None,
     })
 }
 

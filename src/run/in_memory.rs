@@ -118,6 +118,7 @@ pub fn load(path: &Path, models: Option<&Path>) -> Result<Mesh, LoadError> {
                 room: None,
                 mesh_types: Vec::new(),
                 strict: false,
+                textures: None,
             };
             let (mesh, _, _) = front3d::assemble(&job, &mut Sha256::new())?;
             Ok(mesh)

@@ -32,6 +32,10 @@ pub struct SettingsArgs {
     /// 3d-front: the 3D-FUTURE model folder (JID/raw_model.obj).
     #[arg(long, value_name = "DIR")]
     pub models: Option<String>,
+    /// 3d-front: the 3D-FRONT-texture folder (HASH/texture.png) for floor and wall
+    /// textures in rendered views [default: their materials' colours only].
+    #[arg(long, value_name = "DIR")]
+    pub textures: Option<String>,
     /// What one shape is: mgn garment|subject, 3d-front scene|room.
     #[arg(long, value_name = "UNIT")]
     pub unit: Option<String>,
@@ -173,6 +177,7 @@ impl SettingsArgs {
             inputs: self.input,
             source: self.source,
             models: self.models,
+            textures: self.textures,
             unit: self.unit,
             strict: self.strict,
             synsets: self.synset,

@@ -10,6 +10,8 @@
 //! = the room type). A missing model or an unknown ref is recorded as a warning on the
 //! shape and skipped, or fails the shape with `strict`.
 
+mod materials;
+
 use super::{Jobs, Origin, ShapeJob, SourceError, sorted_entries};
 use crate::mesh::load::{self, LoadError};
 use crate::mesh::{FaceData, Mesh, corner_normal_sum};
@@ -42,6 +44,9 @@ pub struct FrontOptions {
     pub mesh_types: Vec<String>,
     /// Fail a shape whose furniture model is missing or whose ref is unknown.
     pub strict: bool,
+    /// The 3D-FRONT-texture folder (`HASH/texture.png`) for the architecture's textures;
+    /// without it floors and walls get their materials' colours only.
+    pub textures: Option<PathBuf>,
 }
 
 /// One scene (or room) to assemble.
@@ -57,6 +62,9 @@ pub struct SceneJob {
     pub mesh_types: Vec<String>,
     /// Missing models fail the shape.
     pub strict: bool,
+    /// The 3D-FRONT-texture folder, when given.
+    #[serde(default)]
+    pub textures: Option<PathBuf>,
 }
 
 /// The 3D-FRONT shapes of every scene JSON under `root` (or `root` itself when it is a
@@ -103,6 +111,7 @@ pub fn front3d(root: &Path, opts: &FrontOptions) -> Result<Jobs, SourceError> {
                     room,
                     mesh_types: opts.mesh_types.clone(),
                     strict: opts.strict,
+                    textures: opts.textures.clone(),
                 })),
                 dataset: "3d-front".into(),
                 category,
@@ -188,7 +197,9 @@ pub fn assemble(
 ) -> Result<(Mesh, Vec<PathBuf>, Vec<String>), LoadError> {
     let path = &job.json;
     let v = read_json(path, Some(hash))?;
-    let arch = architecture(&v, path)?;
+    let looks = materials::Looks::new(&v, job.textures.as_deref());
+    let mut warnings = Vec::new();
+    let arch = architecture(&v, path, &looks, &mut warnings)?;
     let furniture: HashMap<&str, &str> = v["furniture"]
         .as_array()
         .map(Vec::as_slice)
@@ -205,7 +216,7 @@ pub fn assemble(
         furniture,
         models: HashMap::new(),
         files: vec![path.clone()],
-        warnings: Vec::new(),
+        warnings,
         hash,
     };
     let mut out = Mesh::default();
@@ -254,10 +265,12 @@ pub fn assemble(
     Ok((out, files, warnings))
 }
 
-/// The scene's architecture meshes (`mesh[]`) by uid, with their type.
+/// The scene's architecture meshes (`mesh[]`) by uid, with their type and look.
 fn architecture<'v>(
     v: &'v Value,
     path: &Path,
+    looks: &materials::Looks,
+    warnings: &mut Vec<String>,
 ) -> Result<HashMap<&'v str, (&'v str, Mesh)>, LoadError> {
     let mut arch = HashMap::new();
     let meshes = v["mesh"].as_array().map(Vec::as_slice).unwrap_or(&[]);
@@ -266,12 +279,18 @@ fn architecture<'v>(
             .as_str()
             .ok_or_else(|| invalid(path, format!("mesh[{i}] has no uid")))?;
         let ty = m["type"].as_str().unwrap_or("");
-        arch.insert(uid, (ty, architecture_mesh(m, i, uid, path)?));
+        let mut mesh = architecture_mesh(m, i, uid, path)?;
+        let normals = std::mem::take(&mut mesh.faces.normals);
+        mesh.faces = FaceData {
+            normals,
+            ..looks.face_data(m, &mesh.triangles, warnings)
+        };
+        arch.insert(uid, (ty, mesh));
     }
     Ok(arch)
 }
 
-/// One `mesh[]` entry: `xyz` and `faces` lists, checked.
+/// One `mesh[]` entry: `xyz` and `faces` lists, checked, and its authored normals.
 fn architecture_mesh(m: &Value, i: usize, uid: &str, path: &Path) -> Result<Mesh, LoadError> {
     let xyz: Vec<f64> = m["xyz"]
         .as_array()
