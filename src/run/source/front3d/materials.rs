@@ -121,7 +121,7 @@ fn face_uvs(v: &Value, triangles: &[[u32; 3]]) -> Option<Vec<[[f32; 2]; 3]>> {
         .map(|x| x.as_f64().map(|f| f as f32))
         .collect::<Option<_>>()?;
     let n = uv.len() / 2;
-    if uv.len() % 2 != 0 || triangles.iter().flatten().any(|&i| i as usize >= n) {
+    if !uv.len().is_multiple_of(2) || triangles.iter().flatten().any(|&i| i as usize >= n) {
         return None;
     }
     Some(
