@@ -220,6 +220,18 @@ fn quad_obj(dir: &Path, name: &str, mtl: Option<&str>) -> std::path::PathBuf {
 
 /// The same quad as a GLB whose texture is a PNG in its binary chunk (glTF UVs: v down).
 fn quad_glb(dir: &Path, png: &[u8]) -> std::path::PathBuf {
+    quad_glb_with(dir, png, "quad", "", None)
+}
+
+/// The quad as `NAME.glb`: `info` is added to its `baseColorTexture` object (e.g.
+/// `,"texCoord":1`), `uv1` is a `TEXCOORD_1` set.
+fn quad_glb_with(
+    dir: &Path,
+    png: &[u8],
+    name: &str,
+    info: &str,
+    uv1: Option<[[f32; 2]; 4]>,
+) -> std::path::PathBuf {
     let mut bin: Vec<u8> = Vec::new();
     for p in [
         [-1f32, -1.0, 0.0],
@@ -235,20 +247,33 @@ fn quad_glb(dir: &Path, png: &[u8]) -> std::path::PathBuf {
     for i in [0u16, 1, 2, 0, 2, 3] {
         bin.extend(i.to_le_bytes());
     }
+    // TEXCOORD_1 (zeros without `uv1`) after the indices, 4-byte aligned.
+    bin.extend([0u8; 4]);
+    let uv1_at = bin.len();
+    for uv in uv1.unwrap_or([[0.0; 2]; 4]) {
+        uv.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
     let image_at = bin.len();
     bin.extend(png);
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
+    let attr1 = if uv1.is_some() {
+        r#","TEXCOORD_1":3"#
+    } else {
+        ""
+    };
     let json = format!(
         r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
-"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2,"material":0}}]}}],
-"materials":[{{"name":"look","pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}}],
-"textures":[{{"source":0}}],"images":[{{"bufferView":3,"mimeType":"image/png"}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1{attr1}}},"indices":2,"material":0}}]}}],
+"materials":[{{"name":"look","pbrMetallicRoughness":{{"baseColorTexture":{{"index":0{info}}}}}}}],
+"textures":[{{"source":0}}],"images":[{{"bufferView":4,"mimeType":"image/png"}}],
 "accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[-1,-1,0],"max":[1,1,0]}},
-{{"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"}},{{"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"}}],
+{{"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"}},{{"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"}},
+{{"bufferView":3,"componentType":5126,"count":4,"type":"VEC2"}}],
 "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":32}},
-{{"buffer":0,"byteOffset":80,"byteLength":12}},{{"buffer":0,"byteOffset":{image_at},"byteLength":{}}}],
+{{"buffer":0,"byteOffset":80,"byteLength":12}},{{"buffer":0,"byteOffset":{uv1_at},"byteLength":32}},
+{{"buffer":0,"byteOffset":{image_at},"byteLength":{}}}],
 "buffers":[{{"byteLength":{}}}]}}"#,
         png.len(),
         bin.len()
@@ -267,7 +292,7 @@ fn quad_glb(dir: &Path, png: &[u8]) -> std::path::PathBuf {
     glb.extend((bin.len() as u32).to_le_bytes());
     glb.extend(b"BIN\0");
     glb.extend(&bin);
-    let p = dir.join("quad.glb");
+    let p = dir.join(format!("{name}.glb"));
     std::fs::write(&p, glb).unwrap();
     p
 }
@@ -663,4 +688,68 @@ fn front3d_floors_and_walls_take_their_json_colours_and_textures() {
             .any(|w| w.contains("floorhash") && w.contains("not found")),
         "{warnings:?}"
     );
+}
+
+#[test]
+fn gltf_texture_transform_and_texcoord_1_choose_the_texels() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let png = encoded(image::ImageFormat::Png);
+    // (glb, expected quadrant colours TL, TR, BL, BR: 0 red, 1 green, 2 blue, 3 white)
+    let mirror = r#","extensions":{"KHR_texture_transform":{"offset":[1,0],"scale":[-1,1]}}"#;
+    // 90 degrees with offset (1, 0): u' = 1 - v, v' = u (the extension's GLSL matrices).
+    let quarter =
+        r#","extensions":{"KHR_texture_transform":{"offset":[1,0],"rotation":1.5707963267948966}}"#;
+    let mirrored_uvs = [[1f32, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]];
+    let second_set = r#","extensions":{"KHR_texture_transform":{"texCoord":1}}"#;
+    let cases = [
+        (quad_glb_with(d, &png, "mirror", mirror, None), [1, 0, 3, 2]),
+        (
+            quad_glb_with(d, &png, "quarter", quarter, None),
+            [1, 3, 0, 2],
+        ),
+        (
+            quad_glb_with(d, &png, "uv1", r#","texCoord":1"#, Some(mirrored_uvs)),
+            [1, 0, 3, 2],
+        ),
+        (
+            quad_glb_with(d, &png, "uv1ext", second_set, Some(mirrored_uvs)),
+            [1, 0, 3, 2],
+        ),
+        (
+            quad_glb_with(d, &png, "uv0", "", Some(mirrored_uvs)),
+            [0, 1, 2, 3],
+        ),
+    ];
+    for (mesh, want) in cases {
+        let (w, px) = front_view(d, &mesh);
+        let got = quadrants(w, &px);
+        for (q, (c, k)) in got.iter().zip(want).enumerate() {
+            let is = if k == 3 {
+                c[..3].iter().all(|&x| x > 180)
+            } else {
+                dominant(*c, k)
+            };
+            assert!(
+                is,
+                "{}: quadrant {q} is {c:?}, want colour {k}",
+                mesh.display()
+            );
+        }
+    }
+    // A malformed transform is a warning and is not applied.
+    let bad = r#","extensions":{"KHR_texture_transform":{"scale":"big"}}"#;
+    let mesh = quad_glb_with(d, &png, "bad", bad, None);
+    let loaded = gen_dataset::mesh::load::load_path(&mesh).unwrap();
+    assert!(
+        loaded
+            .warnings
+            .iter()
+            .any(|w| w.contains("KHR_texture_transform scale")),
+        "{:?}",
+        loaded.warnings
+    );
+    let (w, px) = front_view(d, &mesh);
+    let [tl, tr, bl, _] = quadrants(w, &px);
+    assert!(dominant(tl, 0) && dominant(tr, 1) && dominant(bl, 2));
 }

@@ -460,7 +460,8 @@ impl<'a> Reader<'a> {
             }
             let base = index_base(local.positions.len(), self.name)?;
             index_base(local.positions.len().saturating_add(n), self.name)?;
-            let uvs = self.vertex_uvs(prim, n, &at)?;
+            let (material, uv_map) = self.material(prim.material.map(|m| m.value()), &at);
+            let uvs = self.vertex_uvs(prim, n, &at, &uv_map)?;
             let faces = FaceData {
                 normals: match &normals {
                     Some(v) => tris
@@ -474,7 +475,7 @@ impl<'a> Reader<'a> {
                     None => Vec::new(),
                 },
                 material: vec![0; tris.len()],
-                materials: vec![self.material(prim.material.map(|m| m.value()), &at)],
+                materials: vec![material],
             };
             local
                 .faces
@@ -524,22 +525,26 @@ impl<'a> Reader<'a> {
         ))
     }
 
-    /// A primitive's `TEXCOORD_0`, one per position, flipped to the OBJ convention (v up:
-    /// `(u, 1 - v)`); `None` (with a warning when it is unusable) when it has none.
+    /// A primitive's texture coordinates (the set its material's base colour texture reads,
+    /// `TEXCOORD_0` without one), one per position, through the texture's
+    /// `KHR_texture_transform` and flipped to the OBJ convention (v up: `(u, 1 - v)`);
+    /// `None` (with a warning when it is unusable) when it has none.
     fn vertex_uvs(
         &mut self,
         prim: &json::mesh::Primitive,
         n: usize,
         at: &str,
+        map: &UvMap,
     ) -> Result<Option<Vec<[f32; 2]>>, LoadError> {
         let Some(acc) = prim
             .attributes
-            .get(&Checked::Valid(Semantic::TexCoords(0)))
+            .get(&Checked::Valid(Semantic::TexCoords(map.set)))
             .map(|a| a.value())
         else {
             return Ok(None);
         };
-        let flat = match self.read_accessor(acc, Type::Vec2, &format!("{at} TEXCOORD_0")) {
+        let what = format!("TEXCOORD_{}", map.set);
+        let flat = match self.read_accessor(acc, Type::Vec2, &format!("{at} {what}")) {
             Ok(f) => f,
             Err(e) => {
                 self.warnings
@@ -549,7 +554,7 @@ impl<'a> Reader<'a> {
         };
         if flat.len() != 2 * n || flat.iter().any(|x| !x.is_finite()) {
             self.warnings.push(format!(
-                "{}: {at}: TEXCOORD_0 has {} entries for {n} positions or is not finite, \
+                "{}: {at}: {what} has {} entries for {n} positions or is not finite, \
                  texture coordinates ignored",
                 self.name.display(),
                 flat.len() / 2
@@ -558,14 +563,18 @@ impl<'a> Reader<'a> {
         }
         Ok(Some(
             flat.chunks_exact(2)
-                .map(|c| [c[0] as f32, (1.0 - c[1]) as f32])
+                .map(|c| {
+                    let [u, v] = map.apply([c[0], c[1]]);
+                    [u as f32, (1.0 - v) as f32]
+                })
                 .collect(),
         ))
     }
 
-    /// Material `index` as the renderer sees it (`baseColorFactor`, `baseColorTexture`); the
-    /// neutral material for a primitive without one or one that does not exist.
-    fn material(&mut self, index: Option<usize>, at: &str) -> Material {
+    /// Material `index` as the renderer sees it (`baseColorFactor`, `baseColorTexture`) and
+    /// how its texture maps UVs; the neutral material for a primitive without one or one
+    /// that does not exist.
+    fn material(&mut self, index: Option<usize>, at: &str) -> (Material, UvMap) {
         let root = self.root;
         let Some(m) = index.and_then(|i| root.materials.get(i)) else {
             if let Some(i) = index {
@@ -574,7 +583,7 @@ impl<'a> Reader<'a> {
                     self.name.display()
                 ));
             }
-            return Material::neutral();
+            return (Material::neutral(), UvMap::default());
         };
         let pbr = &m.pbr_metallic_roughness;
         let f = pbr.base_color_factor.0;
@@ -585,25 +594,34 @@ impl<'a> Reader<'a> {
                 1.0
             }
         };
+        let mut map = UvMap::default();
         let texture = pbr.base_color_texture.as_ref().and_then(|t| {
-            if t.tex_coord != 0 {
-                self.warnings.push(format!(
-                    "{}: {at}: baseColorTexture uses TEXCOORD_{}, only TEXCOORD_0 is read; texture ignored",
-                    self.name.display(),
-                    t.tex_coord
-                ));
-                return None;
-            }
+            let transform = t
+                .extensions
+                .as_ref()
+                .and_then(|e| e.others.get("KHR_texture_transform"));
+            map = match transform.map(|v| UvMap::from_json(v, t.tex_coord)) {
+                Some(Ok(m)) => m,
+                Some(Err(e)) => {
+                    self.warnings.push(format!(
+                        "{}: {at}: KHR_texture_transform {e}; not applied",
+                        self.name.display()
+                    ));
+                    UvMap::plain(t.tex_coord)
+                }
+                None => UvMap::plain(t.tex_coord),
+            };
             self.texture(t.index.value(), at)
         });
-        Material {
+        let material = Material {
             name: m
                 .name
                 .clone()
                 .unwrap_or_else(|| format!("material {}", index.unwrap_or(0))),
             base_color: f.map(clamp),
             texture,
-        }
+        };
+        (material, map)
     }
 
     /// Where texture `index`'s image is: a file next to the document, a `data:` URI or a
@@ -947,6 +965,78 @@ impl<'a> Reader<'a> {
                 source,
             }),
         }
+    }
+}
+
+/// Which texture coordinates a material's base colour texture reads and how they are
+/// transformed (`texCoord` and `KHR_texture_transform`: `T(offset) R(rotation) S(scale)`
+/// applied to `(u, v, 1)` in glTF's UV space, v down, with the extension's GLSL matrices:
+/// `u' = cos(r) sx u - sin(r) sy v + ox`, `v' = sin(r) sx u + cos(r) sy v + oy`).
+#[derive(Clone, Debug, PartialEq)]
+struct UvMap {
+    set: u32,
+    /// Row-major 2x3 affine map.
+    m: [f64; 6],
+}
+
+impl Default for UvMap {
+    fn default() -> UvMap {
+        UvMap::plain(0)
+    }
+}
+
+impl UvMap {
+    /// `TEXCOORD_set` as stored.
+    fn plain(set: u32) -> UvMap {
+        UvMap {
+            set,
+            m: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        }
+    }
+
+    /// The `KHR_texture_transform` object `v` of a texture info whose `texCoord` is `set`
+    /// (the extension's own `texCoord` overrides it); an error says what is malformed.
+    fn from_json(v: &serde_json::Value, set: u32) -> Result<UvMap, String> {
+        let pair = |key: &str, default: [f64; 2]| -> Result<[f64; 2], String> {
+            match &v[key] {
+                serde_json::Value::Null => Ok(default),
+                serde_json::Value::Array(a) if a.len() == 2 => {
+                    let x = a.iter().map(serde_json::Value::as_f64);
+                    let x: Option<Vec<f64>> = x.collect();
+                    x.filter(|x| x.iter().all(|c| c.is_finite()))
+                        .map(|x| [x[0], x[1]])
+                        .ok_or_else(|| format!("{key} is not two numbers"))
+                }
+                _ => Err(format!("{key} is not two numbers")),
+            }
+        };
+        let [ox, oy] = pair("offset", [0.0, 0.0])?;
+        let [sx, sy] = pair("scale", [1.0, 1.0])?;
+        let r = match &v["rotation"] {
+            serde_json::Value::Null => 0.0,
+            x => x
+                .as_f64()
+                .filter(|r| r.is_finite())
+                .ok_or("rotation is not a number")?,
+        };
+        let set = match &v["texCoord"] {
+            serde_json::Value::Null => set,
+            x => x
+                .as_u64()
+                .and_then(|t| u32::try_from(t).ok())
+                .ok_or("texCoord is not an index")?,
+        };
+        let (sin, cos) = r.sin_cos();
+        Ok(UvMap {
+            set,
+            m: [cos * sx, -sin * sy, ox, sin * sx, cos * sy, oy],
+        })
+    }
+
+    /// The transformed `(u, v)`.
+    fn apply(&self, [u, v]: [f64; 2]) -> [f64; 2] {
+        let m = &self.m;
+        [m[0] * u + m[1] * v + m[2], m[3] * u + m[4] * v + m[5]]
     }
 }
 
