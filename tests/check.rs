@@ -165,6 +165,26 @@ fn wrong_row_count_is_found() {
 }
 
 #[test]
+fn older_label_semantics_say_to_regenerate() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dataset(dir.path());
+    let mpath = out.join("manifest.json");
+    let mut m: Value = serde_json::from_str(&fs::read_to_string(&mpath).unwrap()).unwrap();
+    m["label_semantics"] = "1".into();
+    fs::write(&mpath, serde_json::to_string(&m).unwrap()).unwrap();
+    let v = only_problem(&out, "version");
+    let msg = first_message(&v);
+    assert!(
+        msg.contains("older than 2") && msg.contains("regenerate"),
+        "{msg}"
+    );
+    m["label_semantics"] = "3".into();
+    fs::write(&mpath, serde_json::to_string(&m).unwrap()).unwrap();
+    let v = only_problem(&out, "version");
+    assert!(first_message(&v).contains("newer"), "{v:#}");
+}
+
+#[test]
 fn shape_twice_is_found() {
     let dir = tempfile::tempdir().unwrap();
     let out = dataset(dir.path());

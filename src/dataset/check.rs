@@ -335,11 +335,7 @@ fn check_manifest(root: &Path, m: &Manifest, pairs: &[String], rep: &mut Report)
             Kind::Version,
             Some("manifest.json"),
             None,
-            format!(
-                "label_semantics {} is not {}",
-                m.label_semantics,
-                schema::LABEL_SEMANTICS
-            ),
+            schema::semantics_problem(Some(&m.label_semantics)),
         );
     }
     let listed: BTreeSet<String> = m
@@ -626,11 +622,7 @@ fn check_metadata(
             Kind::Version,
             Some(rel),
             None,
-            format!(
-                "label semantics {:?} is not {}",
-                get(keys::LABEL_SEMANTICS),
-                schema::LABEL_SEMANTICS
-            ),
+            schema::semantics_problem(get(keys::LABEL_SEMANTICS)),
         );
     }
     match get(keys::PARAMS_HASH) {

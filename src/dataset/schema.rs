@@ -11,6 +11,23 @@ use std::sync::Arc;
 pub const SCHEMA_VERSION: &str = "1.3.0";
 /// Version of the label semantics (rules v1).
 pub const LABEL_SEMANTICS: &str = "2";
+/// What to tell a user whose dataset has label semantics `found` (not
+/// [`LABEL_SEMANTICS`]): older versions mean labels made under older rules, to regenerate.
+pub fn semantics_problem(found: Option<&str>) -> String {
+    match found {
+        None => format!("no label semantics recorded (this version writes {LABEL_SEMANTICS})"),
+        Some(v) if v.parse::<u32>().ok() < LABEL_SEMANTICS.parse::<u32>().ok() => format!(
+            "label semantics {v} is older than {LABEL_SEMANTICS}: its labels follow older rules \
+             (semantics 2 orients faces by free space, schemas/README.md \"Orientation\"); \
+             regenerate the dataset with this version (same command, --overwrite)"
+        ),
+        Some(v) => format!(
+            "label semantics {v} is not {LABEL_SEMANTICS}, which this version reads \
+             (written by a newer gen-dataset?)"
+        ),
+    }
+}
+
 /// Name and version of this generator.
 pub const GENERATOR: &str = concat!("gen-dataset ", env!("CARGO_PKG_VERSION"));
 
