@@ -443,3 +443,78 @@ fn demo_and_files_pipeline_files_run() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("textures"));
 }
+
+/// `eval` on a 3D-FRONT dataset: results (Chamfer, F-score) per shape, read from eval.json.
+fn eval_scene(out: &Path, extra: &[&str]) -> (bool, String, Vec<serde_json::Value>) {
+    let mut args = vec!["eval", out.to_str().unwrap(), "--samples", "20000"];
+    args.extend(extra);
+    let o = run(&args);
+    let results = fs::read(out.join("eval.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<Vec<serde_json::Value>>(&b).ok())
+        .unwrap_or_default();
+    (o.status.success(), common::text(&o), results)
+}
+
+#[test]
+fn eval_rebuilds_3d_front_scenes_and_rooms_with_their_model_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    // The dataset's own layout: 3D-FRONT/ and 3D-FUTURE-model/ side by side.
+    let root = dir.path().join("data");
+    common::layouts::copy_tree(&fixture("3dfront_mini"), &root);
+    let (scenes, models) = (root.join("3D-FRONT"), root.join("3D-FUTURE-model"));
+    let generate = |out: &Path, unit: &str| {
+        ok(&run(&[
+            "--source",
+            "3d-front",
+            "-i",
+            scenes.to_str().unwrap(),
+            "--models",
+            models.to_str().unwrap(),
+            "--unit",
+            unit,
+            "-d",
+            "6",
+            "-o",
+            out.to_str().unwrap(),
+        ]))
+    };
+    for unit in ["scene", "room"] {
+        let out = dir.path().join(unit);
+        generate(&out, unit);
+        let (ok, text, results) = eval_scene(&out, &[]);
+        assert!(ok, "{unit}: {text}");
+        assert!(!results.is_empty(), "{unit}: {text}");
+        for r in &results {
+            let (c, f) = (
+                r["chamfer_l2"].as_f64().unwrap(),
+                r["fscore"].as_f64().unwrap(),
+            );
+            assert!(c < 1e-3 && f > 0.8, "{unit}: {r:#}");
+        }
+    }
+    // Moved away from its models: eval says to give --models; with it, the same figures.
+    let out = dir.path().join("scene");
+    let (_, _, before) = eval_scene(&out, &[]);
+    let moved = dir.path().join("moved");
+    fs::create_dir_all(&moved).unwrap();
+    fs::rename(&models, moved.join("models")).unwrap();
+    fs::remove_file(out.join("eval.json")).unwrap();
+    let (ok, text, _) = eval_scene(&out, &[]);
+    assert!(!ok && text.contains("--models DIR"), "{text}");
+    let m = moved.join("models");
+    let (ok, text, after) = eval_scene(&out, &["--models", m.to_str().unwrap()]);
+    assert!(ok, "{text}");
+    assert_eq!(before[0]["chamfer_l2"], after[0]["chamfer_l2"]);
+    // A model folder with other contents is reported as a changed source.
+    let empty = dir.path().join("empty");
+    fs::create_dir_all(&empty).unwrap();
+    let (ok, text, _) = eval_scene(&out, &["--models", empty.to_str().unwrap()]);
+    assert!(!ok && text.contains("has changed"), "{text}");
+    // `--mesh-types` must match the run's: a floor-only rebuild is another mesh.
+    let (ok, text, _) = eval_scene(
+        &out,
+        &["--models", m.to_str().unwrap(), "--mesh-types", "Floor"],
+    );
+    assert!(!ok && text.contains("differs"), "{text}");
+}

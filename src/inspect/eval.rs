@@ -74,8 +74,26 @@ pub fn evaluate_shape(
     samples: usize,
     tau: f64,
 ) -> Result<ShapeEval, EvalError> {
+    evaluate_shape_with(
+        root,
+        row,
+        field,
+        (samples, tau),
+        &rebuild::Sources::default(),
+    )
+}
+
+/// [`evaluate_shape`] with `(samples, tau)` and the `sources` 3D-FRONT scenes are rebuilt
+/// with.
+pub fn evaluate_shape_with(
+    root: &Path,
+    row: &ShapeRow,
+    field: Field,
+    (samples, tau): (usize, f64),
+    sources: &rebuild::Sources,
+) -> Result<ShapeEval, EvalError> {
     let rec = reconstruct(root, row, field)?;
-    let input = rebuild::rebuild(row, &rec.params)?;
+    let input = rebuild::rebuild_with(row, &rec.params, sources)?;
     let empty = |which| EvalError::Empty {
         shape: row.shape_id.clone(),
         which,

@@ -2,7 +2,8 @@
 //!
 //! `demo:NAME` and `procedural:NAME` come from the built-in demo set; anything else is a
 //! file path as it was given to the run (relative paths resolve against the current
-//! folder). The source's SHA-256 and the normalisation transform are compared with the
+//! folder); a 3D-FRONT scene (`SCENE.json` or `SCENE.json#ROOM`) is assembled again with the
+//! 3D-FUTURE model folder of [`Sources`]. The source's SHA-256 and the normalisation transform are compared with the
 //! shapes row, so a moved or edited source is reported instead of silently used.
 
 use crate::dataset::params::Params;
@@ -13,8 +14,33 @@ use crate::mesh::load::LoadError;
 use crate::mesh::normalise::{self, NormaliseError, Normalised};
 use crate::run::process::load_job;
 use crate::run::source::demo;
+use crate::run::source::front3d::SceneJob;
 use crate::run::source::{Origin, ShapeJob};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// What rebuilding needs besides the shapes row: for 3D-FRONT scenes the 3D-FUTURE model
+/// folder (default: a `3D-FUTURE-model` folder next to the scenes' folder, as the dataset
+/// ships) and the architecture types the run kept (default: all).
+#[derive(Clone, Debug, Default)]
+pub struct Sources {
+    /// The 3D-FUTURE model folder (`JID/raw_model.obj`).
+    pub models: Option<PathBuf>,
+    /// The run's `mesh_types` (all when empty).
+    pub mesh_types: Vec<String>,
+}
+
+impl Sources {
+    /// The model folder for scene file `json`: the one given, else `../3D-FUTURE-model`
+    /// beside the scenes' folder when it exists.
+    fn models_for(&self, json: &Path) -> Option<PathBuf> {
+        if let Some(m) = &self.models {
+            return Some(m.clone());
+        }
+        let sibling = json.parent()?.parent()?.join("3D-FUTURE-model");
+        sibling.is_dir().then_some(sibling)
+    }
+}
 
 /// Errors of rebuilding a shape's input.
 #[derive(Debug, thiserror::Error)]
@@ -88,7 +114,7 @@ pub enum RebuildError {
 }
 
 /// The job that reads the recorded `source` again.
-pub fn job_for(row: &ShapeRow) -> Result<ShapeJob, RebuildError> {
+pub fn job_for(row: &ShapeRow, sources: &Sources) -> Result<ShapeJob, RebuildError> {
     let src = row.source.as_str();
     if src.starts_with("demo:") || src.starts_with("procedural:") {
         return demo::jobs()
@@ -99,20 +125,11 @@ pub fn job_for(row: &ShapeRow) -> Result<ShapeJob, RebuildError> {
                 source_name: src.into(),
             });
     }
-    // Several files of one shape (an MGN subject) are recorded joined by ';'. A 3D-FRONT
-    // scene also needs its model folder, which the shapes table does not record.
+    // Several files of one shape (an MGN subject) are recorded joined by ';'.
     let origin = if src.contains(';') {
         Origin::Files(src.split(';').map(PathBuf::from).collect())
     } else if src.ends_with(".json") || src.contains(".json#") {
-        return Err(RebuildError::Load {
-            shape: row.shape_id.clone(),
-            source: LoadError::Invalid {
-                path: PathBuf::from(src.split('#').next().unwrap_or(src)),
-                message: "a 3D-FRONT scene cannot be rebuilt from the shapes table alone \
-                          (its 3D-FUTURE model folder is not recorded); eval does not support scenes yet"
-                    .into(),
-            },
-        });
+        scene_origin(row, sources)?
     } else {
         Origin::File(PathBuf::from(src))
     };
@@ -124,10 +141,50 @@ pub fn job_for(row: &ShapeRow) -> Result<ShapeJob, RebuildError> {
     })
 }
 
-/// The cleaned mesh in cube coordinates, as the run that wrote `row` labelled it.
+/// A 3D-FRONT scene or room (`SCENE.json[#ROOM]`) assembled with `sources`' model folder.
+fn scene_origin(row: &ShapeRow, sources: &Sources) -> Result<Origin, RebuildError> {
+    let (json, room) = match row.source.split_once(".json#") {
+        Some((stem, room)) => (
+            PathBuf::from(format!("{stem}.json")),
+            Some(room.to_string()),
+        ),
+        None => (PathBuf::from(&row.source), None),
+    };
+    let models = sources
+        .models_for(&json)
+        .ok_or_else(|| RebuildError::Load {
+            shape: row.shape_id.clone(),
+            source: LoadError::Invalid {
+                path: json.clone(),
+                message: "a 3D-FRONT scene is rebuilt with its 3D-FUTURE model folder: give \
+                      --models DIR (none found beside the scenes' folder)"
+                    .into(),
+            },
+        })?;
+    Ok(Origin::Front3d(Arc::new(SceneJob {
+        json,
+        models,
+        room,
+        mesh_types: sources.mesh_types.clone(),
+        strict: false,
+        textures: None,
+    })))
+}
+
+/// The cleaned mesh in cube coordinates, as the run that wrote `row` labelled it (3D-FRONT
+/// models found beside the scenes, all architecture types).
 pub fn rebuild(row: &ShapeRow, params: &Params) -> Result<Normalised, RebuildError> {
+    rebuild_with(row, params, &Sources::default())
+}
+
+/// [`rebuild`] with `sources` for 3D-FRONT scenes.
+pub fn rebuild_with(
+    row: &ShapeRow,
+    params: &Params,
+    sources: &Sources,
+) -> Result<Normalised, RebuildError> {
     let shape = || row.shape_id.clone();
-    let job = job_for(row)?;
+    let job = job_for(row, sources)?;
     let (mesh, sha, _) = load_job(&job).map_err(|source| RebuildError::Load {
         shape: shape(),
         source,
@@ -179,7 +236,8 @@ pub fn surface_cells(
 
 /// Rebuilds shapes from their recorded sources for `check`, which then measures the
 /// per-shape tables against the meshes (surface points on them, distances, occupancy).
-pub struct Rebuilder;
+#[derive(Clone, Debug, Default)]
+pub struct Rebuilder(pub Sources);
 
 impl crate::dataset::check_tables::MeshSource for Rebuilder {
     fn mesh(
@@ -187,7 +245,7 @@ impl crate::dataset::check_tables::MeshSource for Rebuilder {
         row: &ShapeRow,
         params: &Params,
     ) -> Result<(Vec<glam::DVec3>, Vec<[u32; 3]>), String> {
-        let n = rebuild(row, params).map_err(|e| e.to_string())?;
+        let n = rebuild_with(row, params, &self.0).map_err(|e| e.to_string())?;
         Ok((n.positions, n.triangles))
     }
 }

@@ -19,6 +19,8 @@ pub struct CheckArgs {
     /// each shape from its source to measure surface points, distances and occupancy.
     #[arg(long)]
     pub rows_only: bool,
+    #[command(flatten)]
+    pub sources: crate::eval::SourceArgs,
 }
 
 /// Runs the check verb: exit 0 when clean, 1 when a problem was found.
@@ -26,7 +28,7 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     let rep = if a.rows_only {
         check::check(&a.out)?
     } else {
-        check::check_with(&a.out, Some(&rebuild::Rebuilder))?
+        check::check_with(&a.out, Some(&rebuild::Rebuilder(a.sources.sources())))?
     };
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&rep)?);

@@ -29,6 +29,30 @@ pub struct EvalArgs {
     /// Results file, .json or .parquet [default: OUT/eval.json].
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub sources: SourceArgs,
+}
+
+/// How 3D-FRONT scenes are rebuilt from their recorded scene files.
+#[derive(Args, Debug, Default)]
+pub struct SourceArgs {
+    /// 3D-FRONT: the 3D-FUTURE model folder the run used [default: a 3D-FUTURE-model
+    /// folder beside the scenes' folder].
+    #[arg(long, value_name = "DIR")]
+    pub models: Option<PathBuf>,
+    /// 3D-FRONT: the architecture types the run kept (its mesh_types) [default: all].
+    #[arg(long, value_name = "TYPE", value_delimiter = ',')]
+    pub mesh_types: Vec<String>,
+}
+
+impl SourceArgs {
+    /// The rebuild sources these flags give.
+    pub fn sources(&self) -> gen_dataset::run::rebuild::Sources {
+        gen_dataset::run::rebuild::Sources {
+            models: self.models.clone(),
+            mesh_types: self.mesh_types.clone(),
+        }
+    }
 }
 
 /// The rows of the shapes asked for, in dataset order (every shape when none).
@@ -58,7 +82,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         "NC"
     );
     for row in &rows {
-        match eval::evaluate_shape(&a.out, row, a.field, a.samples, tau) {
+        let sources = a.sources.sources();
+        match eval::evaluate_shape_with(&a.out, row, a.field, (a.samples, tau), &sources) {
             Ok(e) => {
                 let m = &e.metrics;
                 outln!(
