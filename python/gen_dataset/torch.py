@@ -14,6 +14,8 @@ into (B, n, 3) batches: N points per shape per step, as 3PSDF trains.
 - :class:`ShapePointsMap` (map-style, ``len`` and ``[i]``): for ``DistributedSampler``,
   Lightning, or any sampler; :class:`ShapeSampler` is a ``DistributedSampler`` whose
   ``set_epoch`` also sets the dataset's.
+- :class:`PointCloudCompletion` (point-cloud completion) and :class:`SingleView` (single-view
+  reconstruction: a rendered view, its camera and query points) are map-style too.
 """
 
 from __future__ import annotations
@@ -140,3 +142,5 @@ class ShapeSampler(DistributedSampler):
 
 # Point-cloud completion (surface clouds, query samples): a map-style dataset.
 from .torch_completion import PointCloudCompletion  # noqa: E402,F401
+# Single-view reconstruction (rendered views, cameras, query points): a map-style dataset.
+from .torch_single_view import SingleView  # noqa: E402,F401

@@ -68,3 +68,10 @@ def shapenet(tmp_path_factory) -> Path:
 def plain(tmp_path_factory) -> Path:
     """Demo set, depth 5, without x, y, z (the default)."""
     return generate(tmp_path_factory.mktemp("plain") / "out", "--depth", str(DEPTH))
+
+
+@pytest.fixture(scope="session")
+def svr(tmp_path_factory) -> Path:
+    """Demo set, depth 5, 4 views of 64 pixels with every map (single-view items)."""
+    return generate(tmp_path_factory.mktemp("svr") / "out", "--depth", str(DEPTH),
+                    "--views", "4", "--view-size", "64", "--view-maps", "rgb,depth,normal")
