@@ -504,3 +504,69 @@ fn a_garment_and_a_3d_front_room_render_and_the_room_cameras_stand_in_its_air() 
         }
     }
 }
+
+#[test]
+fn preview_report_shows_a_few_stored_views_of_each_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ds");
+    ok(&[
+        "-i",
+        fixture("classic/spot_triangulated.obj").to_str().unwrap(),
+        "-i",
+        fixture("topology/disk.obj").to_str().unwrap(),
+        "--depth",
+        "5",
+        "--views",
+        "6",
+        "--view-size",
+        "32",
+        "-o",
+        out.to_str().unwrap(),
+        "--progress",
+        "quiet",
+    ]);
+    let pics = dir.path().join("report");
+    let o = run(&[
+        "preview",
+        out.to_str().unwrap(),
+        "--report",
+        "-o",
+        pics.to_str().unwrap(),
+        "--size",
+        "32",
+        "--samples",
+        "500",
+    ]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let html = std::fs::read_to_string(pics.join("index.html")).unwrap();
+    let stored = views(&out);
+    assert_eq!(stored.len(), 2);
+    let mut shown = std::collections::BTreeMap::new();
+    for part in html.split("<img class=\"view\" src=\"").skip(1) {
+        let target = &part[..part.find('"').unwrap()];
+        let png = std::fs::read(pics.join(target)).unwrap();
+        // The picture is a stored view's RGBA image, byte for byte.
+        let (sub, file) = target.split_once('/').unwrap();
+        let index: u32 = file
+            .strip_prefix("view_")
+            .and_then(|f| f.strip_suffix(".png"))
+            .unwrap()
+            .parse()
+            .unwrap();
+        let same = stored.iter().any(|(row, rows)| {
+            sub.starts_with(row.shape_id.split('.').next().unwrap())
+                && rows
+                    .view
+                    .iter()
+                    .position(|&v| v == index)
+                    .is_some_and(|r| rows.image[r].as_deref() == Some(&png[..]))
+        });
+        assert!(same, "{target} is not that shape's stored view {index}");
+        *shown.entry(sub.to_string()).or_insert(0) += 1;
+    }
+    assert_eq!(shown.len(), 2, "both shapes show views: {shown:?}");
+    assert!(
+        shown.values().all(|&n| n == 4),
+        "four of the six views of each shape: {shown:?}"
+    );
+}

@@ -1,5 +1,6 @@
 //! Back from the data, for people: [`reconstruct`] a shape's mesh from its labels, [`eval`]
-//! its accuracy, [`preview`] pictures ([`render`], [`picture`]) and an HTML [`report`].
+//! its accuracy, [`preview`] pictures ([`render`], [`picture`]) and an HTML [`report`]
+//! (with a few of the stored rendered [`views`]).
 //!
 //! The highest part: it may use every other.
 
@@ -9,3 +10,4 @@ pub mod preview;
 pub mod reconstruct;
 pub mod render;
 pub mod report;
+pub mod views;

@@ -26,6 +26,9 @@ pub struct ReportEntry {
     pub metrics: Result<Metrics, String>,
     /// Pictures, relative to the report's folder.
     pub images: Vec<String>,
+    /// A few of the shape's rendered views (`views/`), relative to the report's folder
+    /// (none without `--views`), or why they could not be read.
+    pub views: Result<Vec<String>, String>,
 }
 
 /// Escapes text for HTML.
@@ -62,7 +65,8 @@ pub fn write_report(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>gen-dataset preview: {}</title>\n\
          <style>body{{font-family:sans-serif;margin:1em}}table{{border-collapse:collapse}}\
          td,th{{border:1px solid #ccc;padding:4px;vertical-align:top;font-size:13px}}\
-         img{{width:128px;height:128px;image-rendering:pixelated}}</style></head><body>\n\
+         img{{width:128px;height:128px;image-rendering:pixelated}}\
+         img.view{{background:#fff;border:1px solid #eee}}</style></head><body>\n\
          <h1>{}</h1>\n<p>Slices: inside <b style=\"color:#285ac8\">blue</b>, outside \
          <b style=\"color:#c8a040\">yellow</b>, null grey, no sample light grey; surface cells darker. \
          Renders of the mesh from the labels: front faces blue, back faces orange. Distances in \
@@ -110,6 +114,23 @@ pub fn write_report(
                 "<a href=\"{u}\"><img src=\"{u}\" alt=\"{}\"></a> ",
                 escape(img)
             );
+        }
+        match &e.views {
+            Ok(views) if !views.is_empty() => {
+                h.push_str("<br>rendered views (views/): ");
+                for img in views {
+                    let u = url_path(img);
+                    let _ = write!(
+                        h,
+                        "<a href=\"{u}\"><img class=\"view\" src=\"{u}\" alt=\"{}\"></a> ",
+                        escape(img)
+                    );
+                }
+            }
+            Ok(_) => {}
+            Err(why) => {
+                let _ = write!(h, "<br>no views: {}", escape(why));
+            }
         }
         h.push_str("</td></tr>\n");
     }

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use gen_dataset::field::marching::Field;
 use gen_dataset::inspect::report::{self, ReportEntry};
-use gen_dataset::inspect::{eval, preview, reconstruct};
+use gen_dataset::inspect::{eval, preview, reconstruct, views};
 use gen_dataset::mesh::topology;
 use std::collections::HashSet;
 use std::path::PathBuf;
@@ -33,7 +33,8 @@ pub struct PreviewArgs {
     #[arg(long, value_enum, default_value_t = Field::Label)]
     pub field: Field,
     /// Also write DIR/index.html with every shape's numbers (counts, mesh topology,
-    /// accuracy against the input) and thumbnails.
+    /// accuracy against the input) and thumbnails, and a few of its rendered views when the
+    /// dataset has them (--views).
     #[arg(long)]
     pub report: bool,
     /// Points sampled per mesh for the report's accuracy figures.
@@ -71,6 +72,11 @@ pub fn run(a: PreviewArgs) -> anyhow::Result<ExitCode> {
             outln!("{}", f.display());
         }
         if a.report {
+            let shown = views::write_views(&a.out, row, &dir, views::REPORT_VIEWS)
+                .map_err(|e| e.to_string());
+            for f in shown.iter().flatten() {
+                outln!("{}", dir.join(f).display());
+            }
             let metrics = eval::evaluate_shape(&a.out, row, a.field, a.samples, eval::DEFAULT_TAU)
                 .map(|e| e.metrics)
                 .map_err(|e| e.to_string());
@@ -87,6 +93,7 @@ pub fn run(a: PreviewArgs) -> anyhow::Result<ExitCode> {
                     .iter()
                     .map(|f| format!("{sub}/{f}"))
                     .collect(),
+                views: shown.map(|files| files.iter().map(|f| format!("{sub}/{f}")).collect()),
             });
         }
     }
