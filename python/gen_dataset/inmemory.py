@@ -120,6 +120,43 @@ def _sets(samples):
     return [str(s) for s in samples]
 
 
+def _count(name, n, low):
+    if n is None:
+        return None
+    if not isinstance(n, numbers.Integral) or isinstance(n, bool) or not low <= n <= 2**32 - 1:
+        raise ValueError(f"{name} {n!r} is not an integer >= {low}")
+    return int(n)
+
+
+def _range(name, r):
+    """A LO,HI range (or one value) as the CLI's --view-* flags take it."""
+    if r is None:
+        return None
+    if isinstance(r, numbers.Real):
+        return [float(r)]
+    values = [float(x) for x in np.asarray(r, dtype=np.float64).reshape(-1)]
+    if len(values) not in (1, 2):
+        raise ValueError(f"{name} {r!r}: give LO, HI (or one value)")
+    return values
+
+
+def _views(views, size, maps, elevation, azimuth, fov, distance, ring, supersample):
+    """The view options as the native module takes them (the CLI's --view-* flags)."""
+    if maps is not None and not isinstance(maps, str):
+        maps = ",".join(str(m) for m in maps)
+    return {
+        "count": _count("views", views, 0),
+        "size": _count("view_size", size, 1),
+        "maps": maps,
+        "elevation": _range("view_elevation", elevation),
+        "azimuth": _range("view_azimuth", azimuth),
+        "fov": None if fov is None else float(fov),
+        "distance": None if distance is None else float(distance),
+        "ring": bool(ring),
+        "supersample": bool(supersample),
+    }
+
+
 def _box(box):
     if box is None:
         return None
@@ -146,6 +183,15 @@ def label(
     samples=None,
     shape_id="mesh",
     face_normals=None,
+    views=None,
+    view_size=None,
+    view_maps=None,
+    view_elevation=None,
+    view_azimuth=None,
+    view_fov=None,
+    view_distance=None,
+    view_ring=False,
+    view_supersample=False,
 ):
     """Labels a mesh as ``gen-dataset`` does (clean, orient, normalise into the cube, octree,
     label) and returns the rows a run writes for it, in the same order.
@@ -166,15 +212,27 @@ def label(
     ``threads`` bounds the call's own thread pool (the global one, all cores, when None);
     the GIL is released while it works.
 
+    ``views=N`` also renders the shape's views as ``--views N`` does, from the same
+    normalised mesh (cameras seeded from ``shape_id``; arrays carry no materials, so the
+    neutral one): ``view_size`` (``--view-size``, 224), ``view_maps`` ("rgb,depth,normal"
+    or a list, ``--view-maps``, default rgb and depth), ``view_elevation`` and
+    ``view_azimuth`` (LO, HI degrees or one value), ``view_fov``, ``view_distance``,
+    ``view_ring`` and ``view_supersample``, each the flag of the same name with its
+    default; as on the command line, a ``view_*`` option without ``views`` means 24 views.
+
     Returns a dict of numpy arrays: ``i, j, k`` (uint16), ``level``, ``label`` (0 inside,
     1 outside, 2 null), ``surface`` (uint8), ``sdf`` (float32, NaN for null) and, with
     ``xyz``, ``xyz`` (n, 3) float32 computed from the lattice exactly as ``--xyz`` writes it;
     ``depth``, ``scale`` and ``offset`` (the source-to-cube map ``scale * p + offset``);
     ``stats`` (the shapes table's counters: ``counts``, ``surface_cells``, ``empty_leaves``,
     ``vertices_outside_box``, ``clean``, ``orient``, ``seconds`` per stage, ``warnings``);
-    and, when asked for, ``surface_points`` ({size: {xyz, normal, face}}) and ``samples``
+    and, when asked for, ``surface_points`` ({size: {xyz, normal, face}}), ``samples``
     ({set name: {xyz, label, sdf, udf, occupancy, sigma, set}}), as ``Dataset.surface`` and
-    ``Dataset.samples`` read them.
+    ``Dataset.samples`` read them, and ``views``: ``view`` (n,), ``K`` (n, 3, 3) and ``Rt``
+    (n, 3, 4) float64 (OpenCV, world-to-camera, in the cube frame of the rows), and for each
+    map asked for ``image`` (n, H, W, 4) uint8, ``depth`` (n, H, W) float32, ``normal``
+    (n, H, W, 3) float32, decoded as ``Dataset.views`` decodes them (no Pillow needed), plus
+    the PNG bytes a run stores (``image_png``, ``depth_png``, ``normal_png``: lists).
 
     A mesh the pipeline refuses (wrong shapes or dtypes, indices out of range, NaN vertices,
     no triangles, ...) raises :class:`gen_dataset.MeshError` (a ValueError) with the CLI's
@@ -212,6 +270,8 @@ def label(
         str(shape_id),
         bool(xyz),
         None if threads is None else int(threads),
+        _views(views, view_size, view_maps, view_elevation, view_azimuth, view_fov,
+               view_distance, view_ring, view_supersample),
     )
 
 

@@ -320,3 +320,52 @@ def test_threads_bounds_the_calls_own_pool():
     names = {name for _, name in seen}
     assert names and names <= {"gen-dataset-0", "gen-dataset-1"}, seen
     assert len({tid for tid, _ in seen}) <= 2, seen
+
+
+@pytest.mark.parametrize("flags, kwargs", [
+    (["--views", "3", "--view-size", "40", "--view-maps", "rgb,depth,normal",
+      "--view-elevation", "10,40", "--view-azimuth", "30,90", "--view-fov", "40",
+      "--view-supersample"],
+     dict(views=3, view_size=40, view_maps=["rgb", "depth", "normal"], view_elevation=(10, 40),
+          view_azimuth=(30, 90), view_fov=40, view_supersample=True)),
+    (["--views", "4", "--view-size", "24", "--view-maps", "depth", "--view-ring",
+      "--view-distance", "3", "--view-elevation", "-20"],
+     dict(views=4, view_size=24, view_maps="depth", view_ring=True, view_distance=3,
+          view_elevation=-20)),
+])
+def test_views_are_the_clis_bytes_and_cameras(tmp_path, flags, kwargs):
+    pytest.importorskip("PIL.Image")
+    ds = run_cli(tmp_path / "out", "-i", str(SPOT), "--depth", "5", *flags)
+    v, f, _ = file_mesh(SPOT)
+    got = gd.label(v, f, 5, shape_id=ds.shapes[0].shape_id, **kwargs)
+    assert_same_rows(got, ds)
+    have = got["views"]
+    png = ds.views(0, decode=False)
+    want = ds.views(0)
+    assert np.array_equal(have["view"], want["view"])
+    assert have["K"].dtype == np.float64 and np.array_equal(have["K"], want["K"])
+    assert np.array_equal(have["Rt"], want["Rt"])
+    maps = [m for m in ("image", "depth", "normal") if m in want]
+    assert maps == [m for m in ("image", "depth", "normal") if m in have]
+    for m in maps:
+        assert have[f"{m}_png"] == png[f"{m}_png"], f"{m} PNG bytes differ"
+        assert have[m].dtype == want[m].dtype and np.array_equal(have[m], want[m]), m
+    # Another shape id: other random cameras (a ring does not draw).
+    other = gd.label(v, f, 5, shape_id="another", **kwargs)["views"]
+    assert np.array_equal(other["Rt"], have["Rt"]) == bool(kwargs.get("view_ring"))
+
+
+def test_bad_view_options_raise_value_error_with_the_clis_message():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float32)
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], dtype=np.int32)
+    for kwargs, message in [
+        (dict(views=2, view_size=4), "view size 4 is outside 8..=4096"),
+        (dict(views=2, view_maps="rgb,colour"), "unknown view map 'colour'"),
+        (dict(views=2, view_elevation=(40, 10)), "view elevation 40,10"),
+        (dict(views=2, view_fov=200), "view fov 200 is outside"),
+        (dict(views=-1), "views -1 is not an integer >= 0"),
+        (dict(views=2, view_azimuth=(1, 2, 3)), "give LO, HI"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            gd.label(v, f, 3, **kwargs)
+    assert "views" not in gd.label(v, f, 3, views=0)

@@ -13,8 +13,9 @@ use crate::field::samples::{SampleSet, SurfaceSet};
 use crate::mesh::Mesh;
 use crate::mesh::load::LoadError;
 use crate::mesh::normalise::Transform;
-use crate::run::process::{self, ProcessError};
+use crate::run::process::{self, Labelled, ProcessError};
 use crate::run::source::front3d::{self, SceneJob};
+use crate::views::{View, ViewMesh};
 use sha2::{Digest, Sha256};
 use std::path::Path;
 use std::time::Instant;
@@ -32,6 +33,10 @@ pub struct InMemory {
     pub surface: Vec<SurfaceSet>,
     /// The query sets (`samples/`), one per `params.samples`, in that order.
     pub samples: Vec<SampleSet>,
+    /// The rendered views (`views/`) when `params.views` asks for them, as a run renders
+    /// them (cameras seeded from the shape id; a mesh in memory has no materials, so the
+    /// neutral one).
+    pub views: Vec<View>,
     /// The statistics the shapes table records for the shape, as a JSON object: `counts`
     /// (inside, outside, null), `surface_cells`, `empty_leaves`, `vertices_outside_box`,
     /// `clean` and `orient` (the counters of those stages), `seconds` (per stage) and
@@ -68,9 +73,11 @@ pub fn label(
     let t1 = Instant::now();
     let surface = process::surface_sets(&l, params, shape_id);
     let samples = process::sample_sets(&l, params, shape_id);
+    let (views, view_warnings) = render_views(&l, params, shape_id, name)?;
     let mut times = l.times;
     times.samples = t1.elapsed().as_secs_f64();
     times.total = t0.elapsed().as_secs_f64();
+    let warnings = [process::box_warnings(&l, params), view_warnings].concat();
     let stats = serde_json::json!({
         "counts": l.labels.counts(),
         "surface_cells": l.tree.surface.len() as u64,
@@ -79,7 +86,7 @@ pub fn label(
         "clean": l.clean,
         "orient": l.orient,
         "seconds": seconds(&times),
-        "warnings": process::box_warnings(&l, params),
+        "warnings": warnings,
     });
     Ok(InMemory {
         depth: params.depth,
@@ -87,7 +94,31 @@ pub fn label(
         labels: l.labels,
         surface,
         samples,
+        views,
         stats,
+    })
+}
+
+/// The views `params.views` asks for of a labelled mesh, and the warnings of rendering.
+fn render_views(
+    l: &Labelled,
+    params: &Params,
+    shape_id: &str,
+    name: &str,
+) -> Result<(Vec<View>, Vec<String>), ProcessError> {
+    let Some(v) = &params.views else {
+        return Ok((Vec::new(), Vec::new()));
+    };
+    let mesh = ViewMesh {
+        positions: &l.normalised.positions,
+        triangles: &l.normalised.triangles,
+        faces: &l.faces,
+    };
+    crate::views::render(shape_id, &mesh, params.orientation.scene, v).map_err(|source| {
+        ProcessError::Views {
+            file: name.to_string(),
+            source,
+        }
     })
 }
 

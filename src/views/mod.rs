@@ -119,6 +119,67 @@ impl ViewParams {
     }
 }
 
+/// The view options as the CLI's `--views` / `--view-*` flags (and `gen_dataset.label`'s
+/// keyword arguments) give them, before they become [`ViewParams`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ViewFlags {
+    /// `--views N`.
+    pub count: Option<u32>,
+    /// `--view-size PX`.
+    pub size: Option<u32>,
+    /// `--view-maps`.
+    pub maps: Option<Maps>,
+    /// `--view-elevation LO,HI` (one value: a fixed elevation).
+    pub elevation: Option<Vec<f64>>,
+    /// `--view-azimuth LO,HI` (one value: a fixed azimuth).
+    pub azimuth: Option<Vec<f64>>,
+    /// `--view-fov DEG`.
+    pub fov: Option<f64>,
+    /// `--view-distance D`.
+    pub distance: Option<f64>,
+    /// `--view-ring`.
+    pub ring: bool,
+    /// `--view-supersample`.
+    pub supersample: bool,
+}
+
+impl ViewFlags {
+    /// The views these flags ask for: None when none is given; any `--view-*` flag without
+    /// `--views` means 24 views. Not yet range-checked ([`ViewParams::validate`]).
+    pub fn params(&self) -> Result<Option<ViewParams>, String> {
+        let any = self.size.is_some()
+            || self.maps.is_some()
+            || self.elevation.is_some()
+            || self.azimuth.is_some()
+            || self.fov.is_some()
+            || self.distance.is_some()
+            || self.ring
+            || self.supersample;
+        if self.count.is_none() && !any {
+            return Ok(None);
+        }
+        let mut v = ViewParams {
+            count: self.count.unwrap_or(24),
+            ..Default::default()
+        };
+        v.size = self.size.unwrap_or(v.size);
+        v.maps = self.maps.unwrap_or(v.maps);
+        let range = |l: &Option<Vec<f64>>, name: &str, d: [f64; 2]| match l.as_deref() {
+            None => Ok(d),
+            Some([lo, hi]) => Ok([*lo, *hi]),
+            Some([x]) => Ok([*x, *x]),
+            Some(_) => Err(format!("--view-{name} takes LO,HI")),
+        };
+        v.cameras.elevation = range(&self.elevation, "elevation", v.cameras.elevation)?;
+        v.cameras.azimuth = range(&self.azimuth, "azimuth", v.cameras.azimuth)?;
+        v.cameras.fov = self.fov.unwrap_or(v.cameras.fov);
+        v.cameras.distance = self.distance.unwrap_or(v.cameras.distance);
+        v.cameras.ring = self.ring;
+        v.supersample = self.supersample;
+        Ok(Some(v))
+    }
+}
+
 /// One rendered view: its camera and its maps as PNG bytes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct View {

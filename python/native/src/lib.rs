@@ -26,6 +26,44 @@ struct Options {
     allow_empty: bool,
     surface_points: Vec<u32>,
     samples: Vec<String>,
+    views: ViewOptions,
+}
+
+/// `gen_dataset.label`'s view arguments, as the CLI's `--views` / `--view-*` flags.
+#[derive(Default, FromPyObject)]
+#[pyo3(from_item_all)]
+struct ViewOptions {
+    count: Option<u32>,
+    size: Option<u32>,
+    maps: Option<String>,
+    elevation: Option<Vec<f64>>,
+    azimuth: Option<Vec<f64>>,
+    fov: Option<f64>,
+    distance: Option<f64>,
+    ring: bool,
+    supersample: bool,
+}
+
+impl ViewOptions {
+    /// The views asked for, with the CLI's messages.
+    fn params(&self) -> Result<Option<gen_dataset::views::ViewParams>, String> {
+        let maps = match &self.maps {
+            Some(m) => Some(m.parse::<gen_dataset::views::Maps>()?),
+            None => None,
+        };
+        gen_dataset::views::ViewFlags {
+            count: self.count,
+            size: self.size,
+            maps,
+            elevation: self.elevation.clone(),
+            azimuth: self.azimuth.clone(),
+            fov: self.fov,
+            distance: self.distance,
+            ring: self.ring,
+            supersample: self.supersample,
+        }
+        .params()
+    }
 }
 
 impl Options {
@@ -65,6 +103,7 @@ impl Options {
             allow_empty: self.allow_empty,
             surface_points: (!self.surface_points.is_empty()).then(|| self.surface_points.clone()),
             samples,
+            views: self.views.params()?,
             ..Overrides::default()
         };
         config::resolve_params(&o, &PipelineFile::default()).map_err(|e| e.to_string())
@@ -162,7 +201,7 @@ fn rows<T: numpy::Element + Copy>(
 /// Labels a mesh in memory; see `gen_dataset.label` for the arguments and the result.
 #[pyfunction]
 #[pyo3(signature = (vertices, faces, face_normals, depth, orient, box_, margin, closest, scene,
-                    allow_empty, surface_points, samples, shape_id, xyz, threads))]
+                    allow_empty, surface_points, samples, shape_id, xyz, threads, views))]
 #[allow(clippy::too_many_arguments)]
 fn label<'py>(
     py: Python<'py>,
@@ -181,6 +220,7 @@ fn label<'py>(
     shape_id: String,
     xyz: bool,
     threads: Option<usize>,
+    views: ViewOptions,
 ) -> PyResult<Bound<'py, PyDict>> {
     let options = Options {
         depth,
@@ -192,6 +232,7 @@ fn label<'py>(
         allow_empty,
         surface_points,
         samples,
+        views,
     };
     let mesh = Mesh {
         positions: rows(&vertices, "vertices")?,
@@ -272,6 +313,90 @@ fn result<'py>(
             sets.set_item(&s.set, one)?;
         }
         d.set_item("samples", sets)?;
+    }
+    if !out.views.is_empty() {
+        d.set_item("views", views_dict(py, &out.views)?)?;
+    }
+    Ok(d)
+}
+
+/// An `(n, ...)` numpy array of `dims` from flat values.
+fn array_nd<'py, T: numpy::Element>(
+    py: Python<'py>,
+    dims: &[usize],
+    values: Vec<T>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = numpy::ndarray::ArrayD::from_shape_vec(dims.to_vec(), values)
+        .map_err(|e| PyRuntimeError::new_err(format!("views: {e}")))?;
+    Ok(a.into_pyarray(py).into_any())
+}
+
+/// Decoded samples of one map of every view (all the same size).
+fn decoded(pngs: &[&[u8]]) -> PyResult<Vec<gen_dataset::views::encode::Decoded>> {
+    pngs.iter()
+        .map(|b| gen_dataset::views::encode::decode(b).map_err(PyRuntimeError::new_err))
+        .collect()
+}
+
+/// The `views` entry of the result: cameras, PNG bytes and decoded maps, as
+/// `Dataset.views` reads them from a dataset.
+fn views_dict<'py>(
+    py: Python<'py>,
+    views: &[gen_dataset::views::View],
+) -> PyResult<Bound<'py, PyDict>> {
+    use gen_dataset::views::DEPTH_SCALE;
+    use pyo3::types::PyBytes;
+    let d = PyDict::new(py);
+    let n = views.len();
+    let (h, w) = (
+        views[0].camera.height as usize,
+        views[0].camera.width as usize,
+    );
+    d.set_item("view", PyArray1::from_vec(py, (0..n as u32).collect()))?;
+    let k = views.iter().flat_map(|v| v.camera.k()).collect();
+    d.set_item("K", array_nd(py, &[n, 3, 3], k)?)?;
+    let rt = views.iter().flat_map(|v| v.camera.rt()).collect();
+    d.set_item("Rt", array_nd(py, &[n, 3, 4], rt)?)?;
+    let maps: [(&str, fn(&gen_dataset::views::View) -> Option<&Vec<u8>>); 3] = [
+        ("image", |v| v.image.as_ref()),
+        ("depth", |v| v.depth.as_ref()),
+        ("normal", |v| v.normal.as_ref()),
+    ];
+    for (name, get) in maps {
+        let Some(pngs) = views
+            .iter()
+            .map(|v| get(v).map(|b| &b[..]))
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        let bytes: Vec<_> = pngs.iter().map(|b| PyBytes::new(py, b)).collect();
+        d.set_item(format!("{name}_png"), bytes)?;
+        let dec = decoded(&pngs)?;
+        let arr = match name {
+            "image" => array_nd(
+                py,
+                &[n, h, w, 4],
+                dec.into_iter().flat_map(|x| x.data).collect(),
+            )?,
+            "depth" => {
+                let scale = DEPTH_SCALE as f32;
+                let z = dec.iter().flat_map(|x| x.u16s()).map(|v| v as f32 / scale);
+                array_nd(py, &[n, h, w], z.collect())?
+            }
+            _ => {
+                let mut out = Vec::with_capacity(n * h * w * 3);
+                for px in dec.iter().flat_map(|x| x.data.chunks_exact(3)) {
+                    let seen = px.iter().any(|&c| c != 0);
+                    out.extend(
+                        px.iter()
+                            .map(|&c| if seen { c as f32 / 127.5 - 1.0 } else { 0.0 }),
+                    );
+                }
+                array_nd(py, &[n, h, w, 3], out)?
+            }
+        };
+        d.set_item(name, arr)?;
     }
     Ok(d)
 }

@@ -133,36 +133,18 @@ pub struct SettingsArgs {
 impl SettingsArgs {
     /// The views the --view* flags ask for (None when none is given).
     fn view_params(&self) -> Result<Option<gen_dataset::views::ViewParams>, String> {
-        let any = self.view_size.is_some()
-            || self.view_maps.is_some()
-            || self.view_elevation.is_some()
-            || self.view_azimuth.is_some()
-            || self.view_fov.is_some()
-            || self.view_distance.is_some()
-            || self.view_ring
-            || self.view_supersample;
-        if self.views.is_none() && !any {
-            return Ok(None);
+        gen_dataset::views::ViewFlags {
+            count: self.views,
+            size: self.view_size,
+            maps: self.view_maps,
+            elevation: self.view_elevation.as_ref().map(|l| l.0.clone()),
+            azimuth: self.view_azimuth.as_ref().map(|l| l.0.clone()),
+            fov: self.view_fov,
+            distance: self.view_distance,
+            ring: self.view_ring,
+            supersample: self.view_supersample,
         }
-        let mut v = gen_dataset::views::ViewParams {
-            count: self.views.unwrap_or(24),
-            ..Default::default()
-        };
-        v.size = self.view_size.unwrap_or(v.size);
-        v.maps = self.view_maps.unwrap_or(v.maps);
-        let range = |l: &Option<List<f64>>, name: &str, d: [f64; 2]| match l {
-            None => Ok(d),
-            Some(List(x)) if x.len() == 2 => Ok([x[0], x[1]]),
-            Some(List(x)) if x.len() == 1 => Ok([x[0], x[0]]),
-            Some(_) => Err(format!("--view-{name} takes LO,HI")),
-        };
-        v.cameras.elevation = range(&self.view_elevation, "elevation", v.cameras.elevation)?;
-        v.cameras.azimuth = range(&self.view_azimuth, "azimuth", v.cameras.azimuth)?;
-        v.cameras.fov = self.view_fov.unwrap_or(v.cameras.fov);
-        v.cameras.distance = self.view_distance.unwrap_or(v.cameras.distance);
-        v.cameras.ring = self.view_ring;
-        v.supersample = self.view_supersample;
-        Ok(Some(v))
+        .params()
     }
 
     /// The overrides these flags give (run options at their defaults).
