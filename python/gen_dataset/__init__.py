@@ -10,7 +10,9 @@
 ``gen_dataset.loader`` holds the torch-free training loaders (sharding over ranks and
 workers, epochs, a per-worker cache); ``gen_dataset.torch`` wraps them as PyTorch datasets.
 ``ds.surface`` / ``ds.samples`` read the per-shape tables, ``voxelize`` makes IF-Net input
-grids and ``gen_dataset.torch.PointCloudCompletion`` yields point-cloud completion items.
+grids and ``gen_dataset.torch.PointCloudCompletion`` yields point-cloud completion items;
+``ds.views`` reads rendered views and cameras, and ``gen_dataset.single_view`` (torch:
+``gen_dataset.torch.SingleView``) yields single-view items (a view, its camera, query points).
 ``label(vertices, faces, depth)`` labels a mesh in memory with the generator's Rust code
 (the optional native module; see ``gen_dataset.inmemory``).
 """
