@@ -369,3 +369,22 @@ def test_bad_view_options_raise_value_error_with_the_clis_message():
         with pytest.raises(ValueError, match=message):
             gd.label(v, f, 3, **kwargs)
     assert "views" not in gd.label(v, f, 3, views=0)
+
+
+def test_a_scenes_views_stand_where_the_clis_do(tmp_path):
+    """3D-FRONT: cameras in the room air, from the geometry alone, so the same cameras and
+    depth maps as a run (the run's images use the scene's materials, label's the neutral one)."""
+    pytest.importorskip("PIL.Image")
+    ds = run_cli(tmp_path / "out", "--source", "3d-front", "-i", str(SCENE.parent),
+                 "--models", str(MODELS), "--depth", "5", "--views", "3", "--view-size", "32",
+                 "--view-maps", "rgb,depth")
+    v, f, n = gd.load_mesh(SCENE, models=MODELS)
+    got = gd.label(v, f, 5, scene=True, face_normals=n, shape_id=ds.shapes[0].shape_id,
+                   views=3, view_size=32, view_maps="rgb,depth")
+    assert_same_rows(got, ds)
+    want = ds.views(0, decode=False)
+    assert np.array_equal(got["views"]["K"], want["K"])
+    assert np.array_equal(got["views"]["Rt"], want["Rt"])
+    assert got["views"]["depth_png"] == want["depth_png"]
+    seen = got["views"]["image"][..., 3] > 0
+    assert np.array_equal(seen, got["views"]["depth"] > 0) and seen.any()
