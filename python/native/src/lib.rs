@@ -338,6 +338,15 @@ fn decoded(pngs: &[&[u8]]) -> PyResult<Vec<gen_dataset::views::encode::Decoded>>
         .collect()
 }
 
+/// The PNG bytes of map `name` (`image`, `depth` or `normal`) of a view, when it has one.
+fn png_of<'a>(v: &'a gen_dataset::views::View, name: &str) -> Option<&'a [u8]> {
+    match name {
+        "image" => v.image.as_deref(),
+        "depth" => v.depth.as_deref(),
+        _ => v.normal.as_deref(),
+    }
+}
+
 /// The `views` entry of the result: cameras, PNG bytes and decoded maps, as
 /// `Dataset.views` reads them from a dataset.
 fn views_dict<'py>(
@@ -357,15 +366,10 @@ fn views_dict<'py>(
     d.set_item("K", array_nd(py, &[n, 3, 3], k)?)?;
     let rt = views.iter().flat_map(|v| v.camera.rt()).collect();
     d.set_item("Rt", array_nd(py, &[n, 3, 4], rt)?)?;
-    let maps: [(&str, fn(&gen_dataset::views::View) -> Option<&Vec<u8>>); 3] = [
-        ("image", |v| v.image.as_ref()),
-        ("depth", |v| v.depth.as_ref()),
-        ("normal", |v| v.normal.as_ref()),
-    ];
-    for (name, get) in maps {
+    for name in ["image", "depth", "normal"] {
         let Some(pngs) = views
             .iter()
-            .map(|v| get(v).map(|b| &b[..]))
+            .map(|v| png_of(v, name))
             .collect::<Option<Vec<_>>>()
         else {
             continue;
