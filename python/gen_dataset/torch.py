@@ -128,8 +128,9 @@ class ShapePointsMap(TorchDataset):
 
 
 class ShapeSampler(DistributedSampler):
-    """A ``DistributedSampler`` over a :class:`ShapePointsMap` whose ``set_epoch`` also sets
-    the dataset's epoch (Lightning and most loops call only the sampler's)."""
+    """A ``DistributedSampler`` over a :class:`ShapePointsMap` (or any dataset with
+    ``set_epoch``: :class:`SingleView`, :class:`PointCloudCompletion`) whose ``set_epoch``
+    also sets the dataset's epoch (Lightning and most loops call only the sampler's)."""
 
     def __init__(self, dataset: ShapePointsMap, **kwargs: Any):
         super().__init__(dataset, **kwargs)
