@@ -55,6 +55,10 @@ const NOT_RUN: &[(&str, &str)] = &[
         "regenerates the committed corpus of tests/bad",
     ),
     (
+        "python3 python/examples/",
+        "a Python example: needs the package and Pillow in a venv; python/tests runs each",
+    ),
+    (
         "pip install",
         "installs into the reader's Python; scripts/test-python.sh installs the same package",
     ),
@@ -389,6 +393,9 @@ fn treat(ex: &Example, ws: &Workspace) {
             ex.place
         ),
         ["python3", script] => assert!(examples::root().join(script).is_file(), "{}", ex.place),
+        ["python3", script, ..] if script.starts_with("python/examples/") => {
+            assert!(examples::root().join(script).is_file(), "{}", ex.place)
+        }
         ["pip", "install", spec] => {
             let (dir, extras) = spec.split_once('[').unwrap_or((spec, "]"));
             let py = fs::read_to_string(examples::root().join(dir).join("pyproject.toml")).unwrap();
