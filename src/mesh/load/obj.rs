@@ -37,14 +37,28 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
 pub(super) fn load_fast(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Option<Loaded> {
     let fast = super::obj_fast::parse(std::str::from_utf8(bytes).ok()?)?;
     let mtl_warnings = RefCell::new(Vec::new());
+    let mut mtl = Vec::new();
     for lib in &fast.mtllibs {
-        // As tobj does: each `mtllib` in turn; a broken one leaves only its warning.
-        let _ = material(Path::new(lib), name, dir, &mtl_warnings);
+        // As tobj does: each `mtllib` in turn, their materials appended; a broken one
+        // leaves only its warning.
+        if let Ok((mut m, _)) = material(Path::new(lib), name, dir, &mtl_warnings) {
+            mtl.append(&mut m);
+        }
     }
     let mut warnings = mtl_warnings.into_inner();
     warnings.extend(points_lines_warning(name, fast.points_lines));
+    let mut mesh = fast.mesh;
+    let first_lib = fast.mtllibs.first().map(String::as_str);
+    (mesh.faces.material, mesh.faces.materials) = face_materials(
+        &fast.material_names,
+        &fast.face_materials,
+        &mtl,
+        mtl_dir(first_lib, dir).as_deref(),
+        name,
+        &mut warnings,
+    );
     Some(Loaded {
-        mesh: fast.mesh,
+        mesh,
         files: Vec::new(),
         warnings,
     })
@@ -140,7 +154,12 @@ pub(super) fn load_careful(
         mesh.faces.uvs = clean.face_uvs;
     }
     if clean.face_materials.len() == mesh.triangles.len() {
-        let mtl_dir = mtl_dir(&clean.text, dir);
+        let first_lib = clean
+            .text
+            .lines()
+            .find_map(|l| l.strip_prefix("mtllib "))
+            .map(str::trim);
+        let mtl_dir = mtl_dir(first_lib, dir);
         (mesh.faces.material, mesh.faces.materials) = face_materials(
             &clean.material_names,
             &clean.face_materials,
@@ -157,13 +176,10 @@ pub(super) fn load_careful(
     })
 }
 
-/// The folder of the first `mtllib` file (texture paths are relative to it).
-fn mtl_dir(text: &str, dir: Option<&Path>) -> Option<PathBuf> {
+/// The folder of the first `mtllib` file, `first_lib` (texture paths are relative to it).
+fn mtl_dir(first_lib: Option<&str>, dir: Option<&Path>) -> Option<PathBuf> {
     let dir = dir?;
-    let lib = text
-        .lines()
-        .find_map(|l| l.strip_prefix("mtllib "))
-        .map(str::trim)?;
+    let lib = first_lib?;
     let full = dir.join(lib);
     Some(
         full.parent()

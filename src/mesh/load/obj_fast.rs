@@ -5,10 +5,14 @@
 //! [`parse`] reads the same lines with the same `&str` functions as the sanitiser (so the
 //! same tokens become the same `f32`s) and reproduces what tobj does with the sanitised
 //! text: a model per named `o`/`g` that follows faces, each model's positions in the order
-//! its faces first use them, fans `(0, k, k + 1)`. It gives up (`None`) on anything the
-//! careful path turns into an error or a warning that names a line: unreadable or
-//! non-finite numbers, bad or out-of-range references, faces of fewer than three vertices,
-//! `v x y z w`, unusable normals, invalid UTF-8, no faces. The caller then runs the careful
+//! its faces first use them, fans `(0, k, k + 1)`; and what the sanitiser reads itself: the
+//! fans' corner normals (`vn`) and texture coordinates (`vt`), and each triangle's `usemtl`
+//! name (names in order of first `usemtl`). References are global across chunks: each chunk
+//! counts its `v`, `vn` and `vt` lines before every face, so relative (negative) ones
+//! resolve as in one pass. It gives up (`None`) on anything the careful path turns into an
+//! error or a warning that names a line: unreadable or non-finite numbers, bad or
+//! out-of-range references, faces of fewer than three vertices, `v x y z w`, unusable
+//! normals or texture coordinates, invalid UTF-8, no faces. The caller then runs the careful
 //! path, which finds the line and reports it, so errors and line numbers never change.
 
 use rayon::prelude::*;
@@ -23,6 +27,11 @@ pub(super) struct Fast {
     pub mesh: Mesh,
     /// The `mtllib` names, in file order (the caller checks them as tobj would).
     pub mtllibs: Vec<String>,
+    /// The `usemtl` names, in order of first use.
+    pub material_names: Vec<String>,
+    /// Per triangle, its index into `material_names` (`u32::MAX`: before any `usemtl` or
+    /// after an empty one); empty when there are no names.
+    pub face_materials: Vec<u32>,
     /// `p` and `l` lines (ignored, with a warning).
     pub points_lines: usize,
 }
@@ -32,17 +41,27 @@ pub(super) struct Fast {
 struct Chunk {
     positions: Vec<[f32; 3]>,
     normals: Vec<[f32; 3]>,
+    texcoords: Vec<[f32; 2]>,
     /// Per face, one past its last entry in `refs`.
     face_ends: Vec<u32>,
-    /// Per face, the chunk's `v` and `vn` lines before it.
-    before: Vec<[u32; 2]>,
+    /// Per face, the chunk's `v`, `vn` and `vt` lines before it.
+    before: Vec<[u32; 3]>,
     /// Vertex references as written (never 0).
     refs: Vec<i32>,
     /// Normal references as written, parallel to `refs` (0: none) from the chunk's first
     /// one on (shorter: none after its end).
     nrefs: Vec<i32>,
+    /// Texture references, as `nrefs`.
+    trefs: Vec<i32>,
     /// A normal reference that is unreadable or 0 (fatal only when the file has normals).
     bad_nref: bool,
+    /// A texture reference that is unreadable or 0 (fatal only when the file has `vt`).
+    bad_tref: bool,
+    /// The chunk's `usemtl` names, in order of first use.
+    mtl_names: Vec<String>,
+    /// `usemtl` lines: the chunk's faces before each and its index into `mtl_names`
+    /// (`u32::MAX`: an empty name, no material).
+    mtl_switches: Vec<[u32; 2]>,
     /// Named `o`/`g` lines: faces and `v` lines of the chunk before each.
     splits: Vec<[u32; 2]>,
     mtllibs: Vec<String>,
@@ -110,8 +129,8 @@ fn parse_chunk(text: &str) -> Option<Chunk> {
                     c.splits.push([faces, verts]);
                 }
             }
-            // UVs and materials are read by the careful path only (for now).
-            "vt" | "usemtl" => return None,
+            "vt" => c.texcoords.push(texcoord(words)?),
+            "usemtl" => c.use_material(line.trim_start()[key.len()..].trim())?,
             // vp, s, and anything unknown: ignored, as by the careful path.
             _ => {}
         }
@@ -141,6 +160,39 @@ fn normal<'w>(mut words: impl Iterator<Item = &'w str>) -> Option<[f32; 3]> {
     Some(n)
 }
 
+/// A `vt` line as the sanitiser reads it: of its first two words the readable ones, `u v`
+/// or `u` (then `v` = 0), finite; anything else is left to the careful path.
+fn texcoord<'w>(words: impl Iterator<Item = &'w str>) -> Option<[f32; 2]> {
+    let mut c = words.take(2).filter_map(|s| s.parse::<f32>().ok());
+    let uv = match (c.next(), c.next()) {
+        (Some(u), Some(v)) => [u, v],
+        (Some(u), None) => [u, 0.0],
+        _ => return None,
+    };
+    uv.iter().all(|x| x.is_finite()).then_some(uv)
+}
+
+/// A `v/vt/vn` part that is present (non-empty): its value, or 0 (and `bad` set) when it
+/// is unreadable or 0.
+fn sub_reference(part: &str, bad: &mut bool) -> i32 {
+    match part.parse::<i64>().ok().and_then(|n| i32::try_from(n).ok()) {
+        Some(n) if n != 0 => n,
+        _ => {
+            *bad = true;
+            0
+        }
+    }
+}
+
+/// Appends `r` to a sparse reference list parallel to a face list of `len` entries (with
+/// `r`): kept only from the first nonzero one on, zeros before it.
+fn push_sparse(list: &mut Vec<i32>, len: usize, r: i32) {
+    if r != 0 || !list.is_empty() {
+        list.resize(len - 1, 0);
+        list.push(r);
+    }
+}
+
 impl Chunk {
     /// An `f` line of three or more readable, nonzero vertex references.
     fn face<'w>(&mut self, words: impl Iterator<Item = &'w str>) -> Option<()> {
@@ -149,55 +201,88 @@ impl Chunk {
             let mut parts = tok.split('/');
             let v: i64 = parts.next().unwrap_or("").parse().ok()?;
             self.refs.push(i32::try_from(v).ok().filter(|&v| v != 0)?);
-            let n = match parts.nth(1).filter(|s| !s.is_empty()) {
-                None => 0,
-                Some(s) => match s.parse::<i64>().ok().and_then(|n| i32::try_from(n).ok()) {
-                    Some(n) if n != 0 => n,
-                    _ => {
-                        self.bad_nref = true;
-                        0
-                    }
-                },
-            };
-            if n != 0 || !self.nrefs.is_empty() {
-                // Kept only from the chunk's first normal reference on (zeros before it).
-                self.nrefs.resize(self.refs.len() - 1, 0);
-                self.nrefs.push(n);
-            }
+            let mut sub = || parts.next().filter(|s| !s.is_empty());
+            let (t, n) = (sub(), sub());
+            let t = t.map_or(0, |t| sub_reference(t, &mut self.bad_tref));
+            let n = n.map_or(0, |n| sub_reference(n, &mut self.bad_nref));
+            push_sparse(&mut self.trefs, self.refs.len(), t);
+            push_sparse(&mut self.nrefs, self.refs.len(), n);
         }
         if self.refs.len() - start < 3 {
             return None;
         }
         self.face_ends.push(u32::try_from(self.refs.len()).ok()?);
-        let before = [self.positions.len(), self.normals.len()];
+        let before = [
+            self.positions.len(),
+            self.normals.len(),
+            self.texcoords.len(),
+        ];
         self.before.push(before.map(|b| b as u32));
         Some(())
     }
-}
 
-/// The file's references resolved (0-based) and its models as tobj makes them.
-struct Resolved {
-    /// Per corner of every face, the absolute vertex index.
-    refs: Vec<u32>,
-    /// Per corner, the absolute normal index (`u32::MAX`: none); empty when no corner has
-    /// one or the file has no normals.
-    nrefs: Vec<u32>,
-    /// Per face, one past its last corner.
-    face_ends: Vec<u32>,
-    /// Models: (one past their last face, `v` lines before their end).
-    models: Vec<(usize, usize)>,
+    /// A `usemtl` line: the faces after it use `name` (an empty name: no material).
+    fn use_material(&mut self, name: &str) -> Option<()> {
+        let at = if name.is_empty() {
+            u32::MAX
+        } else {
+            let at = match self.mtl_names.iter().position(|n| n == name) {
+                Some(i) => i,
+                None => {
+                    self.mtl_names.push(name.to_string());
+                    self.mtl_names.len() - 1
+                }
+            };
+            u32::try_from(at).ok()?
+        };
+        let faces = u32::try_from(self.face_ends.len()).ok()?;
+        self.mtl_switches.push([faces, at]);
+        Some(())
+    }
 }
 
 /// Builds the mesh from the parsed chunks, or `None` where tobj or the sanitiser would
 /// complain.
 fn assemble(mut chunks: Vec<Chunk>) -> Option<Fast> {
+    let (material_names, face_materials) = materials(&chunks);
     let r = resolve(&mut chunks)?;
-    let mut positions_all = Vec::with_capacity(chunks.iter().map(|c| c.positions.len()).sum());
-    let mut normals_all = Vec::with_capacity(chunks.iter().map(|c| c.normals.len()).sum());
-    for c in &mut chunks {
-        positions_all.append(&mut c.positions);
-        normals_all.append(&mut c.normals);
+    let positions = concat(&mut chunks, |c| &mut c.positions);
+    let normals = concat(&mut chunks, |c| &mut c.normals);
+    let texcoords = concat(&mut chunks, |c| &mut c.texcoords);
+    let mut mesh = models(&r, &positions)?;
+    if r.nrefs.iter().any(|&n| n != u32::MAX) {
+        let get = |n: u32| normals.get(n as usize).copied();
+        mesh.faces.normals = fans(&r, &r.nrefs, |c| corner_normal_sum(c.map(get)));
     }
+    if r.trefs.iter().any(|&t| t != u32::MAX) {
+        // Corners without a texture reference get [0, 0], as in the careful path.
+        let get = |t: u32| texcoords.get(t as usize).copied().unwrap_or([0.0; 2]);
+        mesh.faces.uvs = fans(&r, &r.trefs, |c| c.map(get));
+    }
+    Some(Fast {
+        mesh,
+        mtllibs: chunks
+            .iter_mut()
+            .flat_map(|c| c.mtllibs.drain(..))
+            .collect(),
+        material_names,
+        face_materials,
+        points_lines: chunks.iter().map(|c| c.points_lines).sum(),
+    })
+}
+
+/// The chunks' `field`s moved into one vector, in file order.
+fn concat<T>(chunks: &mut [Chunk], field: impl Fn(&mut Chunk) -> &mut Vec<T>) -> Vec<T> {
+    let mut out = Vec::with_capacity(chunks.iter_mut().map(|c| field(c).len()).sum());
+    for c in chunks {
+        out.append(field(c));
+    }
+    out
+}
+
+/// The positions and fan triangles of tobj's models: each model's positions in the order
+/// its faces first use them; `None` for a reference to a vertex defined after its model.
+fn models(r: &Resolved, positions_all: &[[f32; 3]]) -> Option<Mesh> {
     let mut mesh = Mesh::default();
     let mut map = vec![u32::MAX; positions_all.len()];
     let (mut first_face, mut first_corner) = (0, 0);
@@ -232,73 +317,135 @@ fn assemble(mut chunks: Vec<Chunk>) -> Option<Fast> {
         }
         (first_face, first_corner) = (end, last_corner);
     }
-    mesh.faces.normals = face_normals(&r, &normals_all);
-    Some(Fast {
-        mesh,
-        mtllibs: chunks
-            .iter_mut()
-            .flat_map(|c| c.mtllibs.drain(..))
-            .collect(),
-        points_lines: chunks.iter().map(|c| c.points_lines).sum(),
-    })
+    Some(mesh)
 }
 
-/// Per triangle of the fans, the sum of its corner normals; empty when no corner has one.
-fn face_normals(r: &Resolved, normals: &[[f32; 3]]) -> Vec<[f32; 3]> {
-    if r.nrefs.iter().all(|&n| n == u32::MAX) {
-        return Vec::new();
-    }
-    let get = |n: u32| normals.get(n as usize).copied();
+/// Per triangle of the fans `(0, k, k + 1)`, `f` of its corners' entries in `per_corner`
+/// (one per corner of every face).
+fn fans<T>(r: &Resolved, per_corner: &[u32], f: impl Fn([u32; 3]) -> T) -> Vec<T> {
     let mut out = Vec::with_capacity(r.refs.len());
     let mut start = 0;
     for &end in &r.face_ends {
-        let n = &r.nrefs[start..end as usize];
-        for k in 1..n.len() - 1 {
-            out.push(corner_normal_sum([n[0], n[k], n[k + 1]].map(get)));
+        let c = &per_corner[start..end as usize];
+        for k in 1..c.len() - 1 {
+            out.push(f([c[0], c[k], c[k + 1]]));
         }
         start = end as usize;
     }
     out
 }
 
+/// The file's `usemtl` names in order of first use and, when there are any, each
+/// triangle's index into them (`u32::MAX`: none), the current name carried across chunks.
+fn materials(chunks: &[Chunk]) -> (Vec<String>, Vec<u32>) {
+    let mut names = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    let mut global = Vec::with_capacity(chunks.len());
+    for c in chunks {
+        let g: Vec<u32> = c
+            .mtl_names
+            .iter()
+            .map(|n| {
+                let next = names.len() as u32;
+                *index.entry(n.as_str()).or_insert_with(|| {
+                    names.push(n.clone());
+                    next
+                })
+            })
+            .collect();
+        global.push(g);
+    }
+    if names.is_empty() {
+        return (names, Vec::new());
+    }
+    let mut per_triangle = Vec::new();
+    let mut current = u32::MAX;
+    for (c, g) in chunks.iter().zip(&global) {
+        let mut switches = c.mtl_switches.iter().peekable();
+        let pick = |s: &[u32; 2]| g.get(s[1] as usize).copied().unwrap_or(u32::MAX);
+        let mut start = 0;
+        for (f, &end) in c.face_ends.iter().enumerate() {
+            while let Some(s) = switches.next_if(|s| s[0] as usize <= f) {
+                current = pick(s);
+            }
+            per_triangle.extend(std::iter::repeat_n(current, (end - start) as usize - 2));
+            start = end;
+        }
+        if let Some(s) = switches.last() {
+            current = pick(s);
+        }
+    }
+    (names, per_triangle)
+}
+
+/// The file's references resolved (0-based) and its models as tobj makes them.
+struct Resolved {
+    /// Per corner of every face, the absolute vertex index.
+    refs: Vec<u32>,
+    /// Per corner, the absolute normal index (`u32::MAX`: none); empty when no corner has
+    /// one or the file has no normals.
+    nrefs: Vec<u32>,
+    /// Per corner, the absolute texture index, as `nrefs`.
+    trefs: Vec<u32>,
+    /// Per face, one past its last corner.
+    face_ends: Vec<u32>,
+    /// Models: (one past their last face, `v` lines before their end).
+    models: Vec<(usize, usize)>,
+}
+
 /// Resolves every reference against the counts before its chunk (in parallel, freeing the
-/// chunks' raw references) and lists the models; `None` for an out-of-range reference or
-/// when there are no faces.
+/// chunks' raw references) and lists the models; `None` for an out-of-range reference, an
+/// unreadable normal or texture reference in a file with normals or texture coordinates,
+/// or when there are no faces.
 fn resolve(chunks: &mut [Chunk]) -> Option<Resolved> {
     let mut offsets = Vec::with_capacity(chunks.len());
-    let (mut v, mut n, mut f, mut k) = (0usize, 0usize, 0usize, 0usize);
+    let mut o = [0usize; 5];
     for c in chunks.iter() {
-        offsets.push([v, n, f, k]);
-        v += c.positions.len();
-        n += c.normals.len();
-        f += c.face_ends.len();
-        k += c.refs.len();
+        offsets.push(o);
+        let lens = [
+            c.positions.len(),
+            c.normals.len(),
+            c.texcoords.len(),
+            c.face_ends.len(),
+            c.refs.len(),
+        ];
+        for (o, l) in o.iter_mut().zip(lens) {
+            *o += l;
+        }
     }
-    let (total_v, total_n, total_f) = (v, n, f);
-    if total_f == 0 || (total_n > 0 && chunks.iter().any(|c| c.bad_nref)) {
+    let [total_v, total_n, total_t, total_f, k] = o;
+    let bad = |has: usize, f: fn(&Chunk) -> bool| has > 0 && chunks.iter().any(f);
+    if total_f == 0 || bad(total_n, |c| c.bad_nref) || bad(total_t, |c| c.bad_tref) {
         return None;
     }
     u32::try_from(k).ok()?;
-    let with_normals = total_n > 0 && chunks.iter().any(|c| !c.nrefs.is_empty());
+    let with_normals = bad(total_n, |c| !c.nrefs.is_empty());
+    let with_uvs = bad(total_t, |c| !c.trefs.is_empty());
     let mut refs = vec![0u32; k];
     let mut nrefs = vec![u32::MAX; if with_normals { k } else { 0 }];
-    let mut ref_parts = split_mut(&mut refs, chunks.iter().map(|c| c.refs.len()));
-    let nref_lens = chunks
-        .iter()
-        .map(|c| if with_normals { c.refs.len() } else { 0 });
-    let mut nref_parts = split_mut(&mut nrefs, nref_lens);
+    let mut trefs = vec![u32::MAX; if with_uvs { k } else { 0 }];
+    let lens = |keep: bool| {
+        chunks
+            .iter()
+            .map(move |c| if keep { c.refs.len() } else { 0 })
+    };
+    let mut ref_parts = split_mut(&mut refs, lens(true));
+    let mut nref_parts = split_mut(&mut nrefs, lens(with_normals));
+    let mut tref_parts = split_mut(&mut trefs, lens(with_uvs));
+    let totals = [total_v, total_n, total_t];
     chunks
         .par_iter_mut()
         .zip(&offsets)
         .zip(ref_parts.par_iter_mut().zip(nref_parts.par_iter_mut()))
-        .map(|((c, o), (r, n))| resolve_chunk(c, [o[0], o[1]], [total_v, total_n], r, n))
+        .zip(tref_parts.par_iter_mut())
+        .map(|(((c, o), (r, n)), t)| resolve_chunk(c, [o[0], o[1], o[2]], totals, [r, n, t]))
         .collect::<Option<Vec<()>>>()?;
     let mut face_ends = Vec::with_capacity(total_f);
     let mut models = Vec::new();
     for (c, o) in chunks.iter().zip(&offsets) {
-        face_ends.extend(c.face_ends.iter().map(|&e| e + o[3] as u32));
+        face_ends.extend(c.face_ends.iter().map(|&e| e + o[4] as u32));
         for s in &c.splits {
-            let faces = s[0] as usize + o[2];
+            let faces = s[0] as usize + o[3];
             // tobj ends a model at a named `o`/`g` only when faces were read since the last.
             if faces > models.last().map_or(0, |m: &(usize, usize)| m.0) {
                 models.push((faces, s[1] as usize + o[0]));
@@ -311,6 +458,7 @@ fn resolve(chunks: &mut [Chunk]) -> Option<Resolved> {
     Some(Resolved {
         refs,
         nrefs,
+        trefs,
         face_ends,
         models,
     })
@@ -327,26 +475,28 @@ fn split_mut<T>(mut v: &mut [T], lens: impl Iterator<Item = usize>) -> Vec<&mut 
     out
 }
 
-/// One chunk's references made absolute and 0-based into `refs` and `nrefs` (empty: normals
-/// not kept), then its raw references freed; `before` is the `v` and `vn` lines before the
-/// chunk, `total` those of the file.
+/// One chunk's vertex, normal and texture references made absolute and 0-based into `out`
+/// (an empty normal or texture slice: not kept), then its raw references freed; `before` is
+/// the `v`, `vn` and `vt` lines before the chunk, `total` those of the file.
 fn resolve_chunk(
     c: &mut Chunk,
-    before: [usize; 2],
-    total: [usize; 2],
-    refs: &mut [u32],
-    nrefs: &mut [u32],
+    before: [usize; 3],
+    total: [usize; 3],
+    out: [&mut &mut [u32]; 3],
 ) -> Option<()> {
+    let [refs, nrefs, trefs] = out;
     let mut start = 0;
     for (&end, b) in c.face_ends.iter().zip(&c.before) {
         let end = end as usize;
-        let so_far = [before[0] + b[0] as usize, before[1] + b[1] as usize];
-        for (i, out_ref) in refs.iter_mut().enumerate().take(end).skip(start) {
-            *out_ref = absolute(c.refs[i], so_far[0], total[0])?;
-            if let Some(out) = nrefs.get_mut(i) {
-                let n = c.nrefs.get(i).copied().unwrap_or(0);
-                if n != 0 {
-                    *out = absolute(n, so_far[1], total[1])?;
+        let so_far = [0, 1, 2].map(|a| before[a] + b[a] as usize);
+        for i in start..end {
+            refs[i] = absolute(c.refs[i], so_far[0], total[0])?;
+            for (out, raw, a) in [(&mut **nrefs, &c.nrefs, 1), (&mut **trefs, &c.trefs, 2)] {
+                if let Some(out) = out.get_mut(i) {
+                    let r = raw.get(i).copied().unwrap_or(0);
+                    if r != 0 {
+                        *out = absolute(r, so_far[a], total[a])?;
+                    }
                 }
             }
         }
@@ -354,6 +504,7 @@ fn resolve_chunk(
     }
     c.refs = Vec::new();
     c.nrefs = Vec::new();
+    c.trefs = Vec::new();
     c.before = Vec::new();
     Some(())
 }
@@ -394,11 +545,18 @@ mod tests {
     }
 
     /// The mesh's bits, so `-0.0` and `0.0` differ and the comparison is exact.
-    type Bits<'a> = (Vec<[u32; 3]>, &'a [[u32; 3]], Vec<[u32; 3]>);
+    type Bits<'a> = (
+        Vec<[u32; 3]>,
+        &'a [[u32; 3]],
+        Vec<[u32; 3]>,
+        Vec<[[u32; 2]; 3]>,
+    );
 
     fn bits(m: &Mesh) -> Bits<'_> {
         let b = |v: &[[f32; 3]]| v.iter().map(|p| p.map(f32::to_bits)).collect();
-        (b(&m.positions), &m.triangles, b(&m.faces.normals))
+        let uvs = m.faces.uvs.iter();
+        let uvs = uvs.map(|t| t.map(|c| c.map(f32::to_bits))).collect();
+        (b(&m.positions), &m.triangles, b(&m.faces.normals), uvs)
     }
 
     fn same(fast: &Loaded, careful: &Loaded, what: &str) {
@@ -434,12 +592,22 @@ mod tests {
                 b.err()
             ),
         }
-        if let Some(f) = &fast {
-            // Chunk boundaries anywhere give the same mesh.
-            let text = std::str::from_utf8(bytes).unwrap();
+        let text = std::str::from_utf8(bytes).unwrap_or("");
+        let whole = parse(text);
+        assert_eq!(
+            whole.is_some(),
+            fast.is_some(),
+            "{what}: parse and load_fast"
+        );
+        if let Some(f) = &whole {
+            // Chunk boundaries anywhere give the same mesh, UVs and materials.
             for chunk in [1, 7, 100, 4096] {
                 let m = parse_chunked(text, chunk).expect("declined with other chunks");
                 assert_eq!(bits(&m.mesh), bits(&f.mesh), "{what}: chunks of {chunk}");
+                assert_eq!(m.mesh, f.mesh, "{what}: chunks of {chunk}");
+                assert_eq!(m.material_names, f.material_names, "{what}: {chunk}");
+                assert_eq!(m.face_materials, f.face_materials, "{what}: {chunk}");
+                assert_eq!(m.mtllibs, f.mtllibs, "{what}: {chunk}");
             }
         }
         fast.is_some()
@@ -459,58 +627,147 @@ mod tests {
                 fast.push(p.strip_prefix(&root).unwrap().display().to_string());
             }
         }
-        // Files with UVs or materials take the careful path (the fast one does not read
-        // them yet); the real meshes without them take the fast path, so this test always
-        // compares real geometry.
+        // The real meshes with UVs and materials (ShapeNet, 3D-FUTURE, garments, Blender
+        // exports) are read by the fast path, with their `vt`, `usemtl` and `.mtl` files.
         for want in [
             "classic/spot",
-            "shapenet_v2/02958343",
+            "classic/blub",
+            "shapenet_v2/02933112",
+            "shapenet_v2/03001627",
             "3D-FUTURE-model/8a96",
+            "3D-FUTURE-model/9638",
+            "3D-FUTURE-model/a7c4",
+            "3D-FUTURE-model/cd95",
             "makehuman/male",
+            "makehuman/female",
+            "garments/cloth_z_up",
+            "topology/cube_soup",
+            "topology/disk",
         ] {
             let p = files
                 .iter()
                 .find(|f| f.display().to_string().contains(want))
                 .unwrap();
-            let text = std::fs::read_to_string(p).unwrap();
-            assert!(!check(text.as_bytes(), p, p.parent()), "{want} has UVs");
-            let bare = without_uvs_and_materials(&text);
-            assert!(
-                check(bare.as_bytes(), p, p.parent()),
-                "{want} not read fast"
-            );
+            let short = p.strip_prefix(&root).unwrap().display().to_string();
+            assert!(fast.contains(&short), "{want} not read fast");
+            let m = obj::load_fast(&std::fs::read(p).unwrap(), p, p.parent()).unwrap();
+            assert!(!m.mesh.faces.uvs.is_empty(), "{want} has UVs");
         }
-        assert!(!fast.is_empty(), "no fixture read fast");
+        // This ShapeNet file refers to texture coordinates beyond its `vt` lines: the
+        // careful path warns with the line, so the fast one declines; with its faces' UV
+        // references dropped, it is read fast with its five materials.
+        let p = files
+            .iter()
+            .find(|f| f.display().to_string().contains("shapenet_v2/02958343"))
+            .unwrap();
+        let text = std::fs::read_to_string(p).unwrap();
+        assert!(!check(text.as_bytes(), p, p.parent()), "bad UVs read fast");
+        let c = obj::load_careful(text.as_bytes(), p, p.parent()).unwrap();
+        assert!(
+            c.warnings
+                .iter()
+                .any(|w| w.contains("texture coordinates ignored"))
+        );
+        let bare = without_uv_references(&text);
+        assert!(check(bare.as_bytes(), p, p.parent()), "not read fast");
+        let m = obj::load_fast(bare.as_bytes(), p, p.parent()).unwrap();
+        assert_eq!(m.mesh.faces.materials.len(), 5);
+        let p = root.join("fixtures/3dfront_mini/3D-FUTURE-model/8a96f714-e83a-5bc1-afea-063acecd9841/raw_model.obj");
+        let m = obj::load_fast(&std::fs::read(&p).unwrap(), &p, p.parent()).unwrap();
+        let tex = m
+            .mesh
+            .faces
+            .materials
+            .iter()
+            .find_map(|m| m.texture.clone());
+        let want = crate::mesh::TextureRef::File(p.parent().unwrap().join("texture.png"));
+        assert_eq!(tex, Some(want), "the 3D-FUTURE texture");
     }
 
-    /// `text` without `vt` and `usemtl` lines, and faces without their UV references.
-    fn without_uvs_and_materials(text: &str) -> String {
+    /// `text` with its faces' texture references dropped (`v/vt/vn` -> `v//vn`).
+    fn without_uv_references(text: &str) -> String {
         let mut out = String::new();
         for line in text.lines() {
-            let key = line.split_whitespace().next().unwrap_or("");
-            if key == "vt" || key == "usemtl" {
-                continue;
-            }
-            if key == "f" {
-                let refs: Vec<String> = line
-                    .split_whitespace()
-                    .skip(1)
-                    .map(|r| {
-                        let parts: Vec<&str> = r.split('/').collect();
-                        match parts.as_slice() {
-                            [v, _, n] if !n.is_empty() => format!("{v}//{n}"),
-                            [v, ..] => v.to_string(),
-                            [] => String::new(),
-                        }
-                    })
-                    .collect();
-                out += &format!("f {}\n", refs.join(" "));
+            if line.starts_with("f ") {
+                out.push('f');
+                for r in line.split_whitespace().skip(1) {
+                    let parts: Vec<&str> = r.split('/').collect();
+                    match parts.as_slice() {
+                        [v, _, n] => out += &format!(" {v}//{n}"),
+                        [v, ..] => out += &format!(" {v}"),
+                        [] => {}
+                    }
+                }
             } else {
                 out += line;
-                out.push('\n');
             }
+            out.push('\n');
         }
         out
+    }
+
+    /// The textured quads of `tests/rendered_views.rs` and `.mtl` troubles around them:
+    /// `map_Kd`, `Kd` alone, no `.mtl`, a missing one, a material it does not define, two
+    /// libraries, a broken one, relative UV references, `usemtl` with no name.
+    #[test]
+    fn fast_path_equals_careful_path_on_textured_quads_and_their_mtl_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let quad = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n";
+        let faces = "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+        std::fs::write(
+            d.join("png.mtl"),
+            "newmtl look\nKd 1 1 1\nmap_Kd checker.png\n",
+        )
+        .unwrap();
+        std::fs::write(d.join("kd.mtl"), "newmtl look\nKd 0 0 1\n").unwrap();
+        std::fs::create_dir(d.join("sub")).unwrap();
+        let two = "newmtl other\nKd 0 1 0\nd 0.5\n\nnewmtl look\nmap_Kd -s 1 1 1 tex\\a.jpg\n";
+        std::fs::write(d.join("sub/two.mtl"), two).unwrap();
+        std::fs::write(d.join("broken.mtl"), "newmtl look\nKd 1 1\n").unwrap();
+        let cases = [
+            format!("mtllib png.mtl\nusemtl look\n{quad}{faces}"),
+            format!("mtllib kd.mtl\nusemtl look\n{quad}{faces}"),
+            format!("{quad}{faces}"),
+            format!("mtllib missing.mtl\nusemtl look\n{quad}{faces}"),
+            format!("mtllib kd.mtl\nusemtl nowhere\n{quad}{faces}"),
+            format!(
+                "mtllib sub/two.mtl\nmtllib kd.mtl\n{quad}usemtl look\nf 1/1 2/2 3/3\nusemtl other\nf 1/1 3/3 4/4\n"
+            ),
+            format!("mtllib broken.mtl\nmtllib kd.mtl\nusemtl look\n{quad}{faces}"),
+            format!("{quad}f 1/-4 2/-3 3/-2\nusemtl look\nf -4/1 -2/3 -1\nusemtl\nf 1 2 3\n"),
+            format!("mtllib png.mtl\n{quad}f 1/1/1 2/2/1 3/3/1 4/4/1\nvn 0 0 1\n"),
+        ];
+        for (i, text) in cases.iter().enumerate() {
+            let name = d.join(format!("quad{i}.obj"));
+            assert!(
+                check(text.as_bytes(), &name, Some(d)),
+                "case {i} not read fast"
+            );
+            let m = obj::load_fast(text.as_bytes(), &name, Some(d)).unwrap();
+            assert_eq!(m.mesh.faces.uvs.len(), m.mesh.triangles.len(), "case {i}");
+        }
+        let m = obj::load_fast(cases[0].as_bytes(), &d.join("q.obj"), Some(d)).unwrap();
+        assert_eq!(m.mesh.faces.uvs[1], [[0.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        assert_eq!(
+            m.mesh.faces.materials[0].texture,
+            Some(crate::mesh::TextureRef::File(d.join("checker.png")))
+        );
+        // In-memory input: the `mtllib` gives its warning, the names stay.
+        assert!(check(cases[0].as_bytes(), Path::new("mem.obj"), None));
+        // An unusable texture coordinate or reference makes a warning with a line number:
+        // the careful path reads those files.
+        for bad in [
+            format!("{quad}vt nan 0\n{faces}"),
+            format!("{quad}f 1/5 2/2 3/3\n"),
+            format!("{quad}f 1/-9 2/2 3/3\n"),
+            format!("{quad}f 1/0 2/2 3/3\n"),
+            format!("{quad}f 1/x 2/2 3/3\n"),
+        ] {
+            assert!(!check(bad.as_bytes(), &d.join("bad.obj"), Some(d)), "{bad}");
+            let l = obj::load(bad.as_bytes(), &d.join("bad.obj"), Some(d)).unwrap();
+            assert!(l.mesh.faces.uvs.is_empty(), "{bad}");
+        }
     }
 
     /// A small generator of OBJ text (xorshift, deterministic): everything the sanitiser
@@ -540,11 +797,11 @@ mod tests {
         /// One file of about `lines` lines; `bad` in 0..1000 is the per-mille rate of
         /// broken lines.
         fn file(&mut self, lines: usize, bad: u64) -> String {
-            let (mut v, mut vn, mut s) = (0i64, 0i64, String::new());
+            let (mut v, mut vn, mut vt, mut s) = (0i64, 0i64, 0i64, String::new());
             let nl = if self.below(4) == 0 { "\r\n" } else { "\n" };
             for _ in 0..lines {
                 let broken = self.below(1000) < bad;
-                let line = match self.below(20) {
+                let line = match self.below(22) {
                     0..=5 => {
                         v += 1;
                         let mut l = format!("v {} {} {}", self.float(), self.float(), self.float());
@@ -572,20 +829,36 @@ mod tests {
                             format!("vn 0 {} 1", self.below(9))
                         }
                     }
-                    8..=15 if v > 0 => self.face(v, vn, broken),
-                    16 => ["o body", "g", "g  part two ", "o", "usemtl red", "s 1"]
-                        [self.below(6) as usize]
+                    8..=15 if v > 0 => self.face([v, vn, vt], broken),
+                    16 => [
+                        "o body",
+                        "g",
+                        "g  part two ",
+                        "o",
+                        "usemtl red",
+                        "usemtl blue",
+                        "usemtl green",
+                        "usemtl",
+                        "usemtl  two words # comment",
+                        "s 1",
+                    ][self.below(10) as usize]
                         .into(),
-                    17 => [
-                        "vt 0.5 0.5",
+                    17 | 18 => {
+                        vt += 1;
+                        self.texcoord(broken)
+                    }
+                    19 => [
                         "# just a comment",
                         "",
                         "   ",
+                        "mtllib a.mtl",
+                        "mtllib b.mtl",
                         "mtllib missing.mtl",
                         "l 1 2",
-                    ][self.below(6) as usize]
+                        "vp 0.1",
+                    ][self.below(8) as usize]
                         .into(),
-                    18 if broken => ["p 1", "f 1", "f 1 2", "\u{feff}v 1 2 3", "f 0 1 2"]
+                    20 if broken => ["p 1", "f 1", "f 1 2", "\u{feff}v 1 2 3", "f 0 1 2"]
                         [self.below(5) as usize]
                         .into(),
                     _ => "vp 0.1".into(),
@@ -598,7 +871,38 @@ mod tests {
             }
             s
         }
-        fn face(&mut self, v: i64, vn: i64, broken: bool) -> String {
+        /// A `vt` line, of every form the sanitiser reads (`u v`, `u`, `u v w`, a word
+        /// it skips), or an unusable one when `broken`.
+        fn texcoord(&mut self, broken: bool) -> String {
+            let u = self.float();
+            if broken {
+                let forms = [format!("vt {u} nan"), "vt".into(), "vt x y".into()];
+                return forms[self.below(3) as usize].clone();
+            }
+            let (a, b) = (self.below(1001) as f64 / 1000.0, self.below(7) as f64 / 3.0);
+            match self.below(8) {
+                0 => format!("vt {a}"),
+                1 => format!("vt {a} {b} 0"),
+                2 => format!("vt {a} x"),
+                3 => format!("vt -0 {b}"),
+                _ => format!("vt {a:.6} {b:.6}"),
+            }
+        }
+        /// A reference to one of `n` elements so far: positive, negative, or out of range,
+        /// 0 or unreadable when `broken`; `1` when there are none yet.
+        fn sub_ref(&mut self, n: i64, broken: bool) -> String {
+            if broken {
+                let forms = [format!("{}", n + 1000), format!("-{}", n + 1), "0".into()];
+                return forms[self.below(3) as usize].clone();
+            }
+            match (n, self.below(3)) {
+                (0, _) => "1".into(),
+                (_, 0) => format!("-{}", 1 + self.below(n as u64)),
+                _ => format!("{}", 1 + self.below(n as u64)),
+            }
+        }
+        /// An `f` line against `[v, vn, vt]` elements so far.
+        fn face(&mut self, [v, vn, vt]: [i64; 3], broken: bool) -> String {
             let n = 3 + self.below(4) as usize;
             let mut l = String::from("f");
             for _ in 0..n {
@@ -608,16 +912,14 @@ mod tests {
                     2 if broken => -(v + 1),
                     _ => 1 + self.below(v as u64) as i64,
                 };
-                let nr = if vn > 0 {
-                    1 + self.below(vn as u64) as i64
-                } else {
-                    1
-                };
+                let [bn, bt] = [0; 2].map(|_| broken && self.below(4) == 0);
+                let nr = self.sub_ref(vn, bn);
+                let tr = self.sub_ref(vt, bt);
                 match self.below(5) {
                     0 => l.push_str(&format!(" {r}//{nr}")),
-                    1 => l.push_str(&format!(" {r}/1/{nr}")),
-                    2 => l.push_str(&format!(" {r}/1")),
-                    3 if broken => l.push_str(&format!(" {r}//-{}", vn + 2)),
+                    1 => l.push_str(&format!(" {r}/{tr}/{nr}")),
+                    2 => l.push_str(&format!(" {r}/{tr}")),
+                    3 if broken => l.push_str(&format!(" {r}/x/")),
                     _ => l.push_str(&format!(" {r}")),
                 }
             }
@@ -625,24 +927,43 @@ mod tests {
         }
     }
 
+    /// A folder with the generated files' `.mtl` libraries (`missing.mtl` is missing).
+    fn generated_mtl_dir() -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        let a = "newmtl red\nKd 1 0 0\nmap_Kd red.png\n\nnewmtl blue\nKd 0 0 1\nd 0.25\n";
+        std::fs::write(dir.path().join("a.mtl"), a).unwrap();
+        let b = "newmtl green\nKd 0 2 0\n\nnewmtl red\nKd 0.5 0 0\n";
+        std::fs::write(dir.path().join("b.mtl"), b).unwrap();
+        dir
+    }
+
     #[test]
     fn fast_path_equals_careful_path_on_generated_files() {
         let mut g = Gen(0x9e37_79b9_7f4a_7c15);
-        let (mut fast, mut total) = (0, 0);
+        let mtl = generated_mtl_dir();
+        let (mut fast, mut total, mut with_uvs, mut with_materials) = (0, 0, 0, 0);
         for i in 0..400 {
             let bad = [0, 0, 2, 20][i % 4];
             let lines = 20 + g.below(300) as usize;
             let text = g.file(lines, bad);
-            let name = PathBuf::from(format!("gen{i}.obj"));
-            fast += check(text.as_bytes(), &name, None) as usize;
+            let name = mtl.path().join(format!("gen{i}.obj"));
+            let dir = (i % 8 < 4).then_some(mtl.path());
+            let read_fast = check(text.as_bytes(), &name, dir);
+            // A clean file (UVs, materials and all) is always read fast.
+            assert!(read_fast || bad > 0, "gen{i} declined:\n{text}");
+            if let Some(l) = obj::load_fast(text.as_bytes(), &name, dir) {
+                with_uvs += !l.mesh.faces.uvs.is_empty() as usize;
+                with_materials += !l.mesh.faces.materials.is_empty() as usize;
+            }
+            fast += read_fast as usize;
             total += 1;
         }
-        // Both paths are exercised (files with `vt` or `usemtl` lines, about 85% of
-        // them, take the careful path).
+        // Both paths are exercised, and the fast one on files with UVs and materials.
         assert!(
-            fast > total / 10 && fast < total,
+            fast > total / 2 && fast < total,
             "{fast} of {total} read fast"
         );
+        assert!(with_uvs > total / 4 && with_materials > total / 4);
     }
 
     #[test]
