@@ -7,7 +7,9 @@
 #   1. examples/load_bench MESH 1, RUNS times, old and new build alternately: wall, CPU and
 #      MB/s of loading alone, and the digest of what was loaded (must be equal);
 #   2. gen-dataset -i MESH --depth 6 --orient none --views 4 --threads 2, old and new: every
-#      output file but the run's own statistics and logs must be byte-identical.
+#      output file but the run's statistics, logs, manifest and shapes table byte-identical
+#      (points, views), the shapes rows identical but for their stage seconds (with a Python
+#      that has pyarrow: GEN_DATASET_BENCH_VENV, default ~/.cache/gen-dataset-bench/venv).
 # Usage: scripts/bench/obj-uvs.sh [RUNS] OLD_DIR
 #   RUNS default 5; OLD_DIR: the target/release of a build before the fast path read UVs and
 #   materials (it needs examples/load_bench: copy examples/load_bench.rs into that tree).
@@ -60,11 +62,25 @@ for b in old new; do
     "$dir/gen-dataset" -i "$work/truck4_uv.obj" --depth 6 --orient none --views 4 --threads 2 \
     -o "$work/views.$b" --overwrite --progress quiet >/dev/null
   echo "views $b: $(cat "$work/views.$b.time")"
+  # manifest.json and the shapes table hold the run's stage seconds: compared below.
   (cd "$work/views.$b" && find . -type f ! -path './stats/*' ! -path './logs/*' ! -name '*.log' \
-    -print0 | sort -z | xargs -0 sha256sum) >"$work/views.$b.sums"
+    ! -name manifest.json ! -path './shapes/*' -print0 | sort -z | xargs -0 sha256sum) >"$work/views.$b.sums"
 done
 if cmp -s "$work/views.old.sums" "$work/views.new.sums"; then
-  echo "views: $(wc -l <"$work/views.new.sums") output files byte-identical"
+  echo "views: $(wc -l <"$work/views.new.sums") output files byte-identical (points, views, ...)"
 else
   echo "views: OUTPUTS DIFFER"; diff "$work/views.old.sums" "$work/views.new.sums" || true; exit 1
+fi
+py=${GEN_DATASET_BENCH_VENV:-$HOME/.cache/gen-dataset-bench/venv}/bin/python
+if [[ -x $py ]] && "$py" -c 'import pyarrow' 2>/dev/null; then
+  "$py" - "$work/views.old/shapes" "$work/views.new/shapes" <<'PY'
+import sys
+import pyarrow.parquet as pq
+rows = [pq.read_table(d).to_pylist() for d in sys.argv[1:]]
+strip = [[{k: v for k, v in r.items() if not (k.startswith("t_") and k.endswith("_s"))} for r in t] for t in rows]
+assert strip[0] == strip[1], "shapes rows differ beyond the stage seconds"
+print(f"shapes: {len(strip[0])} rows identical but for the stage seconds (t_*_s)")
+PY
+else
+  echo "shapes: not compared (no Python with pyarrow at $py)"
 fi
