@@ -115,7 +115,11 @@ pub enum OctreeError {
 struct Ctx<'a> {
     positions: &'a [DVec3],
     triangles: &'a [[u32; 3]],
-    bounds: Vec<(DVec3, DVec3)>,
+    /// Per triangle, its bounding box rounded outwards to `f32` (half the bytes of the
+    /// exact box). A box only picks the children a triangle may meet, never decides an
+    /// overlap: a wider box can only add children, which the exact test then rejects, so the
+    /// tree is the same as with the exact boxes.
+    bounds: Vec<OuterBox>,
     depth: u8,
     /// Bytes of the leaves built so far, over every thread.
     used: AtomicU64,
@@ -198,11 +202,11 @@ pub fn build_within(
     if depth == 0 || depth > MAX_DEPTH {
         return Err(OctreeError::Depth(depth));
     }
-    let bounds: Vec<(DVec3, DVec3)> = triangles
+    let bounds: Vec<OuterBox> = triangles
         .par_iter()
         .map(|t| {
             let [a, b, c] = t.map(|v| positions[v as usize]);
-            (a.min(b).min(c), a.max(b).max(c))
+            OuterBox::new(a.min(b).min(c), a.max(b).max(c))
         })
         .collect();
     let ctx = Ctx {
@@ -288,10 +292,11 @@ impl Ctx<'_> {
         let boxes: [Aabb3; 8] =
             std::array::from_fn(|c| cell_box(child_min(min, half, c), level + 1, self.depth));
         for &t in tris {
-            let (lo, hi) = self.bounds[t as usize];
+            let OuterBox { lo, hi } = self.bounds[t as usize];
             // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
             let ax = |a: usize| -> u8 {
-                (if lo[a] <= mid[a] { 1 } else { 0 }) | (if hi[a] >= mid[a] { 2 } else { 0 })
+                (if f64::from(lo[a]) <= mid[a] { 1 } else { 0 })
+                    | (if f64::from(hi[a]) >= mid[a] { 2 } else { 0 })
             };
             let (mx, my, mz) = (ax(0), ax(1), ax(2));
             let mut candidates = [0usize; 8];
@@ -423,6 +428,30 @@ impl Ctx<'_> {
     }
 }
 
+/// A box rounded outwards to `f32`: `lo <= ` the exact minimum, `hi >=` the exact maximum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct OuterBox {
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl OuterBox {
+    fn new(lo: DVec3, hi: DVec3) -> Self {
+        let down = |x: f64| {
+            let f = x as f32;
+            if f64::from(f) > x { f.next_down() } else { f }
+        };
+        let up = |x: f64| {
+            let f = x as f32;
+            if f64::from(f) < x { f.next_up() } else { f }
+        };
+        Self {
+            lo: lo.to_array().map(down),
+            hi: hi.to_array().map(up),
+        }
+    }
+}
+
 #[inline]
 fn child_min(min: [u32; 3], half: u32, c: usize) -> [u32; 3] {
     [
@@ -456,6 +485,36 @@ mod tests {
         assert_eq!(vol, n * n * n);
         for c in 0..tree.surface.len() {
             assert_eq!(tree.cell_triangles(c), &[0]);
+        }
+    }
+
+    #[test]
+    fn outer_boxes_contain_the_exact_boxes() {
+        let xs = [
+            0.0,
+            -0.0,
+            0.1,
+            -0.1,
+            0.5,
+            -0.5,
+            1.0 / 3.0,
+            -1.0 / 3.0,
+            1e-40,
+            -1e-40,
+            0.499_999_999_999,
+            f64::from(0.3f32),
+        ];
+        for &x in &xs {
+            let b = OuterBox::new(DVec3::splat(x), DVec3::splat(x));
+            for a in 0..3 {
+                assert!(f64::from(b.lo[a]) <= x && x <= f64::from(b.hi[a]), "{x}");
+                // Tight: at most one f32 step away.
+                assert!(b.lo[a].next_up() as f64 > x || b.lo[a] as f64 == x, "{x}");
+                assert!(
+                    (b.hi[a].next_down() as f64) < x || b.hi[a] as f64 == x,
+                    "{x}"
+                );
+            }
         }
     }
 

@@ -41,11 +41,40 @@ fn direction(sum: DVec3, mag: f64) -> DVec3 {
 pub struct PseudoNormals {
     /// Unit normal per triangle (zero for a degenerate triangle).
     pub face: Vec<DVec3>,
-    /// Per triangle, the pseudo-normal of its edges 0, 1, 2 (edge `e` runs from corner
-    /// `e` to corner `(e + 1) % 3`).
-    pub edge: Vec<[DVec3; 3]>,
+    /// Per triangle, how the pseudo-normal of its edges 0, 1, 2 is found (edge `e` runs
+    /// from corner `e` to corner `(e + 1) % 3`): [`PseudoNormals::edge`] reads it.
+    edges: Vec<[EdgeRecord; 3]>,
+    /// The pseudo-normals of the edges shared by three faces or more (non-manifold), which
+    /// cannot be summed on the fly from one other face.
+    shared: Vec<DVec3>,
     /// Per vertex, the angle-weighted pseudo-normal.
     pub vertex: Vec<DVec3>,
+}
+
+/// How the pseudo-normal of one edge of a triangle is found, in 4 bytes instead of the 24
+/// of the normal itself: the normal of a manifold edge is summed on the fly from the two
+/// face normals, in the order the full table summed them (lower triangle slot first), so it
+/// is bit-identical to it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EdgeRecord(u32);
+
+impl EdgeRecord {
+    /// A boundary edge: used by this face alone.
+    const BOUNDARY: u32 = u32::MAX;
+    /// Set on an index into [`PseudoNormals::shared`].
+    const SHARED: u32 = 1 << 31;
+
+    /// The edge is shared with the face slot `other` (`3 * triangle + edge`) and no other.
+    fn manifold(other: u32) -> Self {
+        debug_assert!(other < Self::SHARED);
+        Self(other)
+    }
+
+    /// The edge's normal is `shared[index]`.
+    fn shared(index: u32) -> Self {
+        debug_assert!(index < Self::SHARED);
+        Self(index | Self::SHARED)
+    }
 }
 
 impl PseudoNormals {
@@ -88,39 +117,43 @@ impl PseudoNormals {
             .zip(&weight)
             .for_each(|(v, &m)| *v = direction(*v, m));
 
-        // Edge normals: group the (undirected edge, triangle, slot) records (distinct, so
-        // the parallel sort gives one order).
-        let mut records: Vec<(u32, u32, u32)> = triangles
-            .par_iter()
-            .enumerate()
-            .flat_map_iter(|(ti, t)| {
-                (0..3).map(move |e| {
-                    let (a, b) = (t[e], t[(e + 1) % 3]);
-                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                    (lo, hi, (ti as u32) * 3 + e as u32)
-                })
-            })
-            .collect();
-        records.par_sort_unstable();
-        let mut edge = vec![[DVec3::ZERO; 3]; triangles.len()];
-        let mut start = 0;
-        while start < records.len() {
-            let key = (records[start].0, records[start].1);
-            let mut end = start;
-            let (mut sum, mut mag) = (DVec3::ZERO, 0.0);
-            while end < records.len() && (records[end].0, records[end].1) == key {
-                let n = face[(records[end].2 / 3) as usize];
-                sum += n;
-                mag += n.length();
-                end += 1;
-            }
-            let n = direction(sum, mag);
-            for r in &records[start..end] {
-                edge[(r.2 / 3) as usize][(r.2 % 3) as usize] = n;
-            }
-            start = end;
+        let (edges, shared) = edge_records(triangles, &face);
+        Self {
+            face,
+            edges,
+            shared,
+            vertex,
         }
-        Self { face, edge, vertex }
+    }
+
+    /// The pseudo-normal of edge `e` (from corner `e` to corner `(e + 1) % 3`) of triangle
+    /// `tri`: the normalised sum of the unit normals of every face using the edge, added in
+    /// ascending face order; zero when the sum cancels.
+    #[inline]
+    pub fn edge(&self, tri: usize, e: usize) -> DVec3 {
+        let r = self.edges[tri][e].0;
+        if r == EdgeRecord::BOUNDARY {
+            let n = self.face[tri];
+            let (sum, mag) = (DVec3::ZERO + n, 0.0 + n.length());
+            direction(sum, mag)
+        } else if r & EdgeRecord::SHARED != 0 {
+            self.shared[(r & !EdgeRecord::SHARED) as usize]
+        } else {
+            let (a, b) = (tri as u32 * 3 + e as u32, r);
+            let (first, second) = if a < b { (a, b) } else { (b, a) };
+            let (n1, n2) = (
+                self.face[(first / 3) as usize],
+                self.face[(second / 3) as usize],
+            );
+            let (sum, mag) = (DVec3::ZERO + n1 + n2, 0.0 + n1.length() + n2.length());
+            direction(sum, mag)
+        }
+    }
+
+    /// Bytes the pseudo-normals hold (their vectors' capacities).
+    pub fn bytes(&self) -> u64 {
+        (24 * (self.face.capacity() + self.shared.capacity() + self.vertex.capacity())
+            + 12 * self.edges.capacity()) as u64
     }
 
     /// The pseudo-normal for a closest point on `feature` of triangle `tri` whose
@@ -129,11 +162,64 @@ impl PseudoNormals {
     pub fn normal(&self, tri: usize, corners: &[u32; 3], feature: Feature) -> DVec3 {
         let n = match feature {
             Feature::Face => return self.face[tri],
-            Feature::Edge(e) => self.edge[tri][e as usize],
+            Feature::Edge(e) => self.edge(tri, e as usize),
             Feature::Vertex(v) => self.vertex[corners[v as usize] as usize],
         };
         if n == DVec3::ZERO { self.face[tri] } else { n }
     }
+}
+
+/// The edge records of every triangle, and the normals of the edges of three faces or
+/// more: the (undirected edge, face slot) records are sorted (distinct, so the parallel sort
+/// gives one order) and grouped by edge.
+fn edge_records(triangles: &[[u32; 3]], face: &[DVec3]) -> (Vec<[EdgeRecord; 3]>, Vec<DVec3>) {
+    let mut records: Vec<(u32, u32, u32)> = triangles
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(ti, t)| {
+            (0..3).map(move |e| {
+                let (a, b) = (t[e], t[(e + 1) % 3]);
+                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                (lo, hi, (ti as u32) * 3 + e as u32)
+            })
+        })
+        .collect();
+    records.par_sort_unstable();
+    let mut edges = vec![[EdgeRecord(EdgeRecord::BOUNDARY); 3]; triangles.len()];
+    let mut shared = Vec::new();
+    let mut set = |slot: u32, r: EdgeRecord| edges[(slot / 3) as usize][(slot % 3) as usize] = r;
+    let mut start = 0;
+    while start < records.len() {
+        let key = (records[start].0, records[start].1);
+        let end = start
+            + records[start..]
+                .iter()
+                .take_while(|r| (r.0, r.1) == key)
+                .count();
+        let group = &records[start..end];
+        match group {
+            [_] => {}
+            [a, b] => {
+                set(a.2, EdgeRecord::manifold(b.2));
+                set(b.2, EdgeRecord::manifold(a.2));
+            }
+            _ => {
+                let (mut sum, mut mag) = (DVec3::ZERO, 0.0);
+                for r in group {
+                    let n = face[(r.2 / 3) as usize];
+                    sum += n;
+                    mag += n.length();
+                }
+                let index = EdgeRecord::shared(shared.len() as u32);
+                shared.push(direction(sum, mag));
+                for r in group {
+                    set(r.2, index);
+                }
+            }
+        }
+        start = end;
+    }
+    (edges, shared)
 }
 
 #[cfg(test)]
@@ -155,7 +241,7 @@ mod tests {
         // the face normal.
         for (t, n) in pn.face.iter().enumerate() {
             for e in 0..3 {
-                assert!(pn.edge[t][e].dot(*n) > 0.5);
+                assert!(pn.edge(t, e).dot(*n) > 0.5);
             }
         }
     }
@@ -196,7 +282,7 @@ mod tests {
             "the test needs a rounding residue: {residues:?}"
         );
         for e in 0..3 {
-            assert_eq!(pn.edge[0][e], DVec3::ZERO);
+            assert_eq!(pn.edge(0, e), DVec3::ZERO);
             assert_eq!(pn.normal(0, &[1, 2, 0], Feature::Edge(e as u8)), pn.face[0]);
         }
         for v in 0..3 {
@@ -210,16 +296,16 @@ mod tests {
             DVec3::new(0.0, 1.0, 1e-6),
         ];
         let fold = PseudoNormals::compute(&q, &[[0, 1, 2], [1, 0, 3]]);
-        assert!(fold.edge[0][0].length() > 0.99);
+        assert!(fold.edge(0, 0).length() > 0.99);
     }
 
     #[test]
     fn boundary_edge_takes_its_face_normal_and_cancelling_falls_back() {
         let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y];
         let pn = PseudoNormals::compute(&p, &[[0, 1, 2]]);
-        assert_eq!(pn.edge[0][0], DVec3::Z);
+        assert_eq!(pn.edge(0, 0), DVec3::Z);
         let both = PseudoNormals::compute(&p, &[[0, 1, 2], [0, 2, 1]]);
-        assert_eq!(both.edge[0][0], DVec3::ZERO);
+        assert_eq!(both.edge(0, 0), DVec3::ZERO);
         assert_eq!(both.normal(0, &[0, 1, 2], Feature::Edge(0)), DVec3::Z);
         assert_eq!(both.normal(1, &[0, 2, 1], Feature::Edge(0)), -DVec3::Z);
     }

@@ -106,13 +106,20 @@ pub struct OrientStats {
 /// Orients `mesh` (cleaned: welded, no degenerate or repeated faces), as a scene when
 /// `scene` (or `params.scene`). Returns the new mesh, the counters and the seconds spent.
 pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientStats, f64) {
+    orient_owned(mesh.clone(), params, scene)
+}
+
+/// [`orient`], taking the mesh: its triangles and its scratch (incidence, adjacency) are
+/// freed before the ray BVH is built, and its positions move into the result, so a big
+/// mesh is not held twice.
+pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientStats, f64) {
     let t0 = Instant::now();
     let mut stats = OrientStats::default();
     if params.mode == OrientMode::None
         || mesh.triangles.is_empty()
         || mesh.triangles.len() > rays::MAX_FACES
     {
-        return (mesh.clone(), stats, t0.elapsed().as_secs_f64());
+        return (mesh, stats, t0.elapsed().as_secs_f64());
     }
     let vertices = mesh.positions.len();
     let loaded = incidence::Incidence::build(&mesh.triangles, vertices);
@@ -121,24 +128,38 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
     let inc = if kept.len() == mesh.triangles.len() {
         loaded
     } else {
+        drop(loaded);
         incidence::Incidence::build(&tris, vertices)
     };
     stats.double_sided_removed = (mesh.triangles.len() - tris.len()) as u64;
-    let faces = mesh.faces.select(&kept);
-    let pos = unit_frame(mesh);
-    let geo: Vec<(DVec3, f64)> = tris
+    let bounds = mesh.bounds().expect("non-empty");
+    let Mesh {
+        positions,
+        triangles,
+        faces,
+    } = mesh;
+    drop(triangles);
+    let faces =
+        if kept.len() == tris.len() && kept.iter().enumerate().all(|(i, &k)| k as usize == i) {
+            faces
+        } else {
+            faces.select(&kept)
+        };
+    drop(kept);
+    let pos = unit_frame(&positions, bounds);
+    let (normals, area): (Vec<DVec3>, Vec<f64>) = tris
         .par_iter()
         .map(|t| {
             let [a, b, c] = t.map(|v| pos[v as usize]);
             let n = (b - a).cross(c - a);
             (n.normalize_or_zero(), 0.5 * n.length())
         })
-        .collect();
-    let normals: Vec<DVec3> = geo.iter().map(|g| g.0).collect();
-    let area: Vec<f64> = geo.iter().map(|g| g.1).collect();
+        .unzip();
     let authored = authored_signs(&faces.normals, &normals);
     let adj = adjacency::Adjacency::build(&pos, &tris, &inc);
+    drop(inc);
     let parts = parts::Parts::build(&adj, &pos, &tris);
+    drop(adj);
     let sampled = sample(&parts, params.samples_per_part);
     let k = params.rays_per_side.max(1) as usize;
     let scene = scene || params.scene;
@@ -166,6 +187,8 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
     } else {
         viewpoints::Observed::default()
     };
+    // The ray BVH is the orientation's biggest structure: gone before deciding.
+    drop(bvh);
     stats.interior_viewpoints = seen.hits.len() as u64;
     stats.rays += seen.rays;
     let decision = decide::decide(&decide::Inputs {
@@ -193,7 +216,7 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
     }
     (
         Mesh {
-            positions: mesh.positions.clone(),
+            positions,
             triangles: tris,
             faces,
         },
@@ -203,12 +226,11 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
 }
 
 /// The mesh's positions in a unit frame: bounding box centred, longest side 1.
-fn unit_frame(mesh: &Mesh) -> Vec<DVec3> {
-    let (lo, hi) = mesh.bounds().expect("non-empty");
+fn unit_frame(positions: &[[f32; 3]], (lo, hi): ([f64; 3], [f64; 3])) -> Vec<DVec3> {
     let (lo, hi) = (DVec3::from_array(lo), DVec3::from_array(hi));
     let scale = 1.0 / (hi - lo).max_element().max(f64::MIN_POSITIVE);
     let centre = (lo + hi) * 0.5;
-    mesh.positions
+    positions
         .par_iter()
         .map(|p| (DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) - centre) * scale)
         .collect()

@@ -81,8 +81,8 @@ pub fn fixed_bytes(
     index: &PlaneIndex,
     columns: usize,
 ) -> u64 {
-    let v = 24 * (positions.len() + normals.vertex.len()) as u64;
-    let t = (12 + 24 + 72) * triangles.len().max(normals.face.len()) as u64;
+    let v = 24 * positions.len() as u64;
+    let t = 12 * triangles.len() as u64 + normals.bytes();
     // A BVH holds a node and a reordered triangle per triangle, about 64 bytes each.
     let b = bvh.map_or(0, |_| 64 * triangles.len() as u64);
     v + t + b + tree.bytes() + index.bytes() + WRITER_BYTES_PER_COLUMN * columns as u64

@@ -261,14 +261,36 @@ pub fn octree_mesh(
     file: &str,
     limit: Option<&MemoryShare>,
 ) -> Result<(Labelled<()>, Option<ClosestBvh>), ProcessError> {
+    let (cleaned, times) = clean_mesh(mesh, file)?;
+    octree_cleaned(cleaned, times, params, file, limit)
+}
+
+/// The cleaned mesh, what cleaning did, and the stage times with `clean` filled in.
+fn clean_mesh(
+    mesh: &crate::mesh::Mesh,
+    file: &str,
+) -> Result<((crate::mesh::Mesh, clean::CleanStats), StageTimes), ProcessError> {
     let mut times = StageTimes::default();
     let t1 = Instant::now();
-    let (mesh, clean_stats) = clean::clean(mesh).map_err(|source| ProcessError::Clean {
+    let cleaned = clean::clean(mesh).map_err(|source| ProcessError::Clean {
         file: file.to_string(),
         source,
     })?;
     times.clean = t1.elapsed().as_secs_f64();
-    let (mesh, orient_stats, orient_s) = crate::orient::orient(&mesh, &params.orientation, false);
+    Ok((cleaned, times))
+}
+
+/// [`octree_mesh`] from the cleaned mesh, which it takes: each stage's input is dropped as
+/// soon as the next stage has its output, so a big mesh is never held twice.
+fn octree_cleaned(
+    (mesh, clean_stats): (crate::mesh::Mesh, clean::CleanStats),
+    mut times: StageTimes,
+    params: &Params,
+    file: &str,
+    limit: Option<&MemoryShare>,
+) -> Result<(Labelled<()>, Option<ClosestBvh>), ProcessError> {
+    let (mesh, orient_stats, orient_s) =
+        crate::orient::orient_owned(mesh, &params.orientation, false);
     times.orient = orient_s;
     let t2 = Instant::now();
 
@@ -278,6 +300,12 @@ pub fn octree_mesh(
             source,
         }
     })?;
+    // What is kept of the oriented mesh: its face data and, for the error of a shape that
+    // misses the cube, its bounds.
+    let source_bounds = mesh.bounds().unwrap_or_default();
+    let faces = mesh.faces;
+    drop(mesh.positions);
+    drop(mesh.triangles);
     let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
     let bvh = (params.closest == Closest::Global)
         .then(|| ClosestBvh::build(&norm.positions, &norm.triangles));
@@ -310,7 +338,7 @@ pub fn octree_mesh(
     })?;
     times.octree = t3.elapsed().as_secs_f64();
     if tree.surface.is_empty() && !params.allow_empty {
-        let (lo, hi) = mesh.bounds().unwrap_or_default();
+        let (lo, hi) = source_bounds;
         return Err(ProcessError::NoSurface {
             file: file.to_string(),
             region: cube_in_source(&params.normalisation, &norm.transform),
@@ -322,7 +350,7 @@ pub fn octree_mesh(
         normals,
         tree,
         labels: (),
-        faces: mesh.faces,
+        faces,
         clean: clean_stats,
         orient: orient_stats,
         times,
@@ -423,8 +451,9 @@ pub fn process_within(
     } else {
         params
     };
-    let (l, bvh) = octree_mesh(&mesh, params, &file, limit)?;
+    let (cleaned, times) = clean_mesh(&mesh, &file)?;
     drop(mesh);
+    let (l, bvh) = octree_cleaned(cleaned, times, params, &file, limit)?;
     let mut times = l.times;
     times.load = load;
     let t5 = Instant::now();
