@@ -10,10 +10,15 @@ use crate::geometry::{Feature, closest_point_on_triangle};
 use glam::{DVec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
-    bvh2::{Bvh2, builder::build_bvh2_from_tris},
+    aabb::Aabb,
+    bvh2::{
+        Bvh2,
+        builder::{build_bvh2, build_bvh2_from_tris},
+    },
     ray::{Ray, RayHit},
     triangle::Triangle,
 };
+use rayon::prelude::*;
 use std::time::Duration;
 
 /// Widening of the `f32` node boxes in the distance bound, in cube units.
@@ -112,24 +117,33 @@ impl RayBvh {
     /// Builds the ray BVH of `triangles` over `positions` for about `rays` rays: the wide
     /// tree when there are at least as many rays as triangles, else the binary one (its
     /// build is several times faster, which is what counts then).
+    ///
+    /// The tree is built from the triangles' boxes (what obvhs's builders read of a
+    /// triangle when they do not split it), and the `f32` triangles the rays test are made
+    /// once the builder's scratch is freed, so the two are never held together.
     pub fn build_for_rays(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> Self {
-        let tris = obvhs_triangles(positions, triangles);
+        let boxes: Vec<Aabb> = triangles
+            .par_iter()
+            .map(|t| obvhs_triangle(positions, t).aabb())
+            .collect();
         let mut build_time = Duration::ZERO;
-        let tree = if tris.is_empty() {
+        let fastest = BvhBuildParams::fastest_build();
+        let fast = BvhBuildParams::fast_build();
+        // Neither splits triangles, so the boxes are all the builders need.
+        debug_assert!(!fastest.pre_split && !fast.pre_split);
+        let tree = if boxes.is_empty() {
             RayTree::Wide(obvhs::cwbvh::CwBvh::default())
-        } else if rays < tris.len() as u64 {
-            RayTree::Binary(build_bvh2_from_tris(
-                &tris,
-                BvhBuildParams::fastest_build(),
-                &mut build_time,
-            ))
+        } else if rays < boxes.len() as u64 {
+            RayTree::Binary(build_bvh2(&boxes, fastest, &mut build_time))
         } else {
-            RayTree::Wide(obvhs::cwbvh::builder::build_cwbvh_from_tris(
-                &tris,
-                BvhBuildParams::fast_build(),
+            RayTree::Wide(obvhs::cwbvh::builder::build_cwbvh(
+                &boxes,
+                fast,
                 &mut build_time,
             ))
         };
+        drop(boxes);
+        let tris = obvhs_triangles(positions, triangles);
         Self { tree, tris }
     }
 
@@ -163,12 +177,16 @@ impl RayBvh {
 /// The mesh's triangles as obvhs primitives (`f32`).
 fn obvhs_triangles(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<Triangle> {
     triangles
-        .iter()
-        .map(|t| {
-            let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
-            Triangle { v0, v1, v2 }
-        })
+        .par_iter()
+        .map(|t| obvhs_triangle(positions, t))
         .collect()
+}
+
+/// One triangle as an obvhs primitive (`f32`).
+#[inline]
+fn obvhs_triangle(positions: &[DVec3], t: &[u32; 3]) -> Triangle {
+    let [v0, v1, v2] = t.map(|v| positions[v as usize].as_vec3a());
+    Triangle { v0, v1, v2 }
 }
 
 fn box_dist2(p: DVec3, node: &obvhs::bvh2::node::Bvh2Node) -> f64 {

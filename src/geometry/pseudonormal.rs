@@ -226,6 +226,128 @@ fn edge_records(triangles: &[[u32; 3]], face: &[DVec3]) -> (Vec<[EdgeRecord; 3]>
 mod tests {
     use super::*;
 
+    /// The full per-triangle edge table the records replace: every edge's normal summed
+    /// over its faces in ascending face-slot order (the code before the records).
+    fn full_edge_table(triangles: &[[u32; 3]], face: &[DVec3]) -> Vec<[DVec3; 3]> {
+        let mut records: Vec<(u32, u32, u32)> = Vec::new();
+        for (ti, t) in triangles.iter().enumerate() {
+            for e in 0..3 {
+                let (a, b) = (t[e], t[(e + 1) % 3]);
+                records.push((a.min(b), a.max(b), ti as u32 * 3 + e as u32));
+            }
+        }
+        records.sort_unstable();
+        let mut edge = vec![[DVec3::ZERO; 3]; triangles.len()];
+        let mut start = 0;
+        while start < records.len() {
+            let key = (records[start].0, records[start].1);
+            let mut end = start;
+            let (mut sum, mut mag) = (DVec3::ZERO, 0.0);
+            while end < records.len() && (records[end].0, records[end].1) == key {
+                let n = face[(records[end].2 / 3) as usize];
+                sum += n;
+                mag += n.length();
+                end += 1;
+            }
+            let n = direction(sum, mag);
+            for r in &records[start..end] {
+                edge[(r.2 / 3) as usize][(r.2 % 3) as usize] = n;
+            }
+            start = end;
+        }
+        edge
+    }
+
+    /// The vertices and triangles of a triangulated OBJ fixture (`v` and `f` lines only).
+    fn fixture(name: &str) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures")
+            .join(name);
+        let text = std::fs::read_to_string(&path).expect("fixture");
+        let (mut p, mut t) = (Vec::new(), Vec::new());
+        for line in text.lines() {
+            let mut w = line.split_whitespace();
+            match w.next() {
+                Some("v") => {
+                    let c: Vec<f64> = w.take(3).map(|x| x.parse().expect("number")).collect();
+                    p.push(DVec3::new(c[0], c[1], c[2]));
+                }
+                Some("f") => {
+                    let v: Vec<u32> = w
+                        .map(|x| x.split('/').next().unwrap().parse::<u32>().unwrap() - 1)
+                        .collect();
+                    // A fan over polygons, as the loader triangulates them.
+                    for k in 1..v.len() - 1 {
+                        t.push([v[0], v[k], v[k + 1]]);
+                    }
+                }
+                _ => {}
+            }
+        }
+        (p, t)
+    }
+
+    #[test]
+    fn edge_records_give_the_full_tables_normals_bit_for_bit() {
+        let mut meshes: Vec<(String, Vec<DVec3>, Vec<[u32; 3]>)> = [
+            "classic/spot_triangulated.obj",
+            "classic/blub_open.obj",
+            "garments/cloth_z_up.obj",
+            "garments/makehuman/female_casualsuit01.obj",
+        ]
+        .iter()
+        .map(|n| {
+            let (p, t) = fixture(n);
+            (n.to_string(), p, t)
+        })
+        .collect();
+        // Non-manifold edges (three and four faces on edge 0-1), a repeated face, opposite
+        // twins that cancel, and a degenerate face.
+        let p = vec![
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::Y,
+            DVec3::Z,
+            DVec3::new(0.3, -1.0, 0.2),
+            DVec3::new(0.5, 0.0, 0.0),
+        ];
+        let t = vec![
+            [0, 1, 2],
+            [1, 0, 3],
+            [0, 1, 4],
+            [1, 0, 2],
+            [2, 3, 4],
+            [3, 2, 4],
+            [0, 5, 1],
+            [2, 3, 4],
+        ];
+        meshes.push(("hand-made".to_string(), p, t));
+        let mut kinds = [0usize; 3];
+        for (name, p, t) in &meshes {
+            let pn = PseudoNormals::compute(p, t);
+            let want = full_edge_table(t, &pn.face);
+            for (ti, w) in want.iter().enumerate() {
+                for e in 0..3 {
+                    let got = pn.edge(ti, e);
+                    let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+                    assert_eq!(bits(got), bits(w[e]), "{name}: triangle {ti} edge {e}");
+                    let r = pn.edges[ti][e].0;
+                    kinds[if r == EdgeRecord::BOUNDARY {
+                        0
+                    } else if r & EdgeRecord::SHARED != 0 {
+                        1
+                    } else {
+                        2
+                    }] += 1;
+                }
+            }
+        }
+        assert!(
+            kinds.iter().all(|&k| k > 0),
+            "every kind of record: {kinds:?}"
+        );
+    }
+
     #[test]
     fn cube_corner_pseudo_normal_points_outward_diagonally() {
         // Unit cube, outward winding.

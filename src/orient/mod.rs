@@ -147,15 +147,9 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
         };
     drop(kept);
     let pos = unit_frame(&positions, bounds);
-    let (normals, area): (Vec<DVec3>, Vec<f64>) = tris
-        .par_iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|v| pos[v as usize]);
-            let n = (b - a).cross(c - a);
-            (n.normalize_or_zero(), 0.5 * n.length())
-        })
-        .unzip();
-    let authored = authored_signs(&faces.normals, &normals);
+    // The face normals and areas are made when needed (and the normals twice), so that
+    // neither is held while the ray BVH is built.
+    let authored = authored_signs(&faces.normals, &face_normals(&pos, &tris));
     let adj = adjacency::Adjacency::build(&pos, &tris, &inc);
     drop(inc);
     let parts = parts::Parts::build(&adj, &pos, &tris);
@@ -169,6 +163,7 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
         0
     };
     let bvh = RayBvh::build_for_rays(&pos, &tris, (sampled.len() * 2 * k) as u64 + viewpoint_rays);
+    let normals = face_normals(&pos, &tris);
     let scene_rays = rays::Scene {
         pos: &pos,
         tris: &tris,
@@ -189,6 +184,8 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
     };
     // The ray BVH is the orientation's biggest structure: gone before deciding.
     drop(bvh);
+    drop(normals);
+    let area = face_areas(&pos, &tris);
     stats.interior_viewpoints = seen.hits.len() as u64;
     stats.rays += seen.rays;
     let decision = decide::decide(&decide::Inputs {
@@ -223,6 +220,26 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
         stats,
         t0.elapsed().as_secs_f64(),
     )
+}
+
+/// The unit normal of every face (zero for a degenerate face).
+fn face_normals(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<DVec3> {
+    tris.par_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| pos[v as usize]);
+            (b - a).cross(c - a).normalize_or_zero()
+        })
+        .collect()
+}
+
+/// The area of every face.
+fn face_areas(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<f64> {
+    tris.par_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| pos[v as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .collect()
 }
 
 /// The mesh's positions in a unit frame: bounding box centred, longest side 1.
