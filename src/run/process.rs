@@ -302,7 +302,7 @@ fn octree_cleaned(
     })?;
     // What is kept of the oriented mesh: its face data and, for the error of a shape that
     // misses the cube, its bounds.
-    let source_bounds = mesh.bounds().unwrap_or_default();
+    let source_bounds = bounds(&mesh);
     let faces = mesh.faces;
     drop(mesh.positions);
     drop(mesh.triangles);
@@ -645,6 +645,39 @@ fn cube_in_source(
         }
         Normalisation::Fit { margin } => format!("the cube {cube} (fitted, margin {margin})"),
     }
+}
+
+/// [`crate::mesh::Mesh::bounds`] (zero for a mesh without faces), in parallel: a minimum and
+/// a maximum do not depend on the order they are taken in.
+fn bounds(mesh: &crate::mesh::Mesh) -> ([f64; 3], [f64; 3]) {
+    use rayon::prelude::*;
+    if mesh.triangles.is_empty() {
+        return Default::default();
+    }
+    let p = &mesh.positions;
+    mesh.triangles
+        .par_iter()
+        .fold(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), t| {
+                for &v in t {
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(p[v as usize][a] as f64);
+                        hi[a] = hi[a].max(p[v as usize][a] as f64);
+                    }
+                }
+                (lo, hi)
+            },
+        )
+        .reduce(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(a, b), (c, d)| {
+                (
+                    std::array::from_fn(|k| a[k].min(c[k])),
+                    std::array::from_fn(|k| b[k].max(d[k])),
+                )
+            },
+        )
 }
 
 /// `[x, y, z]..[x, y, z]` with at most six decimals.
