@@ -9,7 +9,6 @@ use gen_dataset::geometry::pseudonormal::PseudoNormals;
 use gen_dataset::mesh::Mesh;
 use gen_dataset::mesh::procedural;
 use gen_dataset::run::process::Labelled;
-use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::HashSet;
 
@@ -253,11 +252,7 @@ fn sharp_wedge_needs_pseudo_normals() {
     let pos = &l.normalised.positions;
     let tris = &l.normalised.triangles;
     // Face normals only: zero edge and vertex pseudo-normals fall back to face normals.
-    let face_only = PseudoNormals {
-        face: l.normals.face.clone(),
-        edge: vec![[DVec3::ZERO; 3]; tris.len()],
-        vertex: vec![DVec3::ZERO; pos.len()],
-    };
+    let face_only = PseudoNormals::faces_only(l.normals.face.clone(), pos.len());
     let cells = brute_cells(pos, tris, depth);
     let surface = gen_dataset::field::label::Surface {
         positions: pos,

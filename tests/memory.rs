@@ -116,13 +116,21 @@ fn a_shape_over_the_limit_fails_with_the_limit_while_the_others_are_written() {
         "topology/disk.obj",
         "classic/blub_open.obj",
     ];
-    // 30 MB: the disk fits (plane by plane); spot does not even plane by plane (found
-    // before labelling), nor blub (found by the writer after some planes).
+    // 28.3 MB: the disk fits (plane by plane); spot does not even plane by plane (found
+    // before labelling), nor blub (found by the writer after some planes). (30 MB before the
+    // pseudo-normals shrank to their real size in the estimate: blub fits in 30 MB now.)
     let (out, o) = label(
         dir.path(),
         "over",
         &three,
-        &["--threads", "2", "--in-flight", "1", "--max-memory", "30M"],
+        &[
+            "--threads",
+            "2",
+            "--in-flight",
+            "1",
+            "--max-memory",
+            "28.3M",
+        ],
     );
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let failures = std::fs::read_to_string(out.join("failures/00000.jsonl")).unwrap();
@@ -144,7 +152,7 @@ fn a_shape_over_the_limit_fails_with_the_limit_while_the_others_are_written() {
         assert_eq!(f["stage"], "label", "{f}");
         let e = f["error"].as_str().unwrap();
         assert!(
-            e.contains("--max-memory 30.00 MB") && e.contains("even plane by plane"),
+            e.contains("--max-memory 28.30 MB") && e.contains("even plane by plane"),
             "{e}"
         );
         assert!(e.contains(f["source"].as_str().unwrap()), "{e}");

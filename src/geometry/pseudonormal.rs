@@ -126,6 +126,18 @@ impl PseudoNormals {
         }
     }
 
+    /// Pseudo-normals that are the face normals `face` everywhere: every edge and vertex
+    /// pseudo-normal (of `vertices` vertices) is zero, so [`PseudoNormals::normal`] falls
+    /// back to the face's normal (the sign rule of face normals only, for comparisons).
+    pub fn faces_only(face: Vec<DVec3>, vertices: usize) -> Self {
+        Self {
+            edges: vec![[EdgeRecord::shared(0); 3]; face.len()],
+            face,
+            shared: vec![DVec3::ZERO],
+            vertex: vec![DVec3::ZERO; vertices],
+        }
+    }
+
     /// The pseudo-normal of edge `e` (from corner `e` to corner `(e + 1) % 3`) of triangle
     /// `tri`: the normalised sum of the unit normals of every face using the edge, added in
     /// ascending face order; zero when the sum cancels.
@@ -346,6 +358,22 @@ mod tests {
             kinds.iter().all(|&k| k > 0),
             "every kind of record: {kinds:?}"
         );
+    }
+
+    #[test]
+    fn faces_only_falls_back_to_the_face_normal_everywhere() {
+        let (p, t) = fixture("classic/spot_triangulated.obj");
+        let full = PseudoNormals::compute(&p, &t);
+        let only = PseudoNormals::faces_only(full.face.clone(), p.len());
+        for (ti, tri) in t.iter().enumerate().step_by(7) {
+            for f in [
+                Feature::Face,
+                Feature::Edge(ti as u8 % 3),
+                Feature::Vertex((ti as u8 + 1) % 3),
+            ] {
+                assert_eq!(only.normal(ti, tri, f), full.face[ti]);
+            }
+        }
     }
 
     #[test]
