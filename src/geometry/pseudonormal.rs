@@ -339,10 +339,10 @@ mod tests {
             let pn = PseudoNormals::compute(p, t);
             let want = full_edge_table(t, &pn.face);
             for (ti, w) in want.iter().enumerate() {
-                for e in 0..3 {
+                for (e, want) in w.iter().enumerate() {
                     let got = pn.edge(ti, e);
                     let bits = |v: DVec3| v.to_array().map(f64::to_bits);
-                    assert_eq!(bits(got), bits(w[e]), "{name}: triangle {ti} edge {e}");
+                    assert_eq!(bits(got), bits(*want), "{name}: triangle {ti} edge {e}");
                     let r = pn.edges[ti][e].0;
                     kinds[if r == EdgeRecord::BOUNDARY {
                         0
