@@ -22,29 +22,12 @@ from __future__ import annotations
 
 from typing import Any, Dict, Iterator, Optional, Sequence, Union
 
-import numpy as np
-import torch
-from torch.utils.data import Dataset as TorchDataset
 from torch.utils.data import DistributedSampler, IterableDataset, get_worker_info
 
 from .dataset import Dataset, PathLike
 from .loader import CACHE_BYTES, ITEM_FIELDS, PointItems, PointStream
 from .sampling import Balance
-
-
-def to_torch(item: Dict[str, Any]) -> Dict[str, Any]:
-    """An item of :mod:`gen_dataset.loader` with its arrays as tensors (``label`` int64)."""
-    out: Dict[str, Any] = {}
-    for k, v in item.items():
-        if not isinstance(v, np.ndarray):
-            out[k] = v
-        elif k == "label":
-            out[k] = torch.from_numpy(v.astype(np.int64))
-        elif v.dtype == np.uint16:
-            out[k] = torch.from_numpy(v.astype(np.int32))
-        else:
-            out[k] = torch.from_numpy(v)
-    return out
+from .torch_items import ItemsMap, to_torch
 
 
 class ShapePoints(IterableDataset):
@@ -98,7 +81,7 @@ class ShapePoints(IterableDataset):
             yield to_torch(item)
 
 
-class ShapePointsMap(TorchDataset):
+class ShapePointsMap(ItemsMap):
     """Map-style: ``len(data)`` = shapes x ``draws``; ``data[i]`` is draw ``i // n`` of shape
     ``i % n`` in the epoch last set (:class:`gen_dataset.loader.PointItems`).
 
@@ -112,19 +95,6 @@ class ShapePointsMap(TorchDataset):
                  cache_bytes: int = CACHE_BYTES):
         self.items = PointItems(dataset, points, balance, seed, fields, sdf_fill, draws,
                                 cache_bytes)
-
-    dataset = property(lambda self: self.items.dataset, doc="The dataset view it reads.")
-    epoch = property(lambda self: self.items.epoch, doc="The epoch last set.")
-
-    def set_epoch(self, epoch: int) -> None:
-        """Selects the epoch of the points drawn (in every worker)."""
-        self.items.set_epoch(epoch)
-
-    def __len__(self) -> int:
-        return len(self.items)
-
-    def __getitem__(self, i: int) -> Dict[str, Any]:
-        return to_torch(self.items[i])
 
 
 class ShapeSampler(DistributedSampler):

@@ -3,17 +3,16 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional, Sequence, Union
-
-from torch.utils.data import Dataset as TorchDataset
+from typing import Any, Optional, Sequence, Union
 
 from .dataset import Dataset, PathLike
 from .loader import CACHE_BYTES, ITEM_FIELDS
 from .sampling import Balance
 from .single_view import VIEW_CACHE_BYTES, ViewItems
+from .torch_items import ItemsMap
 
 
-class SingleView(TorchDataset):
+class SingleView(ItemsMap):
     """One item per ``(shape, view)`` of a dataset made with ``--views``: item ``i`` is view
     ``i % V`` of shape ``i // V`` (``V`` views per shape), as tensors.
 
@@ -36,18 +35,3 @@ class SingleView(TorchDataset):
         super().__init__()
         self.items = ViewItems(dataset, points, balance, seed, fields, sdf_fill, maps,
                                background, pixels, cache_bytes, view_cache_bytes)
-
-    dataset = property(lambda self: self.items.dataset, doc="The dataset view it reads.")
-    epoch = property(lambda self: self.items.epoch, doc="The epoch last set.")
-
-    def set_epoch(self, epoch: int) -> None:
-        """Selects the epoch of the points drawn (in every worker)."""
-        self.items.set_epoch(epoch)
-
-    def __len__(self) -> int:
-        return len(self.items)
-
-    def __getitem__(self, i: int) -> Dict[str, Any]:
-        from .torch import to_torch
-
-        return to_torch(self.items[i])
