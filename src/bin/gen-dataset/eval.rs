@@ -81,8 +81,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         "F@tau",
         "NC"
     );
+    let sources = a.sources.sources();
     for row in &rows {
-        let sources = a.sources.sources();
         match eval::evaluate_shape_with(&a.out, row, a.field, (a.samples, tau), &sources) {
             Ok(e) => {
                 let m = &e.metrics;

@@ -57,34 +57,29 @@ impl<'v> Looks<'v> {
         data
     }
 
-    /// One `material[]` entry as a [`Material`].
+    /// One `material[]` entry as a [`Material`]: its texture when it names one found in the
+    /// texture folder (replacing the colour), else its colour.
     fn material(&self, mat: &Value, name: String, warnings: &mut Vec<String>) -> Material {
-        let base_color = colour(&mat["color"]).unwrap_or(Material::neutral().base_color);
+        let colour = colour(&mat["color"]).unwrap_or(Material::neutral().base_color);
         let url = mat["texture"].as_str().unwrap_or("");
-        let Some(dir) = self.textures.filter(|_| !url.is_empty()) else {
-            return Material {
-                name,
-                base_color,
-                texture: None,
-            };
-        };
-        match texture_file(dir, url) {
-            Some(file) => Material {
-                name,
-                base_color: [1.0, 1.0, 1.0, base_color[3]],
-                texture: Some(TextureRef::File(file)),
-            },
-            None => {
+        let dir = self.textures.filter(|_| !url.is_empty());
+        let texture = dir.and_then(|dir| {
+            let file = texture_file(dir, url);
+            if file.is_none() {
                 warnings.push(format!(
                     "{name}: texture {url} not found in {} (its colour is used)",
                     dir.display()
                 ));
-                Material {
-                    name,
-                    base_color,
-                    texture: None,
-                }
             }
+            file
+        });
+        Material {
+            base_color: match texture {
+                Some(_) => [1.0, 1.0, 1.0, colour[3]],
+                None => colour,
+            },
+            texture: texture.map(TextureRef::File),
+            name,
         }
     }
 }

@@ -279,19 +279,20 @@ fn architecture<'v>(
             .as_str()
             .ok_or_else(|| invalid(path, format!("mesh[{i}] has no uid")))?;
         let ty = m["type"].as_str().unwrap_or("");
-        let mut mesh = architecture_mesh(m, i, uid, path)?;
-        let normals = std::mem::take(&mut mesh.faces.normals);
-        mesh.faces = FaceData {
-            normals,
-            ..looks.face_data(m, &mesh.triangles, warnings)
-        };
+        let mesh = architecture_mesh(m, (i, uid, path), looks, warnings)?;
         arch.insert(uid, (ty, mesh));
     }
     Ok(arch)
 }
 
-/// One `mesh[]` entry: `xyz` and `faces` lists, checked, and its authored normals.
-fn architecture_mesh(m: &Value, i: usize, uid: &str, path: &Path) -> Result<Mesh, LoadError> {
+/// One `mesh[]` entry (`at`: its index, uid and file): `xyz` and `faces` lists, checked, its
+/// authored normals, and its look (UVs, material).
+fn architecture_mesh(
+    m: &Value,
+    (i, uid, path): (usize, &str, &Path),
+    looks: &materials::Looks,
+    warnings: &mut Vec<String>,
+) -> Result<Mesh, LoadError> {
     let xyz: Vec<f64> = m["xyz"]
         .as_array()
         .ok_or_else(|| invalid(path, format!("mesh[{i}] ({uid}) has no xyz list")))?
@@ -340,16 +341,17 @@ fn architecture_mesh(m: &Value, i: usize, uid: &str, path: &Path) -> Result<Mesh
             .collect(),
         None => Vec::new(),
     };
+    let faces = FaceData {
+        normals,
+        ..looks.face_data(m, &triangles, warnings)
+    };
     Ok(Mesh {
         positions: xyz
             .chunks(3)
             .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
             .collect(),
         triangles,
-        faces: FaceData {
-            normals,
-            ..FaceData::default()
-        },
+        faces,
     })
 }
 
