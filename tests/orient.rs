@@ -192,6 +192,31 @@ fn soups_of_closed_shapes_with_30_percent_flipped_are_repaired() {
     }
 }
 
+/// Big meshes take the ray tree built block by block (few rays into many faces): a
+/// subdivided spot and a fine sphere as a soup, 30% of faces flipped, are repaired as the
+/// small ones are.
+#[test]
+fn big_meshes_cast_their_rays_into_the_blocked_tree_and_are_repaired() {
+    use gen_dataset::geometry::bvh::BLOCKED_FACES;
+    let (spot, _) = clean(&load_fixture("classic/spot_triangulated.obj")).unwrap();
+    let (spot3, _) = clean(&procedural::subdivide(&spot, 3)).unwrap();
+    let sphere = soup(&procedural::sphere(0.4, 320, 240));
+    for (name, mesh) in [("spot x3", &spot3), ("sphere soup", &sphere)] {
+        let faces = mesh.triangles.len();
+        assert!(faces > BLOCKED_FACES, "{name}: {faces} faces");
+        let (flipped, n) = flip_some(mesh, 0.3, 0, 11);
+        assert!(n as f64 > 0.25 * faces as f64);
+        let (oriented, stats, _) = orient(&flipped, &OrientParams::default(), false);
+        assert!(
+            stats.rays < faces as u64,
+            "{name}: few rays ({})",
+            stats.rays
+        );
+        let a = agreement(mesh, &oriented, 0);
+        assert!(a >= 0.995, "{name}: {a:.4} of faces agree ({stats:?})");
+    }
+}
+
 #[test]
 fn nested_boxes_soup_with_a_flipped_inner_box_is_repaired() {
     let mut mesh = cube(0.0, 1.0, false);

@@ -6,8 +6,9 @@
 //! mesh's own positions; the `f32` boxes of obvhs are widened by [`BOX_SLACK`] so that
 //! rounding never prunes the true closest triangle.
 
+use crate::geometry::bvh_blocks;
 use crate::geometry::{Feature, closest_point_on_triangle};
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
     aabb::Aabb,
@@ -106,7 +107,29 @@ pub struct RayBvh {
 enum RayTree {
     Wide(obvhs::cwbvh::CwBvh),
     Binary(Bvh2),
+    /// Built block by block for a big mesh: its triangles by reference into `f32`
+    /// vertices, in the order of the tree's leaves (see [`Compact`]).
+    Blocked(Bvh2, Compact),
 }
+
+/// A big mesh's triangles for the rays, at 12 bytes a face and 12 a vertex (not obvhs's 48
+/// a face): the `f32` vertices and the faces in leaf order. A triangle made from them is
+/// bit for bit the one obvhs would hold.
+struct Compact {
+    vertices: Vec<Vec3>,
+    faces: Vec<[u32; 3]>,
+}
+
+impl Compact {
+    #[inline]
+    fn triangle(&self, slot: usize) -> Triangle {
+        let [v0, v1, v2] = self.faces[slot].map(|v| Vec3A::from(self.vertices[v as usize]));
+        Triangle { v0, v1, v2 }
+    }
+}
+
+/// Meshes with more faces than this get the block-by-block ray tree when few rays are cast.
+pub const BLOCKED_FACES: usize = 2 * bvh_blocks::BLOCK;
 
 impl RayBvh {
     /// Builds the ray BVH of `triangles` over `positions`, for many rays.
@@ -122,6 +145,14 @@ impl RayBvh {
     /// triangle when they do not split it), and the `f32` triangles the rays test are made
     /// once the builder's scratch is freed, so the two are never held together.
     pub fn build_for_rays(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> Self {
+        if triangles.len() > BLOCKED_FACES && rays < triangles.len() as u64 {
+            return Self::blocked(positions, triangles);
+        }
+        Self::whole(positions, triangles, rays)
+    }
+
+    /// The tree over the whole mesh at once: wide for at least as many rays as triangles.
+    fn whole(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> Self {
         let boxes: Vec<Aabb> = triangles
             .par_iter()
             .map(|t| obvhs_triangle(positions, t).aabb())
@@ -150,13 +181,17 @@ impl RayBvh {
     /// The first triangle hit by the ray `origin + t * dir`, `t` in `(tmin, tmax)`:
     /// the triangle index and `t`.
     pub fn ray_hit(&self, origin: DVec3, dir: DVec3, tmin: f32, tmax: f32) -> Option<(u32, f32)> {
-        if self.tris.is_empty() {
+        if self.tris.is_empty() && !matches!(self.tree, RayTree::Blocked(..)) {
             return None;
         }
         let ray = Ray::new(origin.as_vec3a(), dir.as_vec3a(), tmin, tmax);
         let mut hit = RayHit::none();
         let tris = &self.tris;
         let (found, prim) = match &self.tree {
+            RayTree::Blocked(b, c) => {
+                let found = b.ray_traverse(ray, &mut hit, |r, slot| c.triangle(slot).intersect(r));
+                (found, &b.primitive_indices)
+            }
             RayTree::Wide(b) => {
                 let prim = &b.primitive_indices;
                 let found =
@@ -171,6 +206,25 @@ impl RayBvh {
             }
         };
         found.then(|| (prim[hit.primitive_id as usize], hit.t))
+    }
+}
+
+impl RayBvh {
+    /// The block-by-block tree of a big mesh, with its triangles compact in leaf order.
+    fn blocked(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+        let bvh = bvh_blocks::build(triangles.len(), |i| {
+            obvhs_triangle(positions, &triangles[i]).aabb()
+        });
+        let vertices = positions.par_iter().map(|p| p.as_vec3()).collect();
+        let faces = bvh
+            .primitive_indices
+            .par_iter()
+            .map(|&t| triangles[t as usize])
+            .collect();
+        Self {
+            tree: RayTree::Blocked(bvh, Compact { vertices, faces }),
+            tris: Vec::new(),
+        }
     }
 }
 
@@ -203,10 +257,8 @@ fn box_dist2(p: DVec3, node: &obvhs::bvh2::node::Bvh2Node) -> f64 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn closest_matches_brute_force() {
-        // A bumpy grid of triangles.
-        let n = 12;
+    /// A bumpy grid of `2 n^2` triangles over the unit square.
+    fn bumpy_grid(n: u32) -> (Vec<DVec3>, Vec<[u32; 3]>) {
         let mut pos = Vec::new();
         for y in 0..=n {
             for x in 0..=n {
@@ -226,6 +278,48 @@ mod tests {
                 tris.push([v, v + n + 2, v + n + 1]);
             }
         }
+        (pos, tris)
+    }
+
+    #[test]
+    fn the_blocked_ray_tree_meets_what_the_whole_tree_meets() {
+        let (pos, tris) = bumpy_grid(300);
+        assert!(tris.len() > BLOCKED_FACES);
+        let whole = RayBvh::whole(&pos, &tris, 0);
+        let blocked = RayBvh::build_for_rays(&pos, &tris, 1000);
+        assert!(matches!(whole.tree, RayTree::Binary(_)));
+        assert!(matches!(blocked.tree, RayTree::Blocked(..)));
+        let mut seed = 3u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut met, mut same) = (0, 0);
+        for _ in 0..20_000 {
+            let o = DVec3::new(r(), r(), 0.3 * r());
+            let d = DVec3::new(r(), r(), r()).normalize();
+            let (a, b) = (
+                whole.ray_hit(o, d, 0.0, 4.0),
+                blocked.ray_hit(o, d, 0.0, 4.0),
+            );
+            assert_eq!(
+                a.map(|h| h.1),
+                b.map(|h| h.1),
+                "the same distance from {o} along {d}"
+            );
+            met += usize::from(a.is_some());
+            same += usize::from(a == b);
+        }
+        assert!(met > 5_000, "{met}");
+        // Different faces only where two are met at exactly the same distance.
+        assert!(same + met / 1000 >= 20_000, "{same} of 20000 the same");
+    }
+
+    #[test]
+    fn closest_matches_brute_force() {
+        let (pos, tris) = bumpy_grid(12);
         let bvh = ClosestBvh::build(&pos, &tris);
         let mut seed = 1u64;
         for _ in 0..200 {

@@ -6,6 +6,7 @@
 
 pub mod boxes;
 pub mod bvh;
+pub mod bvh_blocks;
 pub mod exact;
 pub mod point_triangle;
 pub mod pseudonormal;

@@ -3,6 +3,7 @@
 
 use crate::geometry::{box_corner, box_triangles};
 use crate::mesh::Mesh;
+use crate::mesh::faces::FaceData;
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -190,13 +191,59 @@ pub fn subdivide(mesh: &Mesh, levels: u32) -> Mesh {
             tris.push([e[0], e[1], e[2]]);
         }
         m.triangles = tris;
+        m.faces = subdivided_faces(&m.faces);
     }
     m
+}
+
+/// The per-face data of the four children of every face, in [`subdivide`]'s order: the
+/// parent's authored normal and material, and its texture coordinates at the children's
+/// corners (midpoints of the parent's).
+fn subdivided_faces(faces: &FaceData) -> FaceData {
+    let parents = faces
+        .normals
+        .len()
+        .max(faces.uvs.len())
+        .max(faces.material.len());
+    let repeated: Vec<u32> = (0..parents as u32).flat_map(|f| [f; 4]).collect();
+    let mut out = faces.select(&repeated);
+    let mid = |a: [f32; 2], b: [f32; 2]| [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5];
+    out.uvs = faces
+        .uvs
+        .iter()
+        .flat_map(|&[a, b, c]| {
+            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+            [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+        })
+        .collect();
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn subdividing_keeps_the_face_data_face_parallel() {
+        let mut m = cuboid([0.0; 3], [1.0; 3]);
+        let n = m.triangles.len();
+        m.faces.normals = vec![[0.0, 0.0, 1.0]; n];
+        m.faces.material = (0..n as u32).collect();
+        m.faces.uvs = vec![[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]; n];
+        let s = subdivide(&m, 2);
+        assert_eq!(s.triangles.len(), 16 * n);
+        assert_eq!(s.faces.normals.len(), 16 * n);
+        assert_eq!(s.faces.material[..16], [0; 16]);
+        assert_eq!(s.faces.material[16], 1);
+        // The first grandchild keeps the parent's first corner and the quarter points.
+        assert_eq!(s.faces.uvs[0], [[0.0, 0.0], [0.25, 0.0], [0.0, 0.25]]);
+        assert!(
+            subdivide(&cuboid([0.0; 3], [1.0; 3]), 1)
+                .faces
+                .uvs
+                .is_empty()
+        );
+    }
 
     #[test]
     fn closed_shapes_have_outward_winding_and_right_volume() {

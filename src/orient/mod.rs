@@ -147,8 +147,8 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
         };
     drop(kept);
     let pos = unit_frame(&positions, bounds);
-    // The face normals and areas are made when needed (and the normals twice), so that
-    // neither is held while the ray BVH is built.
+    // The face normals and areas are made when needed, so that neither is held while the
+    // ray BVH is built or the rays are cast.
     let authored = authored_signs(&faces.normals, &face_normals(&pos, &tris));
     let adj = adjacency::Adjacency::build(&pos, &tris, &inc);
     drop(inc);
@@ -163,11 +163,9 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
         0
     };
     let bvh = RayBvh::build_for_rays(&pos, &tris, (sampled.len() * 2 * k) as u64 + viewpoint_rays);
-    let normals = face_normals(&pos, &tris);
     let scene_rays = rays::Scene {
         pos: &pos,
         tris: &tris,
-        normals: &normals,
         bvh: &bvh,
     };
     let hits = rays::from_faces(&scene_rays, &sampled, k as u32);
@@ -184,7 +182,6 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
     };
     // The ray BVH is the orientation's biggest structure: gone before deciding.
     drop(bvh);
-    drop(normals);
     let area = face_areas(&pos, &tris);
     stats.interior_viewpoints = seen.hits.len() as u64;
     stats.rays += seen.rays;

@@ -54,25 +54,30 @@ impl Hit {
 /// The largest face count [`Hit`] can name.
 pub const MAX_FACES: usize = FACE_MASK as usize;
 
-/// The mesh rays are cast against: positions in a unit frame, triangles, unit normals.
+/// The mesh rays are cast against: positions in a unit frame, triangles, the ray BVH.
 pub struct Scene<'a> {
     /// Positions (bounding box centred, longest side 1).
     pub pos: &'a [DVec3],
     /// Triangles.
     pub tris: &'a [[u32; 3]],
-    /// Unit geometric normals as loaded (zero for degenerate faces).
-    pub normals: &'a [DVec3],
     /// The ray BVH.
     pub bvh: &'a RayBvh,
 }
 
 impl Scene<'_> {
+    /// The unit geometric normal of face `f` as loaded (zero for a degenerate face), made
+    /// when needed rather than held (24 bytes a face of a big mesh).
+    pub fn normal(&self, f: u32) -> DVec3 {
+        let [a, b, c] = self.tris[f as usize].map(|v| self.pos[v as usize]);
+        (b - a).cross(c - a).normalize_or_zero()
+    }
+
     /// What the ray from `origin` along unit `dir` meets first.
     pub fn cast(&self, origin: DVec3, dir: DVec3) -> Hit {
         match self.bvh.ray_hit(origin, dir, 0.0, 4.0) {
             None => Hit::ESCAPE,
             Some((g, _)) => {
-                let cos = self.normals[g as usize].dot(-dir);
+                let cos = self.normal(g).dot(-dir);
                 if cos.abs() < GRAZING_COS {
                     Hit::NOTHING
                 } else {
@@ -95,7 +100,7 @@ pub fn from_faces(scene: &Scene, faces: &[u32], k: u32) -> Vec<Hit> {
 }
 
 fn face_rays(scene: &Scene, f: u32, k: usize, out: &mut [Hit]) {
-    let n = scene.normals[f as usize];
+    let n = scene.normal(f);
     if n == DVec3::ZERO {
         return;
     }
@@ -185,12 +190,10 @@ mod tests {
             DVec3::new(0.0, 0.5, 0.0),
         ];
         let tris = [[0, 1, 2]];
-        let normals = [DVec3::Z];
         let bvh = RayBvh::build(&pos, &tris);
         let scene = Scene {
             pos: &pos,
             tris: &tris,
-            normals: &normals,
             bvh: &bvh,
         };
         let hits = from_faces(&scene, &[0], 8);

@@ -104,18 +104,10 @@ pub fn room_points(pos: &[DVec3], tris: &[[u32; 3]], max: usize, rays_each: u32)
     if candidates.is_empty() {
         return candidates;
     }
-    let normals: Vec<DVec3> = tris
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|v| pos[v as usize]);
-            (b - a).cross(c - a).normalize_or_zero()
-        })
-        .collect();
     let bvh = crate::geometry::bvh::RayBvh::build(pos, tris);
     let scene = Scene {
         pos,
         tris,
-        normals: &normals,
         bvh: &bvh,
     };
     let dirs = rays::fibonacci_sphere(rays_each.max(1));

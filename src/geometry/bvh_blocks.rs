@@ -1,0 +1,237 @@
+//! A binary BVH built block by block, so that building it never needs more than a block's
+//! scratch: the triangles are ordered along a Morton curve of their box centres, cut into
+//! blocks of [`BLOCK`] triangles, a tree is built over each block (obvhs PLOC, leaves
+//! collapsed), a tree over the blocks' roots joins them, and the whole is stitched into one
+//! ordinary obvhs [`Bvh2`] that obvhs traverses as any other.
+//!
+//! obvhs's builder over the whole mesh holds about 260 bytes per triangle while it builds
+//! (nodes for every triangle twice, Morton codes, the boxes) and leaves 96 bytes per triangle
+//! of nodes; here the scratch is that of the blocks in flight and the nodes of the collapsed
+//! leaves take about a third of that. The tree is a pure function of the triangles, so rays
+//! meet the same faces whatever the thread count.
+
+use obvhs::{
+    BvhBuildParams, aabb::Aabb, bvh2::Bvh2, bvh2::builder::build_bvh2, bvh2::node::Bvh2Node,
+};
+use rayon::prelude::*;
+use std::time::Duration;
+
+/// Triangles per block.
+pub const BLOCK: usize = 1 << 16;
+
+/// The build of each block's tree: obvhs's fastest PLOC, then leaves of up to four
+/// triangles where the surface area heuristic says they pay (fewer, larger nodes).
+const BLOCK_BUILD: BvhBuildParams = BvhBuildParams {
+    max_prims_per_leaf: 4,
+    collapse_traversal_cost: 3.0,
+    ..BvhBuildParams::fastest_build()
+};
+
+/// The BVH over `count` primitives whose boxes `aabb(i)` gives, built block by block. The
+/// primitive indices of its leaves are the `i` of `aabb`.
+pub fn build(count: usize, aabb: impl Fn(usize) -> Aabb + Sync) -> Bvh2 {
+    if count == 0 {
+        return Bvh2::default();
+    }
+    let order = morton_order(count, &aabb);
+    let blocks: Vec<Bvh2> = order
+        .par_chunks(BLOCK)
+        .map(|ids| block_tree(ids, &aabb))
+        .collect();
+    drop(order);
+    let roots: Vec<Aabb> = blocks.iter().map(|b| *b.nodes[0].aabb()).collect();
+    let mut time = Duration::ZERO;
+    let top = build_bvh2(&roots, BvhBuildParams::fastest_build(), &mut time);
+    stitch(&top, blocks)
+}
+
+/// The primitives in the order of the Morton code of their box centres (10 bits per axis
+/// over the boxes' bounds), ties by index.
+fn morton_order(count: usize, aabb: &(impl Fn(usize) -> Aabb + Sync)) -> Vec<u32> {
+    let bounds = (0..count)
+        .into_par_iter()
+        .map(aabb)
+        .reduce(Aabb::empty, |a, b| a.union(&b));
+    let lo = bounds.min;
+    let scale = 1023.0 / (bounds.max - bounds.min).max(glam::Vec3A::splat(f32::MIN_POSITIVE));
+    let mut keys: Vec<u64> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let b = aabb(i);
+            let q =
+                ((b.center() - lo) * scale).clamp(glam::Vec3A::ZERO, glam::Vec3A::splat(1023.0));
+            let code = spread(q.x as u32) | spread(q.y as u32) << 1 | spread(q.z as u32) << 2;
+            (u64::from(code) << 32) | i as u64
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.into_par_iter().map(|k| k as u32).collect()
+}
+
+/// The ten low bits of `v`, two zero bits between each.
+fn spread(v: u32) -> u32 {
+    let mut x = v & 0x3ff;
+    x = (x | x << 16) & 0x0300_00ff;
+    x = (x | x << 8) & 0x0300_f00f;
+    x = (x | x << 4) & 0x030c_30c3;
+    (x | x << 2) & 0x0924_9249
+}
+
+/// The tree over one block's primitives `ids`, its primitive indices those of `ids`.
+fn block_tree(ids: &[u32], aabb: &impl Fn(usize) -> Aabb) -> Bvh2 {
+    let boxes: Vec<Aabb> = ids.iter().map(|&i| aabb(i as usize)).collect();
+    let mut time = Duration::ZERO;
+    let built = build_bvh2(&boxes, BLOCK_BUILD, &mut time);
+    drop(boxes);
+    let mut nodes = built.nodes;
+    nodes.shrink_to_fit();
+    let primitive_indices = built
+        .primitive_indices
+        .iter()
+        .map(|&p| ids[p as usize])
+        .collect();
+    Bvh2 {
+        nodes,
+        primitive_indices,
+        ..Bvh2::default()
+    }
+}
+
+/// One tree of the top tree `top` over the blocks' roots and the `blocks`: each leaf of
+/// `top` becomes the root of its block, whose other nodes follow the top's, block after
+/// block (sibling pairs stay adjacent, as obvhs needs), and so do their primitives.
+fn stitch(top: &Bvh2, blocks: Vec<Bvh2>) -> Bvh2 {
+    let total_nodes: usize =
+        top.nodes.len() + blocks.iter().map(|b| b.nodes.len() - 1).sum::<usize>();
+    let total_prims: usize = blocks.iter().map(|b| b.primitive_indices.len()).sum();
+    let mut nodes = Vec::with_capacity(total_nodes);
+    nodes.extend_from_slice(&top.nodes);
+    let mut prims = Vec::with_capacity(total_prims);
+    // Where each block's nodes 1.. and primitives go.
+    let mut node_base = vec![0u32; blocks.len()];
+    let mut prim_base = vec![0u32; blocks.len()];
+    let (mut n, mut p) = (top.nodes.len() as u32, 0u32);
+    for (b, block) in blocks.iter().enumerate() {
+        node_base[b] = n;
+        prim_base[b] = p;
+        n += block.nodes.len() as u32 - 1;
+        p += block.primitive_indices.len() as u32;
+    }
+    let moved = |node: &Bvh2Node, b: usize| {
+        let mut node = *node;
+        node.first_index += if node.is_leaf() {
+            prim_base[b]
+        } else {
+            node_base[b] - 1
+        };
+        node
+    };
+    for node in nodes.iter_mut() {
+        if node.is_leaf() {
+            assert_eq!(node.prim_count, 1, "one block per leaf of the top tree");
+            let b = top.primitive_indices[node.first_index as usize] as usize;
+            *node = moved(&blocks[b].nodes[0], b);
+        }
+    }
+    for (b, block) in blocks.into_iter().enumerate() {
+        nodes.extend(block.nodes[1..].iter().map(|node| moved(node, b)));
+        prims.extend_from_slice(&block.primitive_indices);
+    }
+    let mut bvh = Bvh2 {
+        nodes,
+        primitive_indices: prims,
+        ..Bvh2::default()
+    };
+    bvh.max_depth = (bvh.depth(0) + 1).max(obvhs::bvh2::DEFAULT_MAX_STACK_DEPTH);
+    bvh
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3A;
+    use obvhs::{ray::Ray, ray::RayHit, triangle::Triangle};
+
+    /// Small triangles scattered in a unit cube, deterministically.
+    fn scattered(n: usize) -> Vec<Triangle> {
+        let mut seed = 7u64;
+        let mut r = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        (0..n)
+            .map(|_| {
+                let c = Vec3A::new(r(), r(), r());
+                let d = |r: &mut dyn FnMut() -> f32| Vec3A::new(r(), r(), r()) * 0.02;
+                Triangle {
+                    v0: c,
+                    v1: c + d(&mut r),
+                    v2: c + d(&mut r),
+                }
+            })
+            .collect()
+    }
+
+    /// The nearest hit by testing every triangle.
+    fn brute(tris: &[Triangle], ray: &Ray) -> Option<(u32, f32)> {
+        let mut best: Option<(u32, f32)> = None;
+        for (i, t) in tris.iter().enumerate() {
+            let d = t.intersect(ray);
+            if d < ray.tmax && best.is_none_or(|(_, b)| d < b) {
+                best = Some((i as u32, d));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn blocked_tree_is_valid_and_meets_what_brute_force_meets() {
+        // Three full blocks and a part block, so the top tree and the stitching are used.
+        let tris = scattered(3 * BLOCK + 1234);
+        let bvh = build(tris.len(), |i| tris[i].aabb());
+        bvh.validate(&tris, false, false);
+        let mut seen = vec![false; tris.len()];
+        for &p in &bvh.primitive_indices {
+            assert!(!seen[p as usize], "primitive {p} twice");
+            seen[p as usize] = true;
+        }
+        assert!(seen.iter().all(|&s| s), "every primitive in a leaf");
+        // Collapsed leaves: fewer nodes than obvhs's one triangle per leaf (2n - 1).
+        assert!(bvh.nodes.len() < tris.len(), "{} nodes", bvh.nodes.len());
+        let mut met = 0;
+        for i in 0..400 {
+            let o = Vec3A::new(
+                -0.5,
+                (i % 20) as f32 / 20.0 + 0.013,
+                (i / 20) as f32 / 20.0 + 0.021,
+            );
+            let dir = Vec3A::new(
+                1.0,
+                0.05 * ((i % 7) as f32 - 3.0),
+                0.03 * ((i % 5) as f32 - 2.0),
+            )
+            .normalize();
+            let ray = Ray::new(o, dir, 0.0, 10.0);
+            let mut hit = RayHit::none();
+            let found = bvh.ray_traverse(ray, &mut hit, |r, id| {
+                tris[bvh.primitive_indices[id] as usize].intersect(r)
+            });
+            let got = found.then(|| (bvh.primitive_indices[hit.primitive_id as usize], hit.t));
+            let want = brute(&tris, &ray);
+            assert_eq!(got.map(|g| g.1), want.map(|w| w.1), "ray {i}");
+            met += usize::from(want.is_some());
+        }
+        assert!(met > 300, "the rays meet the cloud ({met} of 400)");
+    }
+
+    #[test]
+    fn a_single_small_block_is_a_tree_too() {
+        let tris = scattered(10);
+        let bvh = build(tris.len(), |i| tris[i].aabb());
+        bvh.validate(&tris, false, false);
+        assert_eq!(bvh.primitive_indices.len(), 10);
+        assert!(build(0, |i| tris[i].aabb()).nodes.is_empty());
+    }
+}
