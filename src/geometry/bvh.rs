@@ -31,8 +31,21 @@ pub struct ClosestBvh {
 }
 
 impl ClosestBvh {
-    /// Builds the BVH of `triangles` over `positions`.
+    /// Builds the BVH of `triangles` over `positions` (block by block for a big mesh,
+    /// which bounds the build's memory; ties go to the lowest index, so the closest points
+    /// do not depend on the tree).
     pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+        if triangles.len() > BLOCKED_FACES {
+            let bvh = bvh_blocks::build(triangles.len(), |i| {
+                obvhs_triangle(positions, &triangles[i]).aabb()
+            });
+            return Self { bvh };
+        }
+        Self::whole(positions, triangles)
+    }
+
+    /// The tree over the whole mesh at once (obvhs's fast build from the triangles).
+    fn whole(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
         let tris = obvhs_triangles(positions, triangles);
         let bvh = if tris.is_empty() {
             Bvh2::default()
@@ -315,6 +328,32 @@ mod tests {
         assert!(met > 5_000, "{met}");
         // Different faces only where two are met at exactly the same distance.
         assert!(same + met / 1000 >= 20_000, "{same} of 20000 the same");
+    }
+
+    #[test]
+    fn the_blocked_closest_tree_finds_what_the_whole_tree_finds() {
+        let (pos, tris) = bumpy_grid(300);
+        let (whole, blocked) = (
+            ClosestBvh::whole(&pos, &tris),
+            ClosestBvh::build(&pos, &tris),
+        );
+        // Two different trees (obvhs collapses to 8 per leaf, the blocks to 4).
+        assert_ne!(blocked.bvh.nodes.len(), whole.bvh.nodes.len());
+        let mut seed = 9u64;
+        for _ in 0..3000 {
+            let mut r = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let p = DVec3::new(r(), r(), 0.4 * r());
+            let (a, b) = (
+                whole.closest(p, &pos, &tris),
+                blocked.closest(p, &pos, &tris),
+            );
+            assert_eq!(a, b, "at {p}");
+        }
     }
 
     #[test]
