@@ -12,6 +12,7 @@
 
 use obvhs::{
     BvhBuildParams, aabb::Aabb, bvh2::Bvh2, bvh2::builder::build_bvh2, bvh2::node::Bvh2Node,
+    ploc::PlocBuilder,
 };
 use rayon::prelude::*;
 use std::time::Duration;
@@ -19,13 +20,9 @@ use std::time::Duration;
 /// Triangles per block.
 pub const BLOCK: usize = 1 << 16;
 
-/// The build of each block's tree: obvhs's fastest PLOC, then leaves of up to four
-/// triangles where the surface area heuristic says they pay (fewer, larger nodes).
-const BLOCK_BUILD: BvhBuildParams = BvhBuildParams {
-    max_prims_per_leaf: 4,
-    collapse_traversal_cost: 3.0,
-    ..BvhBuildParams::fastest_build()
-};
+/// The most primitives in a leaf of a block's tree (fewer, larger nodes: about a third of
+/// the nodes of one primitive per leaf).
+const LEAF: u32 = 4;
 
 /// The BVH over `count` primitives whose boxes `aabb(i)` gives, built block by block. The
 /// primitive indices of its leaves are the `i` of `aabb`.
@@ -36,7 +33,9 @@ pub fn build(count: usize, aabb: impl Fn(usize) -> Aabb + Sync) -> Bvh2 {
     let order = morton_order(count, &aabb);
     let blocks: Vec<Bvh2> = order
         .par_chunks(BLOCK)
-        .map(|ids| block_tree(ids, &aabb))
+        .map_init(Scratch::default, |scratch, ids| {
+            block_tree(ids, &aabb, scratch)
+        })
         .collect();
     drop(order);
     let roots: Vec<Aabb> = blocks.iter().map(|b| *b.nodes[0].aabb()).collect();
@@ -77,23 +76,97 @@ fn spread(v: u32) -> u32 {
     (x | x << 2) & 0x0924_9249
 }
 
-/// The tree over one block's primitives `ids`, its primitive indices those of `ids`.
-fn block_tree(ids: &[u32], aabb: &impl Fn(usize) -> Aabb) -> Bvh2 {
-    let boxes: Vec<Aabb> = ids.iter().map(|&i| aabb(i as usize)).collect();
-    let mut time = Duration::ZERO;
-    let built = build_bvh2(&boxes, BLOCK_BUILD, &mut time);
-    drop(boxes);
-    let mut nodes = built.nodes;
-    nodes.shrink_to_fit();
-    let primitive_indices = built
-        .primitive_indices
-        .iter()
-        .map(|&p| ids[p as usize])
-        .collect();
+/// What a thread reuses from block to block: obvhs's builder and the boxes (a fresh
+/// allocation per block costs its page faults again, a third of the build).
+#[derive(Default)]
+struct Scratch {
+    builder: PlocBuilder,
+    boxes: Vec<Aabb>,
+}
+
+/// The tree over one block's primitives `ids`, its primitive indices those of `ids`:
+/// obvhs's fastest PLOC (one primitive per leaf, the builder reused), then every subtree
+/// of at most [`LEAF`] primitives made one leaf.
+fn block_tree(ids: &[u32], aabb: &impl Fn(usize) -> Aabb, scratch: &mut Scratch) -> Bvh2 {
+    scratch.boxes.clear();
+    scratch.boxes.extend(ids.iter().map(|&i| aabb(i as usize)));
+    let p = BvhBuildParams::fastest_build();
+    let built = scratch.builder.build(
+        p.ploc_search_distance,
+        &scratch.boxes,
+        (0..ids.len() as u32).collect(),
+        p.sort_precision,
+        p.search_depth_threshold,
+    );
+    let mut counts = vec![0u32; built.nodes.len()];
+    count_prims(&built.nodes, 0, &mut counts);
+    let mut out = Collapsed {
+        nodes: Vec::with_capacity(built.nodes.len() / 2 + 1),
+        prims: Vec::with_capacity(ids.len()),
+    };
+    out.nodes.push(Bvh2Node::default());
+    out.emit(&built, &counts, 0, 0, ids);
     Bvh2 {
-        nodes,
-        primitive_indices,
+        nodes: out.nodes,
+        primitive_indices: out.prims,
         ..Bvh2::default()
+    }
+}
+
+/// The primitives under each node of a tree with one primitive per leaf; returns node
+/// `n`'s.
+fn count_prims(nodes: &[Bvh2Node], n: usize, counts: &mut [u32]) -> u32 {
+    let node = &nodes[n];
+    let c = if node.is_leaf() {
+        node.prim_count
+    } else {
+        let l = node.first_index as usize;
+        count_prims(nodes, l, counts) + count_prims(nodes, l + 1, counts)
+    };
+    counts[n] = c;
+    c
+}
+
+/// A tree being rewritten with small subtrees as leaves.
+struct Collapsed {
+    nodes: Vec<Bvh2Node>,
+    prims: Vec<u32>,
+}
+
+impl Collapsed {
+    /// Writes node `n` of `tree` (subtree counts `counts`) into slot `slot`, its children
+    /// after, primitives mapped through `ids`.
+    fn emit(&mut self, tree: &Bvh2, counts: &[u32], n: usize, slot: usize, ids: &[u32]) {
+        let node = &tree.nodes[n];
+        let mut out = *node;
+        if counts[n] <= LEAF {
+            out.first_index = self.prims.len() as u32;
+            out.prim_count = counts[n];
+            self.gather(tree, n, ids);
+        } else {
+            let c = self.nodes.len();
+            self.nodes.push(Bvh2Node::default());
+            self.nodes.push(Bvh2Node::default());
+            out.first_index = c as u32;
+            let l = node.first_index as usize;
+            self.emit(tree, counts, l, c, ids);
+            self.emit(tree, counts, l + 1, c + 1, ids);
+        }
+        self.nodes[slot] = out;
+    }
+
+    /// Appends the primitives under node `n`, left to right.
+    fn gather(&mut self, tree: &Bvh2, n: usize, ids: &[u32]) {
+        let node = &tree.nodes[n];
+        if node.is_leaf() {
+            let first = node.first_index as usize;
+            let slots = first..first + node.prim_count as usize;
+            let prims = slots.map(|s| ids[tree.primitive_indices[s] as usize]);
+            self.prims.extend(prims);
+        } else {
+            self.gather(tree, node.first_index as usize, ids);
+            self.gather(tree, node.first_index as usize + 1, ids);
+        }
     }
 }
 
@@ -224,6 +297,36 @@ mod tests {
             met += usize::from(want.is_some());
         }
         assert!(met > 300, "the rays meet the cloud ({met} of 400)");
+    }
+
+    #[test]
+    fn the_tree_does_not_depend_on_the_thread_count() {
+        let tris = scattered(2 * BLOCK + 77);
+        let in_pool = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| build(tris.len(), |i| tris[i].aabb()))
+        };
+        let key = |b: &Bvh2| {
+            let nodes: Vec<_> = b
+                .nodes
+                .iter()
+                .map(|n| {
+                    (
+                        n.aabb().min.to_array(),
+                        n.aabb().max.to_array(),
+                        n.prim_count,
+                        n.first_index,
+                    )
+                })
+                .collect();
+            (nodes, b.primitive_indices.clone(), b.max_depth)
+        };
+        let one = key(&in_pool(1));
+        assert_eq!(one, key(&in_pool(2)));
+        assert_eq!(one, key(&in_pool(3)));
     }
 
     #[test]
