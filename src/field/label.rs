@@ -416,15 +416,24 @@ pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> P
 /// Bytes of one labelled row in memory (`i`, `j`, `k`, `level`, `label`, `sdf`, `surface`).
 pub const ROW_BYTES: u64 = 13;
 
+/// Leaves per block of [`PlaneIndex`]: the range of planes is kept per this many
+/// consecutive leaves.
+const BLOCK: usize = 128;
+
 /// How many leaves of an octree have a face on each lattice plane (their lower or upper
 /// face): what bounds the memory of labelling a plane before it is labelled
 /// ([`PlaneIndex::plane_bytes`]), so that any range of planes can be labelled on its own
-/// ([`PlaneIndex::label`]). It holds one count per plane; a range's leaves are gathered
-/// when the range is labelled, by one pass over the leaves.
+/// ([`PlaneIndex::label`]). It holds one count per plane and, per block of [`BLOCK`]
+/// consecutive leaves, the lowest and highest plane the block's leaves have a face on; a
+/// range's leaves are gathered when the range is labelled, from the blocks that reach it
+/// only. The leaves are in depth-first order, so a block spans few planes and a range of
+/// planes reads about its own leaves, not the whole tree (about 1/32 byte per leaf).
 #[derive(Clone, Debug, Default)]
 pub struct PlaneIndex {
     /// Leaves with a face on the planes before `z`: `start[z + 1] - start[z]` on plane `z`.
     start: Vec<u64>,
+    /// `[lowest, highest]` plane of the faces of leaves `BLOCK b..BLOCK (b + 1)`.
+    blocks: Vec<[u16; 2]>,
 }
 
 impl PlaneIndex {
@@ -433,15 +442,22 @@ impl PlaneIndex {
         let n = tree.resolution();
         let n_leaves = tree.surface.len() + tree.empty.len();
         let mut start = vec![0u64; n as usize + 2];
-        for l in 0..n_leaves as u32 {
-            let (m, s, _) = leaf_of(tree, l);
-            start[m[2] as usize + 1] += 1;
-            start[m[2] as usize + s as usize + 1] += 1;
+        let mut blocks = Vec::with_capacity(n_leaves.div_ceil(BLOCK));
+        for b in (0..n_leaves).step_by(BLOCK) {
+            let mut reach = [u16::MAX, 0];
+            for l in b as u32..(b + BLOCK).min(n_leaves) as u32 {
+                let (m, s, _) = leaf_of(tree, l);
+                let (lower, upper) = (m[2] as usize, m[2] as usize + s as usize);
+                start[lower + 1] += 1;
+                start[upper + 1] += 1;
+                reach = [reach[0].min(lower as u16), reach[1].max(upper as u16)];
+            }
+            blocks.push(reach);
         }
         for z in 1..start.len() {
             start[z] += start[z - 1];
         }
-        Self { start }
+        Self { start, blocks }
     }
 
     /// Number of lattice planes, `2^D + 1`.
@@ -469,7 +485,7 @@ impl PlaneIndex {
 
     /// Bytes of the index itself.
     pub fn bytes(&self) -> u64 {
-        8 * self.start.capacity() as u64
+        8 * self.start.capacity() as u64 + 4 * self.blocks.capacity() as u64
     }
 
     /// Labels the planes `range` of `tree` (this index's tree) against `surface`, one run
@@ -492,15 +508,25 @@ impl PlaneIndex {
         let offsets = fill.clone();
         let mut bucket = vec![0u32; (self.start[hi] - base) as usize];
         let n_leaves = tree.surface.len() + tree.empty.len();
-        for l in 0..n_leaves as u32 {
-            let (m, s, _) = leaf_of(tree, l);
-            for z in [m[2] as usize, m[2] as usize + s as usize] {
-                if (lo..hi).contains(&z) {
-                    bucket[fill[z - lo]] = l;
-                    fill[z - lo] += 1;
+        // Only the blocks with a face in the range; in ascending leaf order.
+        let reached = self
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|&(_, &[a, b])| hi > lo && (a as usize) < hi && (b as usize) >= lo);
+        for (b, _) in reached {
+            let first = b * BLOCK;
+            for l in first as u32..(first + BLOCK).min(n_leaves) as u32 {
+                let (m, s, _) = leaf_of(tree, l);
+                for z in [m[2] as usize, m[2] as usize + s as usize] {
+                    if (lo..hi).contains(&z) {
+                        bucket[fill[z - lo]] = l;
+                        fill[z - lo] += 1;
+                    }
                 }
             }
         }
+        debug_assert!((lo..hi).all(|z| fill[z - lo] == offsets[z - lo + 1]));
         drop(fill);
         let n_surface = tree.surface.len();
         let leaf = |l: u32| leaf_of(tree, l);
@@ -770,5 +796,104 @@ mod sort_tests {
             super::sort_by_corner(&mut keys, depth);
             assert_eq!(keys, want, "depth {depth}");
         }
+    }
+}
+
+#[cfg(test)]
+mod plane_index_tests {
+    use super::*;
+
+    /// A closed tetrahedron at depth 6: thousands of surface cells and empty leaves of
+    /// every size, so the index holds many blocks.
+    fn tetrahedron() -> (Vec<DVec3>, Vec<[u32; 3]>, Octree) {
+        let p = vec![
+            DVec3::new(-0.41, -0.37, -0.33),
+            DVec3::new(0.43, -0.31, -0.29),
+            DVec3::new(-0.05, 0.45, -0.21),
+            DVec3::new(0.02, 0.03, 0.47),
+        ];
+        let t = vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
+        let tree = crate::field::octree::build(&p, &t, 6).unwrap();
+        (p, t, tree)
+    }
+
+    /// Equal runs, the distances compared by their bits (NaN for null corners).
+    fn same_rows(a: &Planes, b: &Planes) -> bool {
+        let bits = |l: &Labels| l.sdf.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+        a.runs.len() == b.runs.len()
+            && a.runs.iter().zip(&b.runs).all(|(x, y)| {
+                (&x.i, &x.j, &x.k, &x.level, &x.label, &x.surface)
+                    == (&y.i, &y.j, &y.k, &y.level, &y.label, &y.surface)
+                    && bits(x) == bits(y)
+            })
+    }
+
+    #[test]
+    fn any_split_of_the_planes_gives_the_runs_of_the_whole() {
+        let (p, t, tree) = tetrahedron();
+        let normals = PseudoNormals::compute(&p, &t);
+        let surface = Surface {
+            positions: &p,
+            triangles: &t,
+            normals: &normals,
+            bvh: None,
+        };
+        let index = PlaneIndex::new(&tree);
+        let n = index.planes();
+        assert_eq!(n, 65);
+        let leaves = tree.surface.len() + tree.empty.len();
+        assert!(leaves > 8 * BLOCK, "{leaves} leaves");
+        let whole = index.label(&tree, &surface, Closest::Local, 0..n);
+        assert!(whole.len() > 1000, "{} rows", whole.len());
+        for step in [1, 2, 7, 16, 64] {
+            let mut runs = Vec::new();
+            for z in (0..n).step_by(step) {
+                let range = z..(z + step as u32).min(n);
+                runs.extend(
+                    index
+                        .label(&tree, &surface, Closest::Local, range)
+                        .into_runs(),
+                );
+                assert!(
+                    index
+                        .label(&tree, &surface, Closest::Local, z..z)
+                        .is_empty()
+                );
+            }
+            assert!(
+                same_rows(&Planes::from_runs(runs), &whole),
+                "ranges of {step} planes differ from the whole"
+            );
+        }
+    }
+
+    #[test]
+    fn a_range_reads_only_the_blocks_that_reach_it() {
+        let (_, _, tree) = tetrahedron();
+        let index = PlaneIndex::new(&tree);
+        // Every leaf's faces lie within its block's planes.
+        for (b, &[lo, hi]) in index.blocks.iter().enumerate() {
+            let last = (BLOCK * (b + 1)).min(tree.surface.len() + tree.empty.len());
+            for l in BLOCK * b..last {
+                let (m, s, _) = leaf_of(&tree, l as u32);
+                assert!(
+                    lo <= m[2] && m[2] as u32 + s <= hi as u32,
+                    "leaf {l} block {b}"
+                );
+            }
+        }
+        // Depth-first order keeps blocks thin: labelling one plane at a time reads a
+        // small part of the leaves per plane, not all of them.
+        let reads: usize = (0..index.planes() as u16)
+            .map(|z| {
+                index
+                    .blocks
+                    .iter()
+                    .filter(|&&[a, b]| a <= z && z <= b)
+                    .count()
+            })
+            .sum();
+        let n = index.blocks.len() * index.planes() as usize;
+        assert!(reads * 3 < n, "{reads} block reads of {n}");
     }
 }
