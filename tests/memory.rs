@@ -108,64 +108,189 @@ fn plane_by_plane_gives_the_bytes_of_the_in_memory_path_at_1_and_2_threads() {
     }
 }
 
-#[test]
-fn a_shape_over_the_limit_fails_with_the_limit_while_the_others_are_written() {
-    let dir = tempfile::tempdir().unwrap();
-    let three = [
-        "classic/spot_triangulated.obj",
-        "topology/disk.obj",
-        "classic/blub_open.obj",
-    ];
-    // 28.3 MB: the disk fits (plane by plane); spot does not even plane by plane (found
-    // before labelling), nor blub (found by the writer after some planes). (30 MB before the
-    // pseudo-normals shrank to their real size in the estimate: blub fits in 30 MB now.)
-    let (out, o) = label(
-        dir.path(),
-        "over",
-        &three,
-        &[
-            "--threads",
-            "2",
-            "--in-flight",
-            "1",
-            "--max-memory",
-            "28.3M",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    let failures = std::fs::read_to_string(out.join("failures/00000.jsonl")).unwrap();
-    let lines: Vec<Value> = failures
+/// The run's failures, in job order (sorted paths).
+fn failures(out: &Path) -> Vec<Value> {
+    std::fs::read_to_string(out.join("failures/00000.jsonl"))
+        .unwrap_or_default()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+        .collect()
+}
+
+/// A byte count as `human_bytes` prints it (`512 B`, `597.60 kB`, `26.61 MB`, `2.00 GB`).
+fn parse_bytes(t: &str) -> u64 {
+    let (n, unit) = t.trim().split_once(' ').unwrap_or_else(|| panic!("{t:?}"));
+    let scale = match unit {
+        "B" => 1.0,
+        "kB" => 1e3,
+        "MB" => 1e6,
+        "GB" => 1e9,
+        _ => panic!("unit of {t:?}"),
+    };
+    (n.parse::<f64>().unwrap_or_else(|_| panic!("{t:?}")) * scale).round() as u64
+}
+
+/// The text of `e` between `before` and `after`.
+fn between<'a>(e: &'a str, before: &str, after: &str) -> &'a str {
+    let rest = &e[e
+        .find(before)
+        .unwrap_or_else(|| panic!("{before:?} in {e}"))
+        + before.len()..];
+    &rest[..rest
+        .find(after)
+        .unwrap_or_else(|| panic!("{after:?} in {e}"))]
+}
+
+/// What each of `inputs` needs to be labelled plane by plane, as the run itself estimates
+/// it: the mesh, octree, plane index and column writers plus the largest plane, from the
+/// errors of a run whose 20 MB share fits every octree here but no shape's labelling
+/// (each failure is the one found before labelling, which reports both figures, printed
+/// to 10 kB). By shape id, in job order.
+fn plane_by_plane_needs(dir: &Path, inputs: &[&str]) -> Vec<(String, u64)> {
+    let args = ["--threads", "2", "--in-flight", "1", "--max-memory", "20M"];
+    let (out, o) = label(dir, "probe", inputs, &args);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let lines = failures(&out);
+    assert_eq!(
+        lines.len(),
+        inputs.len(),
+        "every shape fails at 20 MB: {lines:?}"
+    );
+    lines
+        .iter()
+        .map(|f| {
+            let e = f["error"].as_str().unwrap();
+            assert_eq!(f["stage"], "label", "{f}");
+            let fixed = between(e, "plane index take ", " with the column writers");
+            let peak = between(e, "needs up to ", " to label");
+            let id = f["shape_id"].as_str().unwrap().to_string();
+            (id, parse_bytes(fixed) + parse_bytes(peak))
+        })
+        .collect()
+}
+
+/// Runs `inputs` with `--max-memory limit` (bytes, a multiple of 10 kB) and one shape in
+/// flight; checks that exactly `failing` failed at stage label naming the limit, that every
+/// error contains `says`, and that the other shapes were written with the rows of a run
+/// without a bound. Returns the failures.
+fn over_the_limit(
+    dir: &Path,
+    inputs: &[&str],
+    limit: u64,
+    failing: &str,
+    says: &str,
+) -> Vec<Value> {
+    assert_eq!(limit % 10_000, 0);
+    let bound = limit.to_string();
+    let args = ["--threads", "2", "--in-flight", "1", "--max-memory", &bound];
+    let (out, o) = label(dir, "over", inputs, &args);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let lines = failures(&out);
     let ids: Vec<&str> = lines
         .iter()
         .map(|f| f["shape_id"].as_str().unwrap())
         .collect();
-    // In job order (sorted paths).
-    assert_eq!(
-        ids,
-        ["blub_open.obj", "spot_triangulated.obj"],
-        "{failures}"
-    );
+    assert_eq!(ids, [failing], "{lines:?}");
+    let named = format!("--max-memory {:.2} MB", limit as f64 / 1e6);
     for f in &lines {
         assert_eq!(f["stage"], "label", "{f}");
         let e = f["error"].as_str().unwrap();
         assert!(
-            e.contains("--max-memory 28.30 MB") && e.contains("even plane by plane"),
+            e.contains(&named) && e.contains("even plane by plane"),
             "{e}"
         );
+        assert!(e.contains(says), "{e}");
         assert!(e.contains(f["source"].as_str().unwrap()), "{e}");
     }
-    let written: Vec<String> = common::shape_rows(&out)
+    let mut written: Vec<String> = common::shape_rows(&out)
         .into_iter()
         .map(|r| r.shape_id)
         .collect();
-    assert_eq!(written, ["disk.obj"]);
-    // The disk's rows are those of a run without a bound.
-    let (alone, o) = label(dir.path(), "alone", &["topology/disk.obj"], &[]);
+    written.sort();
+    let mut others: Vec<&str> = inputs
+        .iter()
+        .map(|i| i.rsplit('/').next().unwrap())
+        .filter(|&i| i != failing)
+        .collect();
+    others.sort();
+    assert_eq!(written, others);
+    // The others' rows are those of a run without a bound.
+    let rest: Vec<&str> = inputs
+        .iter()
+        .copied()
+        .filter(|i| !i.ends_with(failing))
+        .collect();
+    let (alone, o) = label(dir, "alone", &rest, &[]);
     assert_ok(&o);
     common::assert_same_dataset(&out, &alone);
+    lines
+}
+
+/// Rounds `b` down (`up` false) or up to a multiple of 10 kB, 20 kB beyond: past the
+/// rounding of the two printed figures a need is made of.
+fn past_rounding(b: u64, up: bool) -> u64 {
+    if up {
+        (b + 20_000).div_ceil(10_000) * 10_000
+    } else {
+        (b - 20_000) / 10_000 * 10_000
+    }
+}
+
+/// Spot and the disk, and between them (in job order) the cube soup, whose largest plane
+/// (a face of the cube lies in it) makes it need far more than they do plane by plane.
+const OVER: [&str; 3] = [
+    "classic/spot_triangulated.obj",
+    "topology/cube_soup.obj",
+    "topology/disk.obj",
+];
+
+/// The cube soup's need plane by plane as the run estimates it, checked to be at least
+/// 1.3 times the others' (they are then written with room to spare at any limit near it,
+/// whatever the estimate's constants: 44 MB against 28 MB when this was written).
+fn cube_soup_need(dir: &Path) -> u64 {
+    let needs = plane_by_plane_needs(dir, &OVER);
+    let cube = needs.iter().find(|(i, _)| i == "cube_soup.obj").unwrap().1;
+    for (id, need) in &needs {
+        assert!(
+            id == "cube_soup.obj" || 13 * need < 10 * cube,
+            "the others must need far less than the cube soup: {needs:?}"
+        );
+    }
+    cube
+}
+
+#[test]
+fn a_shape_over_the_limit_before_labelling_fails_with_the_limit_while_the_others_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    // Just below the cube soup's need: it fails before any corner is labelled.
+    let limit = past_rounding(cube_soup_need(dir.path()), false);
+    over_the_limit(
+        dir.path(),
+        &OVER,
+        limit,
+        "cube_soup.obj",
+        "the mesh, octree and plane index take",
+    );
+}
+
+#[test]
+fn a_shape_over_the_limit_found_by_the_writer_fails_with_the_limit_while_the_others_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    // Just above the cube soup's need: it passes the check before labelling and goes to
+    // the writer, where its largest plane no longer fits once the rows of the planes
+    // before it are encoded (they hold megabytes; the limit leaves it tens of kB). The
+    // disk is written after it.
+    let limit = past_rounding(cube_soup_need(dir.path()), true);
+    let lines = over_the_limit(
+        dir.path(),
+        &OVER,
+        limit,
+        "cube_soup.obj",
+        "and the rows encoded so far",
+    );
+    let e = lines[0]["error"].as_str().unwrap();
+    let planes: u32 = between(e, "planes 0..", ")").parse().unwrap();
+    assert!(planes > 0, "found after some planes were encoded: {e}");
 }
 
 #[test]
