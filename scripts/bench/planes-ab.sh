@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Plane by plane against in memory, for two gen-dataset binaries side by side (issue 16 item 2:
 # the plane index by blocks of leaves, so a batch of planes no longer re-scans every leaf). Per
-# run, each binary labels MESH at DEPTH twice, `--threads 2 --in-flight 1`: with --max-memory
+# run, each binary labels MESH at DEPTH twice, `--threads $THREADS` (default 2) and
+# `--in-flight 1`: with --max-memory
 # 64G (in memory) and with LIMIT (small enough that the shape goes plane by plane; the run's
 # stats must say so). The four runs are interleaved so all see the same machine load.
 #
@@ -12,11 +13,11 @@
 # write stage holds both), the ratio plane by plane / in memory, and whether every plane-by-
 # plane points shard equals the in-memory one byte for byte.
 set -euo pipefail
-old=$1 new=$2 mesh=$3 depth=$4 limit=$5 runs=${6:-5}
+old=$1 new=$2 mesh=$3 depth=$4 limit=$5 runs=${6:-5} threads=${THREADS:-2}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 one() { # bin mem out -> "wall label+write plane_by_plane"
-  /usr/bin/time -f "%e" -o "$work/time" "$1" -i "$mesh" --depth "$depth" --threads 2 \
+  /usr/bin/time -f "%e" -o "$work/time" "$1" -i "$mesh" --depth "$depth" --threads "$threads" \
     --in-flight 1 --max-memory "$2" -o "$3" --overwrite --progress quiet >/dev/null 2>&1
   python3 -c 'import json,sys
 s=json.load(open(sys.argv[1])); t=s["stage_seconds"]; p=s.get("shapes_plane_by_plane", 0)
@@ -34,7 +35,7 @@ for _ in $(seq "$runs"); do
     cmp -s "$work/$b-whole/points/part-00000-000.parquet" "$work/$b-planes/points/part-00000-000.parquet" || same=NO
   done
 done
-echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "$mesh depth $depth, --threads $threads, plane by plane at --max-memory $limit, $runs runs; load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)"
 for b in old new; do
   [ "$(awk '$3 != 1' "$work/$b-planes.txt" | wc -l)" = 0 ] || echo "$b: a $limit run did not go plane by plane"
   ww=$(cut -d' ' -f1 "$work/$b-whole.txt" | median); wl=$(cut -d' ' -f2 "$work/$b-whole.txt" | median)

@@ -423,7 +423,7 @@ const BLOCK: usize = 128;
 /// How many leaves of an octree have a face on each lattice plane (their lower or upper
 /// face): what bounds the memory of labelling a plane before it is labelled
 /// ([`PlaneIndex::plane_bytes`]), so that any range of planes can be labelled on its own
-/// ([`PlaneIndex::label`]). It holds one count per plane and, per block of [`BLOCK`]
+/// ([`PlaneIndex::label`]). It holds one count per plane and, per block of 128
 /// consecutive leaves, the lowest and highest plane the block's leaves have a face on; a
 /// range's leaves are gathered when the range is labelled, from the blocks that reach it
 /// only. The leaves are in depth-first order, so a block spans few planes and a range of
