@@ -276,8 +276,17 @@ impl Ctx<'_> {
         triangle_overlaps_box(a, b, c, bx)
     }
 
-    /// Splits the triangles of an occupied cell among its eight children.
-    fn split(&self, min: [u32; 3], level: u8, tris: &[u32], children: &mut [Vec<u32>; 8]) {
+    /// Splits the triangles of an occupied cell among its eight children. With `tests`,
+    /// `tris` index into it (a subtree's triangles prepared once, [`Ctx::subtree`]);
+    /// without, they are the mesh's triangles, prepared here as needed.
+    fn split(
+        &self,
+        min: [u32; 3],
+        level: u8,
+        tris: &[u32],
+        tests: Option<&[TriangleTest]>,
+        children: &mut [Vec<u32>; 8],
+    ) {
         for c in children.iter_mut() {
             c.clear();
         }
@@ -292,34 +301,38 @@ impl Ctx<'_> {
         let boxes: [Aabb3; 8] =
             std::array::from_fn(|c| cell_box(child_min(min, half, c), level + 1, self.depth));
         for &t in tris {
-            let OuterBox { lo, hi } = self.bounds[t as usize];
-            // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
-            let ax = |a: usize| -> u8 {
-                (if f64::from(lo[a]) <= mid[a] { 1 } else { 0 })
-                    | (if f64::from(hi[a]) >= mid[a] { 2 } else { 0 })
+            // A box only picks the children the triangle may meet (its own exact box, or
+            // the f32 box rounded outwards); the exact test decides.
+            let (lo, hi) = match tests {
+                Some(tests) => tests[t as usize].bounds(),
+                None => self.bounds[t as usize].widen(),
             };
-            let (mx, my, mz) = (ax(0), ax(1), ax(2));
-            let mut candidates = [0usize; 8];
-            let mut n = 0;
-            for c in 0..8 {
-                let bit = |m: u8, s: usize| m & (1 << ((c >> s) & 1)) != 0;
-                if bit(mx, 0) && bit(my, 1) && bit(mz, 2) {
-                    candidates[n] = c;
-                    n += 1;
-                }
-            }
+            let (n, candidates) = reached(lo, hi, mid);
             if n == 1 && !last_level {
                 children[candidates[0]].push(t);
                 continue;
             }
-            let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
-            let test = TriangleTest::new(a, b, c);
+            let made;
+            let test = match tests {
+                Some(tests) => &tests[t as usize],
+                None => {
+                    made = self.test(t);
+                    &made
+                }
+            };
             for &c in &candidates[..n] {
                 if test.overlaps(&boxes[c]) {
                     children[c].push(t);
                 }
             }
         }
+    }
+
+    /// Triangle `t` prepared for overlap tests.
+    #[inline]
+    fn test(&self, t: u32) -> TriangleTest {
+        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        TriangleTest::new(a, b, c)
     }
 
     /// Appends the leaves below an occupied cell to `out`: near the root one child after
@@ -333,7 +346,7 @@ impl Ctx<'_> {
             return;
         }
         let mut children: [Vec<u32>; 8] = Default::default();
-        self.split(min, level, tris, &mut children);
+        self.split(min, level, tris, None, &mut children);
         let half = 1u32 << (self.depth - level - 1);
         for (c, list) in children.iter().enumerate() {
             let cm = child_min(min, half, c);
@@ -352,7 +365,7 @@ impl Ctx<'_> {
     fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Out {
         if level < PARALLEL_LEVELS && level < self.depth {
             let mut children: [Vec<u32>; 8] = Default::default();
-            self.split(min, level, tris, &mut children);
+            self.split(min, level, tris, None, &mut children);
             let half = 1u32 << (self.depth - level - 1);
             let parts: Vec<Out> = children
                 .into_par_iter()
@@ -380,17 +393,28 @@ impl Ctx<'_> {
             let mut out = Out::default();
             let mut scratch: Vec<[Vec<u32>; 8]> =
                 (level..self.depth).map(|_| Default::default()).collect();
-            self.serial(min, level, tris, &mut scratch, &mut out);
+            // Every triangle of the subtree prepared once, not once per cell it is tested
+            // against; below, lists hold indices into `tests` (ascending, as `tris` is).
+            let tests: Vec<TriangleTest> = tris.iter().map(|&t| self.test(t)).collect();
+            let local: Vec<u32> = (0..tris.len() as u32).collect();
+            let sub = Subtree {
+                tris,
+                tests: &tests,
+            };
+            self.serial(min, level, &sub, &local, &mut scratch, &mut out);
             self.flush(&mut out);
             out.shrink();
             out
         }
     }
 
+    /// Appends the leaves below an occupied cell to `out`, one child after the other;
+    /// `tris` index into `sub`'s triangles.
     fn serial(
         &self,
         min: [u32; 3],
         level: u8,
+        sub: &Subtree<'_>,
         tris: &[u32],
         scratch: &mut [[Vec<u32>; 8]],
         out: &mut Out,
@@ -398,7 +422,7 @@ impl Ctx<'_> {
         if level == self.depth {
             out.surface.push(min.map(|v| v as u16));
             out.offsets.push(out.tris.len() as u32);
-            out.tris.extend_from_slice(tris);
+            out.tris.extend(tris.iter().map(|&l| sub.tris[l as usize]));
             self.count(out, leaf_bytes(Some(tris.len())));
             return;
         }
@@ -408,7 +432,7 @@ impl Ctx<'_> {
         let (mine, deeper) = scratch
             .split_first_mut()
             .expect("one scratch level per level");
-        self.split(min, level, tris, mine);
+        self.split(min, level, tris, Some(sub.tests), mine);
         let half = 1u32 << (self.depth - level - 1);
         for (c, slot) in mine.iter_mut().enumerate() {
             let cm = child_min(min, half, c);
@@ -421,11 +445,19 @@ impl Ctx<'_> {
             } else {
                 // Move the list out so the recursion may reuse deeper buffers.
                 let list = std::mem::take(slot);
-                self.serial(cm, level + 1, &list, deeper, out);
+                self.serial(cm, level + 1, sub, &list, deeper, out);
                 *slot = list;
             }
         }
     }
+}
+
+/// The triangles of a subtree built serially, each prepared once for the overlap tests.
+struct Subtree<'a> {
+    /// The mesh's triangle indices, ascending.
+    tris: &'a [u32],
+    /// `tests[l]` is triangle `tris[l]` prepared.
+    tests: &'a [TriangleTest],
 }
 
 /// A box rounded outwards to `f32`: `lo <= ` the exact minimum, `hi >=` the exact maximum.
@@ -450,6 +482,34 @@ impl OuterBox {
             hi: hi.to_array().map(up),
         }
     }
+
+    /// The box in `f64` (exactly the `f32` corners).
+    #[inline]
+    fn widen(&self) -> (DVec3, DVec3) {
+        (
+            DVec3::from_array(self.lo.map(f64::from)),
+            DVec3::from_array(self.hi.map(f64::from)),
+        )
+    }
+}
+
+/// The children of a cell split at `mid` that a box `[lo, hi]` reaches (closed halves):
+/// how many, and which (the first that many entries), in ascending order.
+#[inline]
+fn reached(lo: DVec3, hi: DVec3, mid: DVec3) -> (usize, [usize; 8]) {
+    // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
+    let ax = |a: usize| -> u8 { u8::from(lo[a] <= mid[a]) | (u8::from(hi[a] >= mid[a]) << 1) };
+    let (mx, my, mz) = (ax(0), ax(1), ax(2));
+    let mut candidates = [0usize; 8];
+    let mut n = 0;
+    for c in 0..8 {
+        let bit = |m: u8, s: usize| m & (1 << ((c >> s) & 1)) != 0;
+        if bit(mx, 0) && bit(my, 1) && bit(mz, 2) {
+            candidates[n] = c;
+            n += 1;
+        }
+    }
+    (n, candidates)
 }
 
 #[inline]

@@ -117,6 +117,12 @@ impl TriangleTest {
         }
     }
 
+    /// The triangle's exact bounding box: its minimum and maximum corners.
+    #[inline]
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        (self.lo, self.hi)
+    }
+
     /// True iff the closed triangle and the closed box share at least one point.
     ///
     /// The separating axis test: 3 box normals, the triangle normal and 9 edge cross
