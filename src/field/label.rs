@@ -32,9 +32,6 @@ pub const NULL: u8 = 2;
 /// a linear scan rather than a sort.
 const SCAN_DEDUP: usize = 48;
 
-/// Up to this many candidates of a corner, their distances are kept for a near-tie.
-const SEEN: usize = 32;
-
 /// Where the closest point of a signed corner is searched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -177,15 +174,8 @@ impl Surface<'_> {
     ) -> Option<Signed> {
         let mut best: Option<(f64, u32, DVec3, Feature)> = None;
         let mut runner_up = f64::INFINITY;
-        // The first candidates' distances, so a near-tie need not measure them again.
-        let mut seen = [(0.0f64, 0u32); SEEN];
-        let mut n_seen = 0;
         for t in candidates.clone() {
             let (q, d2, f) = self.closest(p, t);
-            if n_seen < SEEN {
-                seen[n_seen] = (d2, t);
-            }
-            n_seen += 1;
             match best {
                 Some((_, bt, ..)) if bt == t => {}
                 Some((bd, bt, ..)) if !(d2 < bd || (d2 == bd && t < bt)) => {
@@ -202,17 +192,11 @@ impl Surface<'_> {
         let reach = d2.sqrt() + TIE_WINDOW;
         let reach2 = reach * reach;
         if runner_up <= reach2 {
-            let mut members: Vec<u32> = if n_seen <= SEEN {
-                seen[..n_seen]
-                    .iter()
-                    .filter(|&&(d2, _)| d2 <= reach2)
-                    .map(|&(_, t)| t)
-                    .collect()
-            } else {
-                candidates
-                    .filter(|&t| self.closest(p, t).1 <= reach2)
-                    .collect()
-            };
+            // Rare (a few corners in a hundred): the candidates are measured again rather
+            // than every corner keeping their distances.
+            let mut members: Vec<u32> = candidates
+                .filter(|&t| self.closest(p, t).1 <= reach2)
+                .collect();
             members.sort_unstable();
             members.dedup();
             return Some(self.near_tie(p, &members));
@@ -647,14 +631,16 @@ fn plane(
 ) -> Labels {
     // (y << 16 | x) << 32 | leaf: sorting groups a corner's leaves, surface cells first.
     let mut keys: Vec<u64> = Vec::with_capacity(leaves.len() * 4);
-    for &l in leaves {
+    keys.extend(leaves.iter().flat_map(|&l| {
         let (m, s, _) = leaf(l);
-        let (x, y) = (m[0] as u64, m[1] as u64);
-        let s = s as u64;
-        for (cx, cy) in [(x, y), (x + s, y), (x, y + s), (x + s, y + s)] {
-            keys.push(((cy << 16 | cx) << 32) | l as u64);
-        }
-    }
+        let (x, y, s, l) = (m[0] as u64, m[1] as u64, s as u64, l as u64);
+        [
+            ((y << 16 | x) << 32) | l,
+            ((y << 16 | (x + s)) << 32) | l,
+            (((y + s) << 16 | x) << 32) | l,
+            (((y + s) << 16 | (x + s)) << 32) | l,
+        ]
+    }));
     sort_by_corner(&mut keys, tree.depth);
     // Exact column sizes: growing seven vectors by doubling copied every row about twice.
     let corners = if keys.is_empty() {
@@ -675,9 +661,14 @@ fn plane(
             let l = (keys[e] & 0xffff_ffff) as u32;
             if (l as usize) < n_surface {
                 cells.push(l);
+            } else if cells.is_empty() {
+                // After a surface cell (they come first) the level is the depth already.
+                level = level.max(leaf(l).2);
             }
-            level = level.max(leaf(l).2);
             e += 1;
+        }
+        if !cells.is_empty() {
+            level = tree.depth;
         }
         g = e;
         let (x, y) = ((corner & 0xffff) as u16, (corner >> 16) as u16);
