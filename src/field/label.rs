@@ -720,7 +720,10 @@ pub fn signed_at(
                 .map(|&c| tree.cell_triangles(c as usize).len())
                 .sum();
             if total <= SCAN_DEDUP {
-                for &c in cells {
+                // A cell's own list is ascending and distinct: the first needs no scan.
+                let (&first, rest) = cells.split_first()?;
+                tris.extend_from_slice(tree.cell_triangles(first as usize));
+                for &c in rest {
                     for &t in tree.cell_triangles(c as usize) {
                         if !tris.contains(&t) {
                             tris.push(t);

@@ -196,11 +196,11 @@ impl TriangleTest {
             let m0 = margin(p[0], e.y * c.z - e.z * c.y, h.z * ea.y + h.y * ea.z);
             let m1 = margin(p[1], e.z * c.x - e.x * c.z, h.x * ea.z + h.z * ea.x);
             let m2 = margin(p[2], e.x * c.y - e.y * c.x, h.y * ea.x + h.x * ea.y);
-            let m = m0.max(m1).max(m2);
+            let m = larger(larger(m0, m1), m2);
             if m > bound {
                 return Some(false);
             }
-            undecided |= m >= -bound;
+            undecided |= !(m < -bound);
         }
         if undecided { None } else { Some(true) }
     }
@@ -210,7 +210,15 @@ impl TriangleTest {
 /// `[pc - r, pc + r]`: positive when they are apart (the axis separates).
 #[inline(always)]
 fn margin([lo, hi]: [f64; 2], pc: f64, r: f64) -> f64 {
-    (lo - pc).max(pc - hi) - r
+    larger(lo - pc, pc - hi) - r
+}
+
+/// The larger of `a` and `b` by one comparison (`f64::max` also orders NaN, which costs
+/// more in this hot loop): NaN, which only an overflow can make, when `b` is NaN, so that
+/// the caller's `!(m < -bound)` sends it to the exact test.
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
 }
 
 /// The exact test, for a triangle whose bounding box meets the box (the box normals do
