@@ -577,8 +577,9 @@ fn leaf_of(tree: &Octree, l: u32) -> ([u16; 3], u32, u8) {
 /// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
 /// within a corner, the order `sort_unstable` on the whole key gives: the keys arrive in
 /// ascending leaf order, so a stable LSD radix sort on the corner part alone suffices.
-/// Passes of 11 bits over the `2 (D + 1)` significant corner bits, their histograms
-/// counted in one read of the keys.
+/// Passes of 11 bits, their histograms counted in one read of the keys: up to depth 10
+/// (coordinates below `2^11`) one pass on `x` and one on `y`, read straight from the key;
+/// deeper, over the `2 (D + 1)` significant bits of the compacted corner `y << (D + 1) | x`.
 fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
     debug_assert!(keys.windows(2).all(|w| (w[0] as u32) <= (w[1] as u32)));
     if keys.len() < 256 {
@@ -586,25 +587,37 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
         return;
     }
     let bits = depth as u32 + 1;
-    // Compact corner: y << bits | x, then radix over it.
+    if bits <= DIGIT {
+        radix(keys, 2, |k, p| ((k >> (32 + 16 * p)) & DIGIT_MASK) as usize);
+        return;
+    }
+    // Compact corner: y << bits | x, then radix over it (at most three 11-bit digits).
     let corner = |k: u64| -> u64 {
         let c = k >> 32;
         ((c >> 16) << bits) | (c & 0xffff)
     };
-    let total_bits = 2 * bits;
-    const DIGIT: u32 = 11;
-    // Every pass's histogram in one read of the keys (at most three 11-bit digits).
-    let passes = total_bits.div_ceil(DIGIT) as usize;
+    let passes = (2 * bits).div_ceil(DIGIT) as usize;
+    radix(keys, passes, |k, p| {
+        ((corner(k) >> (p * DIGIT)) & DIGIT_MASK) as usize
+    });
+}
+
+/// Bits of a radix digit.
+const DIGIT: u32 = 11;
+const DIGIT_MASK: u64 = (1 << DIGIT) - 1;
+
+/// A stable LSD radix sort of `keys` on `passes` (at most three) digits, `digit(k, p)`
+/// the digit of pass `p`, least significant first; every pass's histogram in one read.
+#[inline(always)]
+fn radix(keys: &mut Vec<u64>, passes: usize, digit: impl Fn(u64, u32) -> usize) {
     let mut count = [[0u32; 1 << DIGIT]; 3];
     for &k in keys.iter() {
-        let c = corner(k);
         for (p, hist) in count.iter_mut().enumerate().take(passes) {
-            hist[((c >> (p as u32 * DIGIT)) & ((1 << DIGIT) - 1)) as usize] += 1;
+            hist[digit(k, p as u32)] += 1;
         }
     }
     let mut scratch = vec![0u64; keys.len()];
     for (p, hist) in count.iter_mut().enumerate().take(passes) {
-        let shift = p as u32 * DIGIT;
         let mut sum = 0;
         for c in hist.iter_mut() {
             let n = *c;
@@ -612,7 +625,7 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
             sum += n;
         }
         for &k in keys.iter() {
-            let d = ((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize;
+            let d = digit(k, p as u32);
             scratch[hist[d] as usize] = k;
             hist[d] += 1;
         }
