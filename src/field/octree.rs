@@ -548,6 +548,79 @@ mod tests {
         }
     }
 
+    /// Every surface cell and its triangle list (ascending) against brute force, at a depth
+    /// where the serial subtrees split with their triangles prepared once (levels 5 and 6):
+    /// random triangles of every size, some on lattice planes, edges and corners (touching
+    /// counts), and a few degenerate ones.
+    #[test]
+    fn subtree_prepared_tests_give_the_brute_force_cells() {
+        let depth = 7u8;
+        let n = 1u32 << depth;
+        let h = 1.0 / n as f64;
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for i in 0..160u32 {
+            let size = [0.004, 0.02, 0.1, 0.5][(i % 4) as usize];
+            let c = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 0.9;
+            let mut v: Vec<DVec3> = (0..3)
+                .map(|_| c + DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * size)
+                .collect();
+            if i % 5 == 0 {
+                // Snapped to the lattice: vertices, edges or faces on cell boundaries.
+                for q in &mut v {
+                    *q = ((*q + DVec3::splat(0.5)) / h).round() * h - DVec3::splat(0.5);
+                }
+            }
+            if i % 17 == 0 {
+                v[2] = v[1]; // degenerate: a segment
+            }
+            let b = p.len() as u32;
+            p.extend(
+                v.iter()
+                    .map(|q| q.clamp(DVec3::splat(-0.5), DVec3::splat(0.5))),
+            );
+            t.push([b, b + 1, b + 2]);
+        }
+        let tree = build(&p, &t, depth).unwrap();
+        let mut brute: std::collections::BTreeMap<[u16; 3], Vec<u32>> = Default::default();
+        for (ti, tri) in t.iter().enumerate() {
+            let [a, b, c] = tri.map(|v| p[v as usize]);
+            let cell = |x: f64| (((x + 0.5) / h).floor() as i64).clamp(0, n as i64 - 1);
+            let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+            let r = |a: usize| (cell(lo[a]) - 1).max(0)..=(cell(hi[a]) + 1).min(n as i64 - 1);
+            for k in r(2) {
+                for j in r(1) {
+                    for i in r(0) {
+                        let m = [i as u32, j as u32, k as u32];
+                        if triangle_overlaps_box(a, b, c, &cell_box(m, depth, depth)) {
+                            brute
+                                .entry(m.map(|v| v as u16))
+                                .or_default()
+                                .push(ti as u32);
+                        }
+                    }
+                }
+            }
+        }
+        let got: std::collections::BTreeMap<[u16; 3], Vec<u32>> = (0..tree.surface.len())
+            .map(|c| (tree.surface[c], tree.cell_triangles(c).to_vec()))
+            .collect();
+        assert_eq!(got.len(), tree.surface.len(), "a surface cell twice");
+        assert!(
+            got.len() > 1000,
+            "too few surface cells to test: {}",
+            got.len()
+        );
+        assert_eq!(got, brute);
+    }
+
     #[test]
     fn outer_boxes_contain_the_exact_boxes() {
         let xs = [
