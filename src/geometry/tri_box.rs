@@ -200,7 +200,7 @@ impl TriangleTest {
             if m > bound {
                 return Some(false);
             }
-            undecided |= !(m < -bound);
+            undecided |= m >= -bound || m.is_nan();
         }
         if undecided { None } else { Some(true) }
     }
@@ -215,7 +215,7 @@ fn margin([lo, hi]: [f64; 2], pc: f64, r: f64) -> f64 {
 
 /// The larger of `a` and `b` by one comparison (`f64::max` also orders NaN, which costs
 /// more in this hot loop): NaN, which only an overflow can make, when `b` is NaN, so that
-/// the caller's `!(m < -bound)` sends it to the exact test.
+/// the caller sends it to the exact test.
 #[inline(always)]
 fn larger(a: f64, b: f64) -> f64 {
     if a > b { a } else { b }
