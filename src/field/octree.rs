@@ -395,11 +395,22 @@ impl Ctx<'_> {
                 (level..self.depth).map(|_| Default::default()).collect();
             // Every triangle of the subtree prepared once, not once per cell it is tested
             // against; below, lists hold indices into `tests` (ascending, as `tris` is).
-            let tests: Vec<TriangleTest> = tris.iter().map(|&t| self.test(t)).collect();
-            let local: Vec<u32> = (0..tris.len() as u32).collect();
+            // Past PREPARED_MAX triangles (their 416 bytes each would not be counted by the
+            // memory limit) they are prepared per test, as above, and lists hold mesh indices.
+            let prepare = tris.len() <= PREPARED_MAX;
+            let tests: Vec<TriangleTest> = if prepare {
+                tris.iter().map(|&t| self.test(t)).collect()
+            } else {
+                Vec::new()
+            };
+            let local: Vec<u32> = if prepare {
+                (0..tris.len() as u32).collect()
+            } else {
+                tris.to_vec()
+            };
             let sub = Subtree {
                 tris,
-                tests: &tests,
+                tests: prepare.then_some(&tests[..]),
             };
             self.serial(min, level, &sub, &local, &mut scratch, &mut out);
             self.flush(&mut out);
@@ -422,7 +433,7 @@ impl Ctx<'_> {
         if level == self.depth {
             out.surface.push(min.map(|v| v as u16));
             out.offsets.push(out.tris.len() as u32);
-            out.tris.extend(tris.iter().map(|&l| sub.tris[l as usize]));
+            out.tris.extend(tris.iter().map(|&l| sub.global(l)));
             self.count(out, leaf_bytes(Some(tris.len())));
             return;
         }
@@ -432,7 +443,7 @@ impl Ctx<'_> {
         let (mine, deeper) = scratch
             .split_first_mut()
             .expect("one scratch level per level");
-        self.split(min, level, tris, Some(sub.tests), mine);
+        self.split(min, level, tris, sub.tests, mine);
         let half = 1u32 << (self.depth - level - 1);
         for (c, slot) in mine.iter_mut().enumerate() {
             let cm = child_min(min, half, c);
@@ -456,9 +467,24 @@ impl Ctx<'_> {
 struct Subtree<'a> {
     /// The mesh's triangle indices, ascending.
     tris: &'a [u32],
-    /// `tests[l]` is triangle `tris[l]` prepared.
-    tests: &'a [TriangleTest],
+    /// `tests[l]` is triangle `tris[l]` prepared; None past [`PREPARED_MAX`] triangles,
+    /// where the lists hold the mesh's indices.
+    tests: Option<&'a [TriangleTest]>,
 }
+
+impl Subtree<'_> {
+    /// The mesh's index of list entry `l`.
+    #[inline]
+    fn global(&self, l: u32) -> u32 {
+        match self.tests {
+            Some(_) => self.tris[l as usize],
+            None => l,
+        }
+    }
+}
+
+/// A serial subtree prepares its triangles once up to this many (26 MiB of tests).
+const PREPARED_MAX: usize = 1 << 16;
 
 /// A box rounded outwards to `f32`: `lo <= ` the exact minimum, `hi >=` the exact maximum.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -588,7 +614,40 @@ mod tests {
             );
             t.push([b, b + 1, b + 2]);
         }
-        let tree = build(&p, &t, depth).unwrap();
+        assert_brute_force(&p, &t, depth, 1000);
+    }
+
+    /// More triangles in one serial subtree than are prepared at once: the per-test path,
+    /// the same cells as brute force.
+    #[test]
+    fn a_subtree_past_the_prepared_limit_gives_the_brute_force_cells() {
+        let depth = 7u8;
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // All inside the level-5 cell at the cube's minimum corner (1/32 of a side).
+        let n = PREPARED_MAX + 100;
+        let mut p = Vec::with_capacity(3 * n);
+        for _ in 0..3 * n {
+            p.push(DVec3::new(rnd(), rnd(), rnd()) * (1.0 / 32.0) - DVec3::splat(0.5));
+        }
+        let t: Vec<[u32; 3]> = (0..n as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+            .collect();
+        assert_brute_force(&p, &t, depth, 60);
+    }
+
+    /// The octree of `t` at `depth` has exactly the surface cells and ascending triangle
+    /// lists of brute force (each triangle against every cell near its bounding box), and
+    /// more than `min_cells` of them.
+    fn assert_brute_force(p: &[DVec3], t: &[[u32; 3]], depth: u8, min_cells: usize) {
+        let n = 1u32 << depth;
+        let h = 1.0 / n as f64;
+        let tree = build(p, t, depth).unwrap();
         let mut brute: std::collections::BTreeMap<[u16; 3], Vec<u32>> = Default::default();
         for (ti, tri) in t.iter().enumerate() {
             let [a, b, c] = tri.map(|v| p[v as usize]);
@@ -614,7 +673,7 @@ mod tests {
             .collect();
         assert_eq!(got.len(), tree.surface.len(), "a surface cell twice");
         assert!(
-            got.len() > 1000,
+            got.len() > min_cells,
             "too few surface cells to test: {}",
             got.len()
         );
