@@ -32,9 +32,6 @@ pub const NULL: u8 = 2;
 /// a linear scan rather than a sort.
 const SCAN_DEDUP: usize = 48;
 
-/// Up to this many candidates of a corner, their distances are kept for a near-tie.
-const SEEN: usize = 32;
-
 /// Where the closest point of a signed corner is searched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -177,15 +174,8 @@ impl Surface<'_> {
     ) -> Option<Signed> {
         let mut best: Option<(f64, u32, DVec3, Feature)> = None;
         let mut runner_up = f64::INFINITY;
-        // The first candidates' distances, so a near-tie need not measure them again.
-        let mut seen = [(0.0f64, 0u32); SEEN];
-        let mut n_seen = 0;
         for t in candidates.clone() {
             let (q, d2, f) = self.closest(p, t);
-            if n_seen < SEEN {
-                seen[n_seen] = (d2, t);
-            }
-            n_seen += 1;
             match best {
                 Some((_, bt, ..)) if bt == t => {}
                 Some((bd, bt, ..)) if !(d2 < bd || (d2 == bd && t < bt)) => {
@@ -202,17 +192,11 @@ impl Surface<'_> {
         let reach = d2.sqrt() + TIE_WINDOW;
         let reach2 = reach * reach;
         if runner_up <= reach2 {
-            let mut members: Vec<u32> = if n_seen <= SEEN {
-                seen[..n_seen]
-                    .iter()
-                    .filter(|&&(d2, _)| d2 <= reach2)
-                    .map(|&(_, t)| t)
-                    .collect()
-            } else {
-                candidates
-                    .filter(|&t| self.closest(p, t).1 <= reach2)
-                    .collect()
-            };
+            // Rare (a few corners in a hundred): the candidates are measured again rather
+            // than every corner keeping their distances.
+            let mut members: Vec<u32> = candidates
+                .filter(|&t| self.closest(p, t).1 <= reach2)
+                .collect();
             members.sort_unstable();
             members.dedup();
             return Some(self.near_tie(p, &members));
@@ -619,8 +603,9 @@ fn leaf_of(tree: &Octree, l: u32) -> ([u16; 3], u32, u8) {
 /// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
 /// within a corner, the order `sort_unstable` on the whole key gives: the keys arrive in
 /// ascending leaf order, so a stable LSD radix sort on the corner part alone suffices.
-/// Passes of 11 bits over the `2 (D + 1)` significant corner bits, their histograms
-/// counted in one read of the keys.
+/// Passes of 11 bits, their histograms counted in one read of the keys: up to depth 10
+/// (coordinates below `2^11`) one pass on `x` and one on `y`, read straight from the key;
+/// deeper, over the `2 (D + 1)` significant bits of the compacted corner `y << (D + 1) | x`.
 fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
     debug_assert!(keys.windows(2).all(|w| (w[0] as u32) <= (w[1] as u32)));
     if keys.len() < 256 {
@@ -628,25 +613,37 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
         return;
     }
     let bits = depth as u32 + 1;
-    // Compact corner: y << bits | x, then radix over it.
+    if bits <= DIGIT {
+        radix(keys, 2, |k, p| ((k >> (32 + 16 * p)) & DIGIT_MASK) as usize);
+        return;
+    }
+    // Compact corner: y << bits | x, then radix over it (at most three 11-bit digits).
     let corner = |k: u64| -> u64 {
         let c = k >> 32;
         ((c >> 16) << bits) | (c & 0xffff)
     };
-    let total_bits = 2 * bits;
-    const DIGIT: u32 = 11;
-    // Every pass's histogram in one read of the keys (at most three 11-bit digits).
-    let passes = total_bits.div_ceil(DIGIT) as usize;
+    let passes = (2 * bits).div_ceil(DIGIT) as usize;
+    radix(keys, passes, |k, p| {
+        ((corner(k) >> (p * DIGIT)) & DIGIT_MASK) as usize
+    });
+}
+
+/// Bits of a radix digit.
+const DIGIT: u32 = 11;
+const DIGIT_MASK: u64 = (1 << DIGIT) - 1;
+
+/// A stable LSD radix sort of `keys` on `passes` (at most three) digits, `digit(k, p)`
+/// the digit of pass `p`, least significant first; every pass's histogram in one read.
+#[inline(always)]
+fn radix(keys: &mut Vec<u64>, passes: usize, digit: impl Fn(u64, u32) -> usize) {
     let mut count = [[0u32; 1 << DIGIT]; 3];
     for &k in keys.iter() {
-        let c = corner(k);
         for (p, hist) in count.iter_mut().enumerate().take(passes) {
-            hist[((c >> (p as u32 * DIGIT)) & ((1 << DIGIT) - 1)) as usize] += 1;
+            hist[digit(k, p as u32)] += 1;
         }
     }
     let mut scratch = vec![0u64; keys.len()];
     for (p, hist) in count.iter_mut().enumerate().take(passes) {
-        let shift = p as u32 * DIGIT;
         let mut sum = 0;
         for c in hist.iter_mut() {
             let n = *c;
@@ -654,7 +651,7 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
             sum += n;
         }
         for &k in keys.iter() {
-            let d = ((corner(k) >> shift) & ((1 << DIGIT) - 1)) as usize;
+            let d = digit(k, p as u32);
             scratch[hist[d] as usize] = k;
             hist[d] += 1;
         }
@@ -673,14 +670,16 @@ fn plane(
 ) -> Labels {
     // (y << 16 | x) << 32 | leaf: sorting groups a corner's leaves, surface cells first.
     let mut keys: Vec<u64> = Vec::with_capacity(leaves.len() * 4);
-    for &l in leaves {
+    keys.extend(leaves.iter().flat_map(|&l| {
         let (m, s, _) = leaf(l);
-        let (x, y) = (m[0] as u64, m[1] as u64);
-        let s = s as u64;
-        for (cx, cy) in [(x, y), (x + s, y), (x, y + s), (x + s, y + s)] {
-            keys.push(((cy << 16 | cx) << 32) | l as u64);
-        }
-    }
+        let (x, y, s, l) = (m[0] as u64, m[1] as u64, s as u64, l as u64);
+        [
+            ((y << 16 | x) << 32) | l,
+            ((y << 16 | (x + s)) << 32) | l,
+            (((y + s) << 16 | x) << 32) | l,
+            (((y + s) << 16 | (x + s)) << 32) | l,
+        ]
+    }));
     sort_by_corner(&mut keys, tree.depth);
     // Exact column sizes: growing seven vectors by doubling copied every row about twice.
     let corners = if keys.is_empty() {
@@ -701,9 +700,14 @@ fn plane(
             let l = (keys[e] & 0xffff_ffff) as u32;
             if (l as usize) < n_surface {
                 cells.push(l);
+            } else if cells.is_empty() {
+                // After a surface cell (they come first) the level is the depth already.
+                level = level.max(leaf(l).2);
             }
-            level = level.max(leaf(l).2);
             e += 1;
+        }
+        if !cells.is_empty() {
+            level = tree.depth;
         }
         g = e;
         let (x, y) = ((corner & 0xffff) as u16, (corner >> 16) as u16);
@@ -755,7 +759,10 @@ pub fn signed_at(
                 .map(|&c| tree.cell_triangles(c as usize).len())
                 .sum();
             if total <= SCAN_DEDUP {
-                for &c in cells {
+                // A cell's own list is ascending and distinct: the first needs no scan.
+                let (&first, rest) = cells.split_first()?;
+                tris.extend_from_slice(tree.cell_triangles(first as usize));
+                for &c in rest {
                     for &t in tree.cell_triangles(c as usize) {
                         if !tris.contains(&t) {
                             tris.push(t);

@@ -276,8 +276,17 @@ impl Ctx<'_> {
         triangle_overlaps_box(a, b, c, bx)
     }
 
-    /// Splits the triangles of an occupied cell among its eight children.
-    fn split(&self, min: [u32; 3], level: u8, tris: &[u32], children: &mut [Vec<u32>; 8]) {
+    /// Splits the triangles of an occupied cell among its eight children. With `tests`,
+    /// `tris` index into it (a subtree's triangles prepared once, [`Ctx::subtree`]);
+    /// without, they are the mesh's triangles, prepared here as needed.
+    fn split(
+        &self,
+        min: [u32; 3],
+        level: u8,
+        tris: &[u32],
+        tests: Option<&[TriangleTest]>,
+        children: &mut [Vec<u32>; 8],
+    ) {
         for c in children.iter_mut() {
             c.clear();
         }
@@ -292,34 +301,38 @@ impl Ctx<'_> {
         let boxes: [Aabb3; 8] =
             std::array::from_fn(|c| cell_box(child_min(min, half, c), level + 1, self.depth));
         for &t in tris {
-            let OuterBox { lo, hi } = self.bounds[t as usize];
-            // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
-            let ax = |a: usize| -> u8 {
-                (if f64::from(lo[a]) <= mid[a] { 1 } else { 0 })
-                    | (if f64::from(hi[a]) >= mid[a] { 2 } else { 0 })
+            // A box only picks the children the triangle may meet (its own exact box, or
+            // the f32 box rounded outwards); the exact test decides.
+            let (lo, hi) = match tests {
+                Some(tests) => tests[t as usize].bounds(),
+                None => self.bounds[t as usize].widen(),
             };
-            let (mx, my, mz) = (ax(0), ax(1), ax(2));
-            let mut candidates = [0usize; 8];
-            let mut n = 0;
-            for c in 0..8 {
-                let bit = |m: u8, s: usize| m & (1 << ((c >> s) & 1)) != 0;
-                if bit(mx, 0) && bit(my, 1) && bit(mz, 2) {
-                    candidates[n] = c;
-                    n += 1;
-                }
-            }
+            let (n, candidates) = reached(lo, hi, mid);
             if n == 1 && !last_level {
                 children[candidates[0]].push(t);
                 continue;
             }
-            let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
-            let test = TriangleTest::new(a, b, c);
+            let made;
+            let test = match tests {
+                Some(tests) => &tests[t as usize],
+                None => {
+                    made = self.test(t);
+                    &made
+                }
+            };
             for &c in &candidates[..n] {
                 if test.overlaps(&boxes[c]) {
                     children[c].push(t);
                 }
             }
         }
+    }
+
+    /// Triangle `t` prepared for overlap tests.
+    #[inline]
+    fn test(&self, t: u32) -> TriangleTest {
+        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        TriangleTest::new(a, b, c)
     }
 
     /// Appends the leaves below an occupied cell to `out`: near the root one child after
@@ -333,7 +346,7 @@ impl Ctx<'_> {
             return;
         }
         let mut children: [Vec<u32>; 8] = Default::default();
-        self.split(min, level, tris, &mut children);
+        self.split(min, level, tris, None, &mut children);
         let half = 1u32 << (self.depth - level - 1);
         for (c, list) in children.iter().enumerate() {
             let cm = child_min(min, half, c);
@@ -352,7 +365,7 @@ impl Ctx<'_> {
     fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Out {
         if level < PARALLEL_LEVELS && level < self.depth {
             let mut children: [Vec<u32>; 8] = Default::default();
-            self.split(min, level, tris, &mut children);
+            self.split(min, level, tris, None, &mut children);
             let half = 1u32 << (self.depth - level - 1);
             let parts: Vec<Out> = children
                 .into_par_iter()
@@ -380,17 +393,39 @@ impl Ctx<'_> {
             let mut out = Out::default();
             let mut scratch: Vec<[Vec<u32>; 8]> =
                 (level..self.depth).map(|_| Default::default()).collect();
-            self.serial(min, level, tris, &mut scratch, &mut out);
+            // Every triangle of the subtree prepared once, not once per cell it is tested
+            // against; below, lists hold indices into `tests` (ascending, as `tris` is).
+            // Past PREPARED_MAX triangles (their 416 bytes each would not be counted by the
+            // memory limit) they are prepared per test, as above, and lists hold mesh indices.
+            let prepare = tris.len() <= PREPARED_MAX;
+            let tests: Vec<TriangleTest> = if prepare {
+                tris.iter().map(|&t| self.test(t)).collect()
+            } else {
+                Vec::new()
+            };
+            let local: Vec<u32> = if prepare {
+                (0..tris.len() as u32).collect()
+            } else {
+                tris.to_vec()
+            };
+            let sub = Subtree {
+                tris,
+                tests: prepare.then_some(&tests[..]),
+            };
+            self.serial(min, level, &sub, &local, &mut scratch, &mut out);
             self.flush(&mut out);
             out.shrink();
             out
         }
     }
 
+    /// Appends the leaves below an occupied cell to `out`, one child after the other;
+    /// `tris` index into `sub`'s triangles.
     fn serial(
         &self,
         min: [u32; 3],
         level: u8,
+        sub: &Subtree<'_>,
         tris: &[u32],
         scratch: &mut [[Vec<u32>; 8]],
         out: &mut Out,
@@ -398,7 +433,7 @@ impl Ctx<'_> {
         if level == self.depth {
             out.surface.push(min.map(|v| v as u16));
             out.offsets.push(out.tris.len() as u32);
-            out.tris.extend_from_slice(tris);
+            out.tris.extend(tris.iter().map(|&l| sub.global(l)));
             self.count(out, leaf_bytes(Some(tris.len())));
             return;
         }
@@ -408,7 +443,7 @@ impl Ctx<'_> {
         let (mine, deeper) = scratch
             .split_first_mut()
             .expect("one scratch level per level");
-        self.split(min, level, tris, mine);
+        self.split(min, level, tris, sub.tests, mine);
         let half = 1u32 << (self.depth - level - 1);
         for (c, slot) in mine.iter_mut().enumerate() {
             let cm = child_min(min, half, c);
@@ -421,12 +456,35 @@ impl Ctx<'_> {
             } else {
                 // Move the list out so the recursion may reuse deeper buffers.
                 let list = std::mem::take(slot);
-                self.serial(cm, level + 1, &list, deeper, out);
+                self.serial(cm, level + 1, sub, &list, deeper, out);
                 *slot = list;
             }
         }
     }
 }
+
+/// The triangles of a subtree built serially, each prepared once for the overlap tests.
+struct Subtree<'a> {
+    /// The mesh's triangle indices, ascending.
+    tris: &'a [u32],
+    /// `tests[l]` is triangle `tris[l]` prepared; None past [`PREPARED_MAX`] triangles,
+    /// where the lists hold the mesh's indices.
+    tests: Option<&'a [TriangleTest]>,
+}
+
+impl Subtree<'_> {
+    /// The mesh's index of list entry `l`.
+    #[inline]
+    fn global(&self, l: u32) -> u32 {
+        match self.tests {
+            Some(_) => self.tris[l as usize],
+            None => l,
+        }
+    }
+}
+
+/// A serial subtree prepares its triangles once up to this many (26 MiB of tests).
+const PREPARED_MAX: usize = 1 << 16;
 
 /// A box rounded outwards to `f32`: `lo <= ` the exact minimum, `hi >=` the exact maximum.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -450,6 +508,34 @@ impl OuterBox {
             hi: hi.to_array().map(up),
         }
     }
+
+    /// The box in `f64` (exactly the `f32` corners).
+    #[inline]
+    fn widen(&self) -> (DVec3, DVec3) {
+        (
+            DVec3::from_array(self.lo.map(f64::from)),
+            DVec3::from_array(self.hi.map(f64::from)),
+        )
+    }
+}
+
+/// The children of a cell split at `mid` that a box `[lo, hi]` reaches (closed halves):
+/// how many, and which (the first that many entries), in ascending order.
+#[inline]
+fn reached(lo: DVec3, hi: DVec3, mid: DVec3) -> (usize, [usize; 8]) {
+    // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
+    let ax = |a: usize| -> u8 { u8::from(lo[a] <= mid[a]) | (u8::from(hi[a] >= mid[a]) << 1) };
+    let (mx, my, mz) = (ax(0), ax(1), ax(2));
+    let mut candidates = [0usize; 8];
+    let mut n = 0;
+    for c in 0..8 {
+        let bit = |m: u8, s: usize| m & (1 << ((c >> s) & 1)) != 0;
+        if bit(mx, 0) && bit(my, 1) && bit(mz, 2) {
+            candidates[n] = c;
+            n += 1;
+        }
+    }
+    (n, candidates)
 }
 
 #[inline]
@@ -486,6 +572,112 @@ mod tests {
         for c in 0..tree.surface.len() {
             assert_eq!(tree.cell_triangles(c), &[0]);
         }
+    }
+
+    /// Every surface cell and its triangle list (ascending) against brute force, at a depth
+    /// where the serial subtrees split with their triangles prepared once (levels 5 and 6):
+    /// random triangles of every size, some on lattice planes, edges and corners (touching
+    /// counts), and a few degenerate ones.
+    #[test]
+    fn subtree_prepared_tests_give_the_brute_force_cells() {
+        let depth = 7u8;
+        let n = 1u32 << depth;
+        let h = 1.0 / n as f64;
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for i in 0..160u32 {
+            let size = [0.004, 0.02, 0.1, 0.5][(i % 4) as usize];
+            let c = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 0.9;
+            let mut v: Vec<DVec3> = (0..3)
+                .map(|_| c + DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * size)
+                .collect();
+            if i % 5 == 0 {
+                // Snapped to the lattice: vertices, edges or faces on cell boundaries.
+                for q in &mut v {
+                    *q = ((*q + DVec3::splat(0.5)) / h).round() * h - DVec3::splat(0.5);
+                }
+            }
+            if i % 17 == 0 {
+                v[2] = v[1]; // degenerate: a segment
+            }
+            let b = p.len() as u32;
+            p.extend(
+                v.iter()
+                    .map(|q| q.clamp(DVec3::splat(-0.5), DVec3::splat(0.5))),
+            );
+            t.push([b, b + 1, b + 2]);
+        }
+        assert_brute_force(&p, &t, depth, 1000);
+    }
+
+    /// More triangles in one serial subtree than are prepared at once: the per-test path,
+    /// the same cells as brute force.
+    #[test]
+    fn a_subtree_past_the_prepared_limit_gives_the_brute_force_cells() {
+        let depth = 7u8;
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // All inside the level-5 cell at the cube's minimum corner (1/32 of a side).
+        let n = PREPARED_MAX + 100;
+        let mut p = Vec::with_capacity(3 * n);
+        for _ in 0..3 * n {
+            p.push(DVec3::new(rnd(), rnd(), rnd()) * (1.0 / 32.0) - DVec3::splat(0.5));
+        }
+        let t: Vec<[u32; 3]> = (0..n as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+            .collect();
+        assert_brute_force(&p, &t, depth, 60);
+    }
+
+    /// The octree of `t` at `depth` has exactly the surface cells and ascending triangle
+    /// lists of brute force (each triangle against every cell near its bounding box), and
+    /// more than `min_cells` of them.
+    fn assert_brute_force(p: &[DVec3], t: &[[u32; 3]], depth: u8, min_cells: usize) {
+        let n = 1u32 << depth;
+        let h = 1.0 / n as f64;
+        let tree = build(p, t, depth).unwrap();
+        let mut brute: std::collections::BTreeMap<[u16; 3], Vec<u32>> = Default::default();
+        for (ti, tri) in t.iter().enumerate() {
+            let [a, b, c] = tri.map(|v| p[v as usize]);
+            let cell = |x: f64| (((x + 0.5) / h).floor() as i64).clamp(0, n as i64 - 1);
+            let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+            let r = |a: usize| (cell(lo[a]) - 1).max(0)..=(cell(hi[a]) + 1).min(n as i64 - 1);
+            for k in r(2) {
+                for j in r(1) {
+                    for i in r(0) {
+                        let m = [i as u32, j as u32, k as u32];
+                        if triangle_overlaps_box(a, b, c, &cell_box(m, depth, depth)) {
+                            brute
+                                .entry(m.map(|v| v as u16))
+                                .or_default()
+                                .push(ti as u32);
+                        }
+                    }
+                }
+            }
+        }
+        let got: std::collections::BTreeMap<[u16; 3], Vec<u32>> = (0..tree.surface.len())
+            .map(|c| (tree.surface[c], tree.cell_triangles(c).to_vec()))
+            .collect();
+        assert_eq!(got.len(), tree.surface.len(), "a surface cell twice");
+        assert!(
+            got.len() > min_cells,
+            "too few surface cells to test: {}",
+            got.len()
+        );
+        assert_eq!(got, brute);
     }
 
     #[test]

@@ -117,6 +117,12 @@ impl TriangleTest {
         }
     }
 
+    /// The triangle's exact bounding box: its minimum and maximum corners.
+    #[inline]
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        (self.lo, self.hi)
+    }
+
     /// True iff the closed triangle and the closed box share at least one point.
     ///
     /// The separating axis test: 3 box normals, the triangle normal and 9 edge cross
@@ -190,11 +196,11 @@ impl TriangleTest {
             let m0 = margin(p[0], e.y * c.z - e.z * c.y, h.z * ea.y + h.y * ea.z);
             let m1 = margin(p[1], e.z * c.x - e.x * c.z, h.x * ea.z + h.z * ea.x);
             let m2 = margin(p[2], e.x * c.y - e.y * c.x, h.y * ea.x + h.x * ea.y);
-            let m = m0.max(m1).max(m2);
+            let m = larger(larger(m0, m1), m2);
             if m > bound {
                 return Some(false);
             }
-            undecided |= m >= -bound;
+            undecided |= m >= -bound || m.is_nan();
         }
         if undecided { None } else { Some(true) }
     }
@@ -204,7 +210,15 @@ impl TriangleTest {
 /// `[pc - r, pc + r]`: positive when they are apart (the axis separates).
 #[inline(always)]
 fn margin([lo, hi]: [f64; 2], pc: f64, r: f64) -> f64 {
-    (lo - pc).max(pc - hi) - r
+    larger(lo - pc, pc - hi) - r
+}
+
+/// The larger of `a` and `b` by one comparison (`f64::max` also orders NaN, which costs
+/// more in this hot loop): NaN, which only an overflow can make, when `b` is NaN, so that
+/// the caller sends it to the exact test.
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
 }
 
 /// The exact test, for a triangle whose bounding box meets the box (the box normals do
