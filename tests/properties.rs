@@ -54,6 +54,108 @@ fn soup() -> impl Strategy<Value = Mesh> {
     })
 }
 
+/// Lattice-aligned soups with the identity box: the octree's surface cells and their
+/// triangle lists, the rows, the null set, every distance and every decidable sign equal the
+/// exact rational reference of rules v1 (issue 21). The soup is drawn from `seed`.
+fn lattice_soup_follows_the_exact_rules(depth: u8, seed: u64) -> Result<(), TestCaseError> {
+    let mut runner = proptest::test_runner::TestRunner::new_with_rng(
+        ProptestConfig::default(),
+        proptest::test_runner::TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &{
+            let mut s = [0u8; 32];
+            s[..8].copy_from_slice(&seed.to_le_bytes());
+            s
+        }),
+    );
+    let verts = lattice_soup(depth).new_tree(&mut runner).unwrap().current();
+    let mesh = Mesh {
+        positions: verts.iter().map(|p| p.map(|x| x as f32)).collect(),
+        triangles: (0..verts.len() as u32 / 3)
+            .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+            .collect(),
+        ..Default::default()
+    };
+    let params = Params {
+        depth,
+        normalisation: common::identity(),
+        orientation: gen_dataset::orient::OrientParams {
+            mode: gen_dataset::orient::OrientMode::None,
+            ..Default::default()
+        },
+        ..Params::default()
+    };
+    let Ok(l) = label_mesh(&mesh, &params, "lattice soup") else {
+        return Ok(()); // every face degenerate
+    };
+    // The identity box keeps lattice coordinates exact.
+    for p in &l.normalised.positions {
+        prop_assert!(
+            verts.iter().any(|v| DVec3::from_array(*v) == *p),
+            "{} moved",
+            p
+        );
+    }
+    let pos: Vec<exact::V> = l
+        .normalised
+        .positions
+        .iter()
+        .map(|&p| exact::v(p))
+        .collect();
+    let tris = &l.normalised.triangles;
+    let surface = exact::surface_cells(&pos, tris, depth);
+    let got: std::collections::BTreeMap<[u32; 3], Vec<u32>> = (0..l.tree.surface.len())
+        .map(|c| {
+            (
+                l.tree.surface[c].map(u32::from),
+                l.tree.cell_triangles(c).to_vec(),
+            )
+        })
+        .collect();
+    prop_assert_eq!(&got, &surface, "surface cells and their triangles");
+    let rows = exact::leaf_corners(&surface, depth);
+    prop_assert_eq!(rows.len(), l.labels.len());
+    let topo = exact::Topology::new(tris);
+    for (r, (c, level)) in rows.iter().enumerate() {
+        prop_assert_eq!(corner(&l.labels, r), *c);
+        prop_assert_eq!(l.labels.level[r], *level);
+        let sdf = l.labels.sdf[r];
+        match exact::signed_corner(*c, depth, &surface, &pos, tris, &topo) {
+            None => prop_assert_eq!(l.labels.label[r], NULL),
+            Some(want) => {
+                let d = exact::sdf(&want);
+                prop_assert!(
+                    (sdf.abs() as f64 - d.abs()).abs() <= 1e-7 * (1.0 + d.abs()),
+                    "{:?}: |sdf| {} vs exact {}",
+                    c,
+                    sdf,
+                    d
+                );
+                prop_assert!(!(sdf == 0.0 && sdf.is_sign_negative()));
+                if want.sign != 0 {
+                    prop_assert_eq!(
+                        l.labels.label[r] == 0,
+                        want.sign < 0,
+                        "{:?}: label {} vs exact sign {} ({:?} of {})",
+                        c,
+                        l.labels.label[r],
+                        want.sign,
+                        want.feature,
+                        want.triangle
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A needle (three nearly collinear vertices, a hair's width across) whose face-region
+/// weights came out of cancellation: its closest point was 0.035 off the true one, and the
+/// corner's |sdf| 0.1803 instead of 0.1768.
+#[test]
+fn lattice_soup_depth_2_seed_11048389550080850275() {
+    lattice_soup_follows_the_exact_rules(2, 11048389550080850275).unwrap();
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
@@ -264,73 +366,10 @@ fn lattice_soup(d: u8) -> impl Strategy<Value = Vec<[f64; 3]>> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
-    /// Lattice-aligned soups with the identity box: the octree's surface cells and their
-    /// triangle lists, the rows, the null set, every distance and every decidable sign
-    /// equal the exact rational reference of rules v1 (issue 21).
+    /// [`lattice_soup_follows_the_exact_rules`] on random soups.
     #[test]
     fn lattice_soups_follow_the_exact_rules(depth in 2u8..5, seed in any::<u64>()) {
-        let mut runner = proptest::test_runner::TestRunner::new_with_rng(
-            ProptestConfig::default(),
-            proptest::test_runner::TestRng::from_seed(
-                proptest::test_runner::RngAlgorithm::ChaCha,
-                &{
-                    let mut s = [0u8; 32];
-                    s[..8].copy_from_slice(&seed.to_le_bytes());
-                    s
-                },
-            ),
-        );
-        let verts = lattice_soup(depth).new_tree(&mut runner).unwrap().current();
-        let mesh = Mesh {
-            positions: verts.iter().map(|p| p.map(|x| x as f32)).collect(),
-            triangles: (0..verts.len() as u32 / 3).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect(),
-            ..Default::default()
-        };
-        let params = Params {
-            depth,
-            normalisation: common::identity(),
-            orientation: gen_dataset::orient::OrientParams {
-                mode: gen_dataset::orient::OrientMode::None,
-                ..Default::default()
-            },
-            ..Params::default()
-        };
-        let Ok(l) = label_mesh(&mesh, &params, "lattice soup") else {
-            return Ok(()); // every face degenerate
-        };
-        // The identity box keeps lattice coordinates exact.
-        for p in &l.normalised.positions {
-            prop_assert!(verts.iter().any(|v| DVec3::from_array(*v) == *p), "{} moved", p);
-        }
-        let pos: Vec<exact::V> = l.normalised.positions.iter().map(|&p| exact::v(p)).collect();
-        let tris = &l.normalised.triangles;
-        let surface = exact::surface_cells(&pos, tris, depth);
-        let got: std::collections::BTreeMap<[u32; 3], Vec<u32>> = (0..l.tree.surface.len())
-            .map(|c| (l.tree.surface[c].map(u32::from), l.tree.cell_triangles(c).to_vec()))
-            .collect();
-        prop_assert_eq!(&got, &surface, "surface cells and their triangles");
-        let rows = exact::leaf_corners(&surface, depth);
-        prop_assert_eq!(rows.len(), l.labels.len());
-        let topo = exact::Topology::new(tris);
-        for (r, (c, level)) in rows.iter().enumerate() {
-            prop_assert_eq!(corner(&l.labels, r), *c);
-            prop_assert_eq!(l.labels.level[r], *level);
-            let sdf = l.labels.sdf[r];
-            match exact::signed_corner(*c, depth, &surface, &pos, tris, &topo) {
-                None => prop_assert_eq!(l.labels.label[r], NULL),
-                Some(want) => {
-                    let d = exact::sdf(&want);
-                    prop_assert!((sdf.abs() as f64 - d.abs()).abs() <= 1e-7 * (1.0 + d.abs()),
-                        "{:?}: |sdf| {} vs exact {}", c, sdf, d);
-                    prop_assert!(!(sdf == 0.0 && sdf.is_sign_negative()));
-                    if want.sign != 0 {
-                        prop_assert_eq!(l.labels.label[r] == 0, want.sign < 0,
-                            "{:?}: label {} vs exact sign {} ({:?} of {})", c, l.labels.label[r],
-                            want.sign, want.feature, want.triangle);
-                    }
-                }
-            }
-        }
+        lattice_soup_follows_the_exact_rules(depth, seed)?;
     }
 
     /// The triangle-box test equals the exact 13-axis test on lattice triangles and cells,

@@ -75,9 +75,35 @@ pub fn closest_point_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVe
         let v = vb / sum;
         let w = vc / sum;
         let q = a + ab * v + ac * w;
-        return (q, (p - q).length_squared(), Feature::Face);
+        let face = (q, (p - q).length_squared(), Feature::Face);
+        if face_is_ill_conditioned(sum, [ab, ac], [ap, bp, cp]) {
+            // A sliver: `v` and `w` may be far off, but `q` is still a point of the
+            // triangle, so when the edges' closest point is clearly nearer (more than
+            // rounding could make it), it is the closest.
+            let edges = degenerate(p, a, b, c);
+            return if edges.1 < face.1 * (1.0 - 1e-6) {
+                edges
+            } else {
+                face
+            };
+        }
+        return face;
     }
     degenerate(p, a, b, c)
+}
+
+/// True when the face region's barycentric weights may be off by more than a billionth:
+/// `sum` (twice the squared area, up to rounding, from `va + vb + vc`) is within 10^9 times
+/// a bound on its rounding error. Each of `va`, `vb`, `vc` is a difference of products of
+/// dot products, within about `16 ε |ab| |ac| |xp| |yp|` of its exact value (`ε = 2^-53`);
+/// `96 ε (|ab|² + |ac|²)(|ap|² + |bp|² + |cp|²)` bounds their sum. Only slivers (and points
+/// very far from a small triangle) come here.
+#[inline]
+fn face_is_ill_conditioned(sum: f64, [ab, ac]: [DVec3; 2], [ap, bp, cp]: [DVec3; 3]) -> bool {
+    const EPS: f64 = f64::EPSILON * 0.5;
+    let sides = ab.length_squared() + ac.length_squared();
+    let reach = ap.length_squared() + bp.length_squared() + cp.length_squared();
+    sum <= 1e9 * 96.0 * EPS * sides * reach
 }
 
 /// Closest point for a triangle whose area is (numerically) zero: the best of its edges.
@@ -359,6 +385,27 @@ impl ExactDistance {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_needle_s_closest_point_is_its_true_one() {
+        // Three nearly collinear vertices along y = z (x off by f32 units in the last
+        // place): the face region's weights come from cancellation.
+        let a = DVec3::new(-0.2500000298023224, -0.5, -0.5);
+        let b = DVec3::new(-0.25, 0.0, 0.0);
+        let c = DVec3::new(-0.2499999850988388, 0.5, 0.5);
+        for p in [
+            DVec3::new(-0.25, 0.25, 0.0),
+            DVec3::new(-0.3, -0.1, 0.2),
+            DVec3::new(0.1, 0.4, 0.3),
+        ] {
+            let (_, d2, _) = closest_point_on_triangle(p, a, b, c);
+            let (d, exact) = (d2.sqrt(), ExactDistance::of(p, a, b, c).approx());
+            assert!(
+                (d - exact).abs() <= 1e-12 * exact,
+                "{p}: {d} vs exact {exact}"
+            );
+        }
+    }
 
     const A: DVec3 = DVec3::new(0.0, 0.0, 0.0);
     const B: DVec3 = DVec3::new(1.0, 0.0, 0.0);
