@@ -270,6 +270,16 @@ fn box_dist2(p: DVec3, node: &obvhs::bvh2::node::Bvh2Node) -> f64 {
 mod tests {
     use super::*;
 
+    /// Deterministic numbers uniform in `[-0.5, 0.5)`.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     /// A bumpy grid of `2 n^2` triangles over the unit square.
     fn bumpy_grid(n: u32) -> (Vec<DVec3>, Vec<[u32; 3]>) {
         let mut pos = Vec::new();
@@ -302,13 +312,7 @@ mod tests {
         let blocked = RayBvh::build_for_rays(&pos, &tris, 1000);
         assert!(matches!(whole.tree, RayTree::Binary(_)));
         assert!(matches!(blocked.tree, RayTree::Blocked(..)));
-        let mut seed = 3u64;
-        let mut r = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut r = uniform(3);
         let (mut met, mut same) = (0, 0);
         for _ in 0..20_000 {
             let o = DVec3::new(r(), r(), 0.3 * r());
@@ -339,14 +343,8 @@ mod tests {
         );
         // Two different trees (obvhs collapses to 8 per leaf, the blocks to 4).
         assert_ne!(blocked.bvh.nodes.len(), whole.bvh.nodes.len());
-        let mut seed = 9u64;
+        let mut r = uniform(9);
         for _ in 0..3000 {
-            let mut r = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-            };
             let p = DVec3::new(r(), r(), 0.4 * r());
             let (a, b) = (
                 whole.closest(p, &pos, &tris),
@@ -360,14 +358,8 @@ mod tests {
     fn closest_matches_brute_force() {
         let (pos, tris) = bumpy_grid(12);
         let bvh = ClosestBvh::build(&pos, &tris);
-        let mut seed = 1u64;
+        let mut r = uniform(1);
         for _ in 0..200 {
-            let mut r = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-            };
             let p = DVec3::new(r(), r(), r());
             let (t, _, d2, _) = bvh.closest(p, &pos, &tris).unwrap();
             let mut bd = f64::INFINITY;
