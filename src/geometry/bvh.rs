@@ -110,16 +110,19 @@ impl ClosestBvh {
 }
 
 /// A BVH for casting rays: a compressed wide BVH (obvhs CWBVH, SIMD traversal) when many rays
-/// will be cast, or a binary BVH built the fastest way when the build would cost more than
-/// the rays (few rays into a large mesh).
+/// will be cast, a binary BVH built the fastest way when the build would cost more than the
+/// rays (few rays into a large mesh), built block by block when the mesh is big
+/// ([`BLOCKED_FACES`]).
 pub struct RayBvh {
     tree: RayTree,
-    tris: Vec<Triangle>,
 }
 
+/// The tree and the `f32` triangles its rays test.
 enum RayTree {
-    Wide(obvhs::cwbvh::CwBvh),
-    Binary(Bvh2),
+    /// No triangles: every ray misses.
+    Empty,
+    Wide(obvhs::cwbvh::CwBvh, Vec<Triangle>),
+    Binary(Bvh2, Vec<Triangle>),
     /// Built block by block for a big mesh: its triangles by reference into `f32`
     /// vertices, in the order of the tree's leaves (see [`Compact`]).
     Blocked(Bvh2, Compact),
@@ -152,20 +155,25 @@ impl RayBvh {
 
     /// Builds the ray BVH of `triangles` over `positions` for about `rays` rays: the wide
     /// tree when there are at least as many rays as triangles, else the binary one (its
-    /// build is several times faster, which is what counts then).
+    /// build is several times faster, which is what counts then), block by block for a mesh
+    /// of more than [`BLOCKED_FACES`] triangles.
     ///
     /// The tree is built from the triangles' boxes (what obvhs's builders read of a
     /// triangle when they do not split it), and the `f32` triangles the rays test are made
     /// once the builder's scratch is freed, so the two are never held together.
     pub fn build_for_rays(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> Self {
-        if triangles.len() > BLOCKED_FACES && rays < triangles.len() as u64 {
-            return Self::blocked(positions, triangles);
-        }
-        Self::whole(positions, triangles, rays)
+        let tree = if triangles.is_empty() {
+            RayTree::Empty
+        } else if triangles.len() > BLOCKED_FACES && rays < triangles.len() as u64 {
+            Self::blocked(positions, triangles)
+        } else {
+            Self::whole(positions, triangles, rays)
+        };
+        Self { tree }
     }
 
     /// The tree over the whole mesh at once: wide for at least as many rays as triangles.
-    fn whole(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> Self {
+    fn whole(positions: &[DVec3], triangles: &[[u32; 3]], rays: u64) -> RayTree {
         let boxes: Vec<Aabb> = triangles
             .par_iter()
             .map(|t| obvhs_triangle(positions, t).aabb())
@@ -175,43 +183,35 @@ impl RayBvh {
         let fast = BvhBuildParams::fast_build();
         // Neither splits triangles, so the boxes are all the builders need.
         debug_assert!(!fastest.pre_split && !fast.pre_split);
-        let tree = if boxes.is_empty() {
-            RayTree::Wide(obvhs::cwbvh::CwBvh::default())
-        } else if rays < boxes.len() as u64 {
-            RayTree::Binary(build_bvh2(&boxes, fastest, &mut build_time))
+        if rays < boxes.len() as u64 {
+            let tree = build_bvh2(&boxes, fastest, &mut build_time);
+            drop(boxes);
+            RayTree::Binary(tree, obvhs_triangles(positions, triangles))
         } else {
-            RayTree::Wide(obvhs::cwbvh::builder::build_cwbvh(
-                &boxes,
-                fast,
-                &mut build_time,
-            ))
-        };
-        drop(boxes);
-        let tris = obvhs_triangles(positions, triangles);
-        Self { tree, tris }
+            let tree = obvhs::cwbvh::builder::build_cwbvh(&boxes, fast, &mut build_time);
+            drop(boxes);
+            RayTree::Wide(tree, obvhs_triangles(positions, triangles))
+        }
     }
 
     /// The first triangle hit by the ray `origin + t * dir`, `t` in `(tmin, tmax)`:
     /// the triangle index and `t`.
     pub fn ray_hit(&self, origin: DVec3, dir: DVec3, tmin: f32, tmax: f32) -> Option<(u32, f32)> {
-        if self.tris.is_empty() && !matches!(self.tree, RayTree::Blocked(..)) {
-            return None;
-        }
         let ray = Ray::new(origin.as_vec3a(), dir.as_vec3a(), tmin, tmax);
         let mut hit = RayHit::none();
-        let tris = &self.tris;
         let (found, prim) = match &self.tree {
+            RayTree::Empty => return None,
             RayTree::Blocked(b, c) => {
                 let found = b.ray_traverse(ray, &mut hit, |r, slot| c.triangle(slot).intersect(r));
                 (found, &b.primitive_indices)
             }
-            RayTree::Wide(b) => {
+            RayTree::Wide(b, tris) => {
                 let prim = &b.primitive_indices;
                 let found =
                     b.ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r));
                 (found, prim)
             }
-            RayTree::Binary(b) => {
+            RayTree::Binary(b, tris) => {
                 let prim = &b.primitive_indices;
                 let found =
                     b.ray_traverse(ray, &mut hit, |r, id| tris[prim[id] as usize].intersect(r));
@@ -220,11 +220,9 @@ impl RayBvh {
         };
         found.then(|| (prim[hit.primitive_id as usize], hit.t))
     }
-}
 
-impl RayBvh {
     /// The block-by-block tree of a big mesh, with its triangles compact in leaf order.
-    fn blocked(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+    fn blocked(positions: &[DVec3], triangles: &[[u32; 3]]) -> RayTree {
         let bvh = bvh_blocks::build(triangles.len(), |i| {
             obvhs_triangle(positions, &triangles[i]).aabb()
         });
@@ -234,10 +232,7 @@ impl RayBvh {
             .par_iter()
             .map(|&t| triangles[t as usize])
             .collect();
-        Self {
-            tree: RayTree::Blocked(bvh, Compact { vertices, faces }),
-            tris: Vec::new(),
-        }
+        RayTree::Blocked(bvh, Compact { vertices, faces })
     }
 }
 
@@ -308,9 +303,11 @@ mod tests {
     fn the_blocked_ray_tree_meets_what_the_whole_tree_meets() {
         let (pos, tris) = bumpy_grid(300);
         assert!(tris.len() > BLOCKED_FACES);
-        let whole = RayBvh::whole(&pos, &tris, 0);
+        let whole = RayBvh {
+            tree: RayBvh::whole(&pos, &tris, 0),
+        };
         let blocked = RayBvh::build_for_rays(&pos, &tris, 1000);
-        assert!(matches!(whole.tree, RayTree::Binary(_)));
+        assert!(matches!(whole.tree, RayTree::Binary(..)));
         assert!(matches!(blocked.tree, RayTree::Blocked(..)));
         let mut r = uniform(3);
         let (mut met, mut same) = (0, 0);
