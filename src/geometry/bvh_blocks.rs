@@ -76,8 +76,9 @@ fn spread(v: u32) -> u32 {
     (x | x << 2) & 0x0924_9249
 }
 
-/// What a thread reuses from block to block: obvhs's builder and the boxes (a fresh
-/// allocation per block costs its page faults again, a third of the build).
+/// What a thread reuses from block to block: obvhs's builder and the boxes (measured on
+/// 12 M faces, reusing them neither gained nor lost time; kept so a block allocates only
+/// its result).
 #[derive(Default)]
 struct Scratch {
     builder: PlocBuilder,
