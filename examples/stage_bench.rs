@@ -1,8 +1,11 @@
 //! Times the stages before labelling on one mesh, in process, for docs/PERFORMANCE.md:
-//! `cargo run --release --example stage_bench -- MESH [RUNS] [DEPTH]`. Prints the median
-//! (and every run) of load, clean, normalise (with the pseudo-normals, as the pipeline's
-//! `normalise` stage), and the octree build, and the OBJ load rate; with the CPU seconds of
-//! each (user + system, all threads), which a loaded machine disturbs less than wall time.
+//! `cargo run --release --example stage_bench -- MESH [RUNS] [DEPTH] [OCTREES]`. Prints the
+//! median (and every run) of load, clean, normalise (with the pseudo-normals, as the
+//! pipeline's `normalise` stage), and the octree build, and the OBJ load rate; with the CPU
+//! seconds of each (user + system, all threads), which a loaded machine disturbs less than
+//! wall time.
+//! `OCTREES` (default 1) builds the octree that many times a run, each timed, for an A/B of
+//! the octree alone on a mesh that takes long to load.
 
 use gen_dataset::field::octree;
 use gen_dataset::geometry::pseudonormal::PseudoNormals;
@@ -27,10 +30,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 2, "usage: stage_bench MESH [RUNS] [DEPTH]");
+    anyhow::ensure!(
+        args.len() >= 2,
+        "usage: stage_bench MESH [RUNS] [DEPTH] [OCTREES]"
+    );
     let path = std::path::Path::new(&args[1]);
     let runs: usize = args.get(2).map_or(Ok(3), |s| s.parse())?;
     let depth: u8 = args.get(3).map_or(Ok(9), |s| s.parse())?;
+    let octrees: usize = args.get(4).map_or(Ok(1), |s| s.parse())?;
     let bytes = std::fs::metadata(path)?.len() as f64;
     let names = ["load", "clean", "normalise", "octree"];
     let mut times = vec![Vec::new(); names.len()];
@@ -51,11 +58,14 @@ fn main() -> anyhow::Result<()> {
         let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
         times[2].push(t.elapsed().as_secs_f64());
         cpus[2].push(cpu() - c);
-        let (t, c) = (Instant::now(), cpu());
-        let tree = octree::build(&norm.positions, &norm.triangles, depth)?;
-        times[3].push(t.elapsed().as_secs_f64());
-        cpus[3].push(cpu() - c);
-        std::hint::black_box((normals, tree));
+        for _ in 0..octrees {
+            let (t, c) = (Instant::now(), cpu());
+            let tree = octree::build(&norm.positions, &norm.triangles, depth)?;
+            times[3].push(t.elapsed().as_secs_f64());
+            cpus[3].push(cpu() - c);
+            std::hint::black_box(tree);
+        }
+        std::hint::black_box(normals);
     }
     println!(
         "{} ({faces} faces after clean, {:.1} MB), {runs} runs:",
