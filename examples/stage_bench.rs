@@ -28,6 +28,16 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Argument `i` (`name`, default `default`): a count of at least 1.
+fn count(args: &[String], i: usize, name: &str, default: usize) -> anyhow::Result<usize> {
+    let n = args.get(i).map_or(Ok(default), |s| s.parse());
+    match n {
+        Ok(n) if n >= 1 => Ok(n),
+        Ok(_) => anyhow::bail!("{name} must be at least 1"),
+        Err(e) => anyhow::bail!("{name} {:?}: {e}", args[i]),
+    }
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(
@@ -35,9 +45,12 @@ fn main() -> anyhow::Result<()> {
         "usage: stage_bench MESH [RUNS] [DEPTH] [OCTREES]"
     );
     let path = std::path::Path::new(&args[1]);
-    let runs: usize = args.get(2).map_or(Ok(3), |s| s.parse())?;
-    let depth: u8 = args.get(3).map_or(Ok(9), |s| s.parse())?;
-    let octrees: usize = args.get(4).map_or(Ok(1), |s| s.parse())?;
+    let runs: usize = count(&args, 2, "RUNS", 3)?;
+    let depth: u8 = args
+        .get(3)
+        .map_or(Ok(9), |s| s.parse())
+        .map_err(|e| anyhow::anyhow!("DEPTH {:?}: {e}", args[3]))?;
+    let octrees: usize = count(&args, 4, "OCTREES", 1)?;
     let bytes = std::fs::metadata(path)?.len() as f64;
     let names = ["load", "clean", "normalise", "octree"];
     let mut times = vec![Vec::new(); names.len()];
