@@ -106,9 +106,10 @@ impl PseudoNormals {
                 })
                 .collect();
             for ((t, n), a) in block.iter().zip(&face[b * BLOCK..]).zip(&angles) {
+                let length = n.length();
                 for k in 0..3 {
                     vertex[t[k] as usize] += *n * a[k];
-                    weight[t[k] as usize] += a[k] * n.length();
+                    weight[t[k] as usize] += a[k] * length;
                 }
             }
         }
@@ -117,7 +118,7 @@ impl PseudoNormals {
             .zip(&weight)
             .for_each(|(v, &m)| *v = direction(*v, m));
 
-        let (edges, shared) = edge_records(triangles, &face);
+        let (edges, shared) = edge_records(triangles, &face, positions.len());
         Self {
             face,
             edges,
@@ -182,56 +183,102 @@ impl PseudoNormals {
 }
 
 /// The edge records of every triangle, and the normals of the edges of three faces or
-/// more: the (undirected edge, face slot) records are sorted (distinct, so the parallel sort
-/// gives one order) and grouped by edge.
-fn edge_records(triangles: &[[u32; 3]], face: &[DVec3]) -> (Vec<[EdgeRecord; 3]>, Vec<DVec3>) {
-    let mut records: Vec<(u32, u32, u32)> = triangles
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(ti, t)| {
-            (0..3).map(move |e| {
-                let (a, b) = (t[e], t[(e + 1) % 3]);
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                (lo, hi, (ti as u32) * 3 + e as u32)
-            })
-        })
-        .collect();
-    records.par_sort_unstable();
+/// more. Every face slot's undirected edge `(lower, upper)` is bucketed by its lower vertex
+/// (a parallel counting sort) and each bucket sorted by `(upper, slot)`: the order a full
+/// sort of the `(lower, upper, slot)` records gives, in linear time. The buckets are then
+/// grouped by edge in that order, so the shared normals are numbered as a sort would.
+fn edge_records(
+    triangles: &[[u32; 3]],
+    face: &[DVec3],
+    vertices: usize,
+) -> (Vec<[EdgeRecord; 3]>, Vec<DVec3>) {
+    let (start, buckets) = edges_by_lower_vertex(triangles, vertices);
     let mut edges = vec![[EdgeRecord(EdgeRecord::BOUNDARY); 3]; triangles.len()];
     let mut shared = Vec::new();
     let mut set = |slot: u32, r: EdgeRecord| edges[(slot / 3) as usize][(slot % 3) as usize] = r;
-    let mut start = 0;
-    while start < records.len() {
-        let key = (records[start].0, records[start].1);
-        let end = start
-            + records[start..]
-                .iter()
-                .take_while(|r| (r.0, r.1) == key)
-                .count();
-        let group = &records[start..end];
-        match group {
-            [_] => {}
-            [a, b] => {
-                set(a.2, EdgeRecord::manifold(b.2));
-                set(b.2, EdgeRecord::manifold(a.2));
-            }
-            _ => {
-                let (mut sum, mut mag) = (DVec3::ZERO, 0.0);
-                for r in group {
-                    let n = face[(r.2 / 3) as usize];
-                    sum += n;
-                    mag += n.length();
+    for w in start.windows(2) {
+        let bucket = &buckets[w[0] as usize..w[1] as usize];
+        for group in bucket.chunk_by(|a, b| a >> 32 == b >> 32) {
+            let slot = |r: &u64| *r as u32;
+            match group {
+                [_] => {}
+                [a, b] => {
+                    set(slot(a), EdgeRecord::manifold(slot(b)));
+                    set(slot(b), EdgeRecord::manifold(slot(a)));
                 }
-                let index = EdgeRecord::shared(shared.len() as u32);
-                shared.push(direction(sum, mag));
-                for r in group {
-                    set(r.2, index);
+                _ => {
+                    let (mut sum, mut mag) = (DVec3::ZERO, 0.0);
+                    for r in group {
+                        let n = face[(slot(r) / 3) as usize];
+                        sum += n;
+                        mag += n.length();
+                    }
+                    let index = EdgeRecord::shared(shared.len() as u32);
+                    shared.push(direction(sum, mag));
+                    for r in group {
+                        set(slot(r), index);
+                    }
                 }
             }
         }
-        start = end;
     }
     (edges, shared)
+}
+
+/// Every face slot's undirected edge, bucketed by its lower vertex: `start[v]..start[v + 1]`
+/// of the second vector holds `upper << 32 | slot` for the edges whose lower vertex is `v`,
+/// ascending (so by upper vertex, then slot).
+fn edges_by_lower_vertex(triangles: &[[u32; 3]], vertices: usize) -> (Vec<u32>, Vec<u64>) {
+    use std::sync::atomic::{AtomicU32, AtomicU64, Ordering::Relaxed};
+    let edge = |t: &[u32; 3], e: usize| {
+        let (a, b) = (t[e], t[(e + 1) % 3]);
+        if a < b { (a, b) } else { (b, a) }
+    };
+    let count: Vec<AtomicU32> = (0..vertices).map(|_| AtomicU32::new(0)).collect();
+    triangles.par_iter().for_each(|t| {
+        for e in 0..3 {
+            count[edge(t, e).0 as usize].fetch_add(1, Relaxed);
+        }
+    });
+    let mut start = Vec::with_capacity(vertices + 1);
+    let mut sum = 0u32;
+    start.push(0);
+    for c in &count {
+        sum += c.load(Relaxed);
+        start.push(sum);
+    }
+    // Cursors, reusing the counts: the order within a bucket is fixed by its sort below.
+    count
+        .par_iter()
+        .zip(&start[..vertices])
+        .for_each(|(c, &s)| c.store(s, Relaxed));
+    let filled: Vec<AtomicU64> = (0..sum).map(|_| AtomicU64::new(0)).collect();
+    triangles.par_iter().enumerate().for_each(|(ti, t)| {
+        for e in 0..3 {
+            let (lo, hi) = edge(t, e);
+            let at = count[lo as usize].fetch_add(1, Relaxed);
+            filled[at as usize].store((hi as u64) << 32 | (ti as u64 * 3 + e as u64), Relaxed);
+        }
+    });
+    let mut buckets: Vec<u64> = filled.into_iter().map(AtomicU64::into_inner).collect();
+    // Sort the buckets in parallel, a block of vertices at a time.
+    const VERTICES: usize = 1 << 12;
+    let mut blocks: Vec<&mut [u64]> = Vec::with_capacity(vertices.div_ceil(VERTICES));
+    let mut rest = buckets.as_mut_slice();
+    for b in (0..vertices).step_by(VERTICES) {
+        let end = (b + VERTICES).min(vertices);
+        let (block, tail) = rest.split_at_mut((start[end] - start[b]) as usize);
+        blocks.push(block);
+        rest = tail;
+    }
+    blocks.into_par_iter().enumerate().for_each(|(i, block)| {
+        let first = i * VERTICES;
+        let base = start[first];
+        for v in first..(first + VERTICES).min(vertices) {
+            block[(start[v] - base) as usize..(start[v + 1] - base) as usize].sort_unstable();
+        }
+    });
+    (start, buckets)
 }
 
 #[cfg(test)]

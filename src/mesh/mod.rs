@@ -55,22 +55,34 @@ impl Mesh {
     /// Axis-aligned bounds of the vertices referenced by triangles, or `None`
     /// when there are no triangles.
     pub fn bounds(&self) -> Option<([f64; 3], [f64; 3])> {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for t in &self.triangles {
-            for &v in t {
-                let p = self.positions[v as usize];
-                for a in 0..3 {
-                    lo[a] = lo[a].min(p[a] as f64);
-                    hi[a] = hi[a].max(p[a] as f64);
-                }
-            }
-        }
+        use rayon::prelude::*;
         if self.triangles.is_empty() {
-            None
-        } else {
-            Some((lo, hi))
+            return None;
         }
+        // Minima and maxima do not depend on the order they are taken in: in parallel.
+        let empty = || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        let join = |(lo, hi): ([f64; 3], [f64; 3]), (l, h): ([f64; 3], [f64; 3])| {
+            (
+                std::array::from_fn(|a| lo[a].min(l[a])),
+                std::array::from_fn(|a| hi[a].max(h[a])),
+            )
+        };
+        let bounds = self
+            .triangles
+            .par_chunks(1 << 14)
+            .map(|chunk| {
+                let (mut lo, mut hi) = empty();
+                for &v in chunk.iter().flatten() {
+                    let p = self.positions[v as usize];
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(p[a] as f64);
+                        hi[a] = hi[a].max(p[a] as f64);
+                    }
+                }
+                (lo, hi)
+            })
+            .reduce(empty, join);
+        Some(bounds)
     }
 
     /// Signed volume (positive for a closed mesh with outward winding).
