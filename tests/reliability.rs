@@ -439,6 +439,9 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
                     && err.contains(&out.join("points").display().to_string()),
                 "{err}"
             );
+            // The cause as the system says it, once, not behind Parquet's `External:`.
+            assert!(!err.contains("External:"), "{err}");
+            assert_eq!(err.matches("No space left on device").count(), 1, "{err}");
             assert_nothing_looks_complete(&out);
         }
         None => eprintln!("SKIPPED the tmpfs case: mount is not permitted here"),
@@ -533,6 +536,7 @@ fn assert_failed_cleanly(out: &Path, o: &Output, cause: &str) {
         1,
         "the cause is said once: {err}"
     );
+    assert!(!err.contains("External:"), "{err}");
     assert!(
         fs::read_dir(out.join("locks")).unwrap().next().is_none(),
         "the lock is released"

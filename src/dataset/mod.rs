@@ -17,3 +17,13 @@ pub mod params;
 pub mod read;
 pub mod schema;
 pub mod write;
+
+/// A Parquet error as a user should read it: the cause of an I/O error the writer or reader
+/// met (Parquet wraps it as `External: ...`, a prefix that tells a user nothing), else the
+/// error itself.
+pub fn parquet_cause(e: &parquet::errors::ParquetError) -> String {
+    match e {
+        parquet::errors::ParquetError::External(cause) => cause.to_string(),
+        e => e.to_string(),
+    }
+}

@@ -23,12 +23,16 @@ pub enum ReadError {
         source: std::io::Error,
     },
     /// The file is not valid Parquet (truncated, corrupt).
-    #[error("{path}: not a readable Parquet file: {source}")]
+    /// The error is in the message, not a source, so a chain of causes does not repeat it.
+    #[error(
+        "{path}: not a readable Parquet file: {}",
+        crate::dataset::parquet_cause(error)
+    )]
     Parquet {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: parquet::errors::ParquetError,
+        error: parquet::errors::ParquetError,
     },
     /// A column is missing or has another type.
     #[error("{path}: column {column} is missing or has the wrong type")]
@@ -57,7 +61,7 @@ fn builder(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, ReadErr
     })?;
     ParquetRecordBatchReaderBuilder::try_new(f).map_err(|source| ReadError::Parquet {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })
 }
 
@@ -102,7 +106,7 @@ pub fn read_all(path: &Path) -> Result<Option<RecordBatch>, ReadError> {
     let schema = b.schema().clone();
     let reader = b.build().map_err(|source| ReadError::Parquet {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     collect(reader, &schema, path)
 }
@@ -117,7 +121,7 @@ fn collect(
     for batch in reader {
         batches.push(batch.map_err(|e| ReadError::Parquet {
             path: path.to_path_buf(),
-            source: e.into(),
+            error: e.into(),
         })?);
     }
     if batches.is_empty() {
@@ -140,13 +144,13 @@ fn arrow_select_concat(
         cols.push(
             arrow_select::concat::concat(&parts).map_err(|e| ReadError::Parquet {
                 path: path.to_path_buf(),
-                source: e.into(),
+                error: e.into(),
             })?,
         );
     }
     RecordBatch::try_new(schema.clone(), cols).map_err(|e| ReadError::Parquet {
         path: path.to_path_buf(),
-        source: e.into(),
+        error: e.into(),
     })
 }
 
@@ -306,7 +310,7 @@ pub fn read_row_group(path: &Path, row_group: usize) -> Result<RecordBatch, Read
         .build()
         .map_err(|source| ReadError::Parquet {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?;
     Ok(collect(reader, &schema, path)?.unwrap_or_else(|| RecordBatch::new_empty(schema)))
 }

@@ -39,13 +39,15 @@ pub enum WriteError {
         /// What failed.
         source: std::io::Error,
     },
-    /// Parquet encoding failed.
-    #[error("{path}: {source}")]
+    /// Parquet encoding failed, or writing its bytes (an I/O error is shown as the system
+    /// says it, without Parquet's `External:`; the error is in the message, not a source,
+    /// so a chain of causes does not repeat it).
+    #[error("{path}: {}", crate::dataset::parquet_cause(error))]
     Parquet {
         /// The file.
         path: PathBuf,
         /// What failed.
-        source: parquet::errors::ParquetError,
+        error: parquet::errors::ParquetError,
     },
     /// Building an Arrow batch failed.
     #[error("building the Arrow batch for {shape}: {source}")]
@@ -274,7 +276,10 @@ impl RankWriter {
             options,
         )
         .and_then(ArrowWriter::into_serialized_writer)
-        .map_err(|source| WriteError::Parquet { path: tmp, source })?;
+        .map_err(|source| WriteError::Parquet {
+            path: tmp,
+            error: source,
+        })?;
         let tables = self
             .opts
             .tables
@@ -354,7 +359,7 @@ impl RankWriter {
         let tmp = temp_path(&self.layout.points(self.opts.rank, open.seq));
         let perr = |source| WriteError::Parquet {
             path: tmp.clone(),
-            source,
+            error: source,
         };
         let deferred = matches!(labels, Rows::Deferred(_));
         self.spill.set(deferred);
@@ -440,7 +445,7 @@ impl RankWriter {
             .into_inner()
             .map_err(|source| WriteError::Parquet {
                 path: points_tmp.clone(),
-                source,
+                error: source,
             })?;
         let (buf, points_sha256, points_bytes) = inner.finish();
         let file = buf.into_inner().map_err(|e| WriteError::Io {
@@ -474,11 +479,11 @@ impl RankWriter {
         )
         .map_err(|source| WriteError::Parquet {
             path: shapes_tmp.clone(),
-            source,
+            error: source,
         })?;
         let perr = |source| WriteError::Parquet {
             path: shapes_tmp.clone(),
-            source,
+            error: source,
         };
         writer.write(&batch).map_err(perr)?;
         let inner = writer.into_inner().map_err(perr)?;
@@ -622,7 +627,7 @@ impl DeferredError {
         match self {
             DeferredError::Parquet(source) => WriteError::Parquet {
                 path: path.to_path_buf(),
-                source,
+                error: source,
             },
             DeferredError::OverLimit { shape, message } => WriteError::OverLimit { shape, message },
         }

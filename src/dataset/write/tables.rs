@@ -287,7 +287,7 @@ impl TableShard {
         .and_then(ArrowWriter::into_serialized_writer)
         .map_err(|source| WriteError::Parquet {
             path: tmp.clone(),
-            source,
+            error: source,
         })?;
         Ok(Self {
             spec: spec.clone(),
@@ -315,7 +315,7 @@ impl TableShard {
         let tmp = temp_path(&self.path);
         let perr = |source| WriteError::Parquet {
             path: tmp.clone(),
-            source,
+            error: source,
         };
         if batch.schema().fields() != self.spec.schema.fields() {
             return Err(WriteError::Option(format!(
@@ -373,7 +373,7 @@ impl TableShard {
             .into_inner()
             .map_err(|source| WriteError::Parquet {
                 path: tmp.clone(),
-                source,
+                error: source,
             })?;
         let (buf, sha256, bytes) = inner.finish();
         let file = buf.into_inner().map_err(|e| WriteError::Io {
