@@ -402,11 +402,13 @@ class Dataset:
 
         return samples(self, shape, kind)
 
-    def views(self, shape: Union[int, str, Shape], decode: bool = True) -> Dict[str, Any]:
-        """A shape's rendered views and cameras (``--views``): see :func:`gen_dataset.views.views`."""
+    def views(self, shape: Union[int, str, Shape], decode: bool = True,
+              maps: Optional[Sequence[str]] = None) -> Dict[str, Any]:
+        """A shape's rendered views and cameras (``--views``), of the maps ``maps`` (default
+        all): see :func:`gen_dataset.views.views`."""
         from .views import views
 
-        return views(self, shape, decode)
+        return views(self, shape, decode, maps)
 
     # -- integrity ------------------------------------------------------------------------
 

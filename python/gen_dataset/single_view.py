@@ -31,10 +31,8 @@ from .arrays import check_fields
 from .dataset import Dataset, DatasetError, PathLike
 from .loader import CACHE_BYTES, ITEM_FIELDS, EpochClock, ShapeCache
 from .sampling import Balance, label_weights
-from .views import DEPTH_SCALE, _png, project
+from .views import DEPTH_SCALE, MAPS, _png, project
 
-#: The maps an item can carry besides its camera.
-MAPS = ("image", "depth", "normal")
 #: Default bound of the cache of encoded views (PNG bytes) per reader: 64 MiB.
 VIEW_CACHE_BYTES = 64 << 20
 
@@ -61,12 +59,15 @@ def image_chw(rgba: np.ndarray, background: Optional[np.ndarray] = None) -> np.n
 
 
 class ViewCache:
-    """A reader's shapes' encoded views (PNG bytes and cameras), bounded in bytes, least
-    recently used first out; copies (pickled into a worker) start empty."""
+    """A reader's shapes' encoded views (PNG bytes and cameras) of the maps ``maps`` only
+    (the other map columns are not read), bounded in bytes, least recently used first out;
+    copies (pickled into a worker) start empty."""
 
-    def __init__(self, dataset: Dataset, max_bytes: int = VIEW_CACHE_BYTES):
+    def __init__(self, dataset: Dataset, max_bytes: int = VIEW_CACHE_BYTES,
+                 maps: Sequence[str] = MAPS):
         self.dataset = dataset
         self.max_bytes = int(max_bytes)
+        self.maps = tuple(maps)
         self._items: "OrderedDict[int, Tuple[Dict[str, Any], int]]" = OrderedDict()
         self.nbytes = 0
 
@@ -78,8 +79,8 @@ class ViewCache:
         if hit is not None:
             self._items.move_to_end(shape.index)
             return hit[0]
-        v = self.dataset.views(shape, decode=False)
-        size = sum(len(b) for k in MAPS for b in v.get(f"{k}_png", ()) if b is not None)
+        v = self.dataset.views(shape, decode=False, maps=self.maps)
+        size = sum(len(b) for k in self.maps for b in v.get(f"{k}_png", ()) if b is not None)
         if size <= self.max_bytes:
             while self._items and self.nbytes + size > self.max_bytes:
                 _, (_, old) = self._items.popitem(last=False)
@@ -136,7 +137,7 @@ class ViewItems:
         self.fields = check_fields(fields)
         cached = self.fields + (("xyz",) if pixels and "xyz" not in self.fields else ())
         self.cache = ShapeCache(self.dataset, cache_bytes, cached, balance)
-        self.view_cache = ViewCache(self.dataset, view_cache_bytes)
+        self.view_cache = ViewCache(self.dataset, view_cache_bytes, self.maps)
         self.clock = EpochClock()
 
     def set_epoch(self, epoch: int) -> None:

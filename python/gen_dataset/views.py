@@ -8,11 +8,14 @@ pixel centres at integers. Decoding the PNG maps needs Pillow. See ``schemas/REA
 from __future__ import annotations
 
 import io
-from typing import Any, Dict, Union
+from typing import Any, Dict, Optional, Sequence, Union
 
 import numpy as np
 
 from .dataset import Dataset, DatasetError, Shape
+
+#: The maps a view may store, by column.
+MAPS = ("image", "depth", "normal")
 
 #: Depth PNG units per normalised unit (0: nothing seen).
 DEPTH_SCALE = 10000.0
@@ -27,27 +30,33 @@ def _png(data: bytes) -> np.ndarray:
         return np.array(im)
 
 
-def views(ds: Dataset, shape: Union[int, str, Shape], decode: bool = True) -> Dict[str, Any]:
+def views(ds: Dataset, shape: Union[int, str, Shape], decode: bool = True,
+          maps: Optional[Sequence[str]] = None) -> Dict[str, Any]:
     """A shape's views: ``K`` (n, 3, 3) and ``Rt`` (n, 3, 4) float64 (world-to-camera,
     OpenCV), ``view`` (n,) and, for each map the dataset stores, ``image`` (n, H, W, 4) uint8
     RGBA (alpha: silhouette), ``depth`` (n, H, W) float32 along the optical axis in
     normalised units (0 where nothing is seen), ``normal`` (n, H, W, 3) float32 unit normals
     in the labels' frame (0 where nothing is seen). ``decode=False`` gives the PNG bytes
-    instead (``image_png``, ``depth_png``, ``normal_png``).
+    instead (``image_png``, ``depth_png``, ``normal_png``). ``maps`` (any of ``image``,
+    ``depth``, ``normal``; default all) are the only map columns read from the shard.
     """
     from .tables import _row_group
 
+    wanted = MAPS if maps is None else tuple(maps)
+    for m in wanted:
+        if m not in MAPS:
+            raise ValueError(f"unknown map {m!r}: the maps are {', '.join(MAPS)}")
     s = ds.shape(shape)
     if not ds.params.get("views"):
         raise DatasetError(f"{ds.root}: the dataset has no views (generate with --views N)")
-    t = _row_group(ds, s, "views")
+    t = _row_group(ds, s, "views", ["shape_id", "view", "k", "rt", *wanted])
     n = t.num_rows
     out: Dict[str, Any] = {
         "view": t.column("view").to_numpy(),
         "K": np.asarray(t.column("k").combine_chunks().flatten().to_numpy()).reshape(n, 3, 3),
         "Rt": np.asarray(t.column("rt").combine_chunks().flatten().to_numpy()).reshape(n, 3, 4),
     }
-    for col in ("image", "depth", "normal"):
+    for col in wanted:
         data = t.column(col).to_pylist()
         if not data or data[0] is None:
             continue

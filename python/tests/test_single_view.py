@@ -117,3 +117,19 @@ def test_datasets_without_views_or_maps_are_refused(svr, plain):
         ViewItems(svr, maps=("rgb",))
     with pytest.raises(ValueError, match="background"):
         ViewItems(svr, background=(1, 2))
+
+
+def test_the_view_cache_holds_only_the_maps_asked_for(svr):
+    """The stored depth and normal maps are not read (nor cached) for image-only items."""
+    ds = gd.open(svr)
+    assert {"image_png", "depth_png", "normal_png"} <= set(ds.views(0, decode=False))
+    items = ViewItems(ds, points=10, maps=("image",))
+    it = items[0]
+    assert it["image"].shape == (4, SIZE, SIZE) and "depth" not in it
+    (cached, size), = items.view_cache._items.values()
+    assert "image_png" in cached and "depth_png" not in cached and "normal_png" not in cached
+    assert size == sum(len(b) for b in cached["image_png"])
+    both = ViewItems(ds, points=10, maps=("image", "normal"))
+    both[0]
+    (cached, _), = both.view_cache._items.values()
+    assert {"image_png", "normal_png"} <= set(cached) and "depth_png" not in cached

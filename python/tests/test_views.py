@@ -38,6 +38,18 @@ def test_views_decode_with_pillow_and_give_cameras(rendered):
         assert np.allclose(uvz[:, 0], uu, atol=1e-6) and np.allclose(uvz[:, 1], vv, atol=1e-6)
 
 
+def test_views_read_only_the_maps_asked_for(rendered):
+    ds = gd.open(rendered)
+    full = ds.views(0)
+    depth = ds.views(0, maps=("depth",))
+    assert "depth" in depth and "image" not in depth and "normal" not in depth
+    assert np.array_equal(depth["depth"], full["depth"]) and np.array_equal(depth["K"], full["K"])
+    png = ds.views(0, decode=False, maps=["image", "normal"])
+    assert set(k for k in png if k.endswith("_png")) == {"image_png", "normal_png"}
+    with pytest.raises(ValueError, match="unknown map"):
+        ds.views(0, maps=("rgb",))
+
+
 def test_labelled_points_project_into_the_silhouette(rendered):
     """The example: lattice corners labelled inside project onto pixels of the shape."""
     ds = gd.open(rendered)
