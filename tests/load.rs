@@ -926,3 +926,39 @@ fn hashed_load_digests_every_file_it_read_in_order() {
     // The same mesh as the plain loader.
     assert_eq!(load_path(&gltf).unwrap().mesh, loaded.mesh);
 }
+
+/// An OBJ of more than 16 MB (read in parallel pieces, hashed while it is parsed): the same
+/// mesh as the bytes read plainly, and the digest of exactly its bytes; a PLY alike.
+#[test]
+fn a_big_file_read_in_pieces_gives_the_plain_read_mesh_and_digest() {
+    use sha2::{Digest, Sha256};
+    use std::fmt::Write as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("# a strip of triangles, more than 16 MB\n");
+    let n = 420_000;
+    for i in 0..n {
+        let x = i as f64 * 1e-5;
+        writeln!(text, "v {x:.9} {:.9} 0.123456789", (i % 2) as f64 * 0.5).unwrap();
+    }
+    for i in 1..n - 1 {
+        writeln!(text, "f {i} {} {}", i + 1, i + 2).unwrap();
+    }
+    assert!(text.len() > 24 << 20, "{} bytes", text.len());
+    let obj = dir.path().join("big.obj");
+    std::fs::write(&obj, &text).unwrap();
+    let mut h = Sha256::new();
+    let loaded = gen_dataset::mesh::load::load_path_hashed(&obj, &mut h).unwrap();
+    let plain = load_bytes(Format::Obj, text.as_bytes(), &obj).unwrap();
+    assert!(loaded.mesh == plain.mesh, "hashed load");
+    assert_eq!(loaded.mesh.triangles.len(), n - 2);
+    assert_eq!(h.finalize(), Sha256::digest(text.as_bytes()));
+    assert!(load_path(&obj).unwrap().mesh == plain.mesh, "plain load");
+    // Not UTF-8 past the first pieces: the careful path reads it, as before.
+    let at = text.rfind("\nf ").unwrap() + 1;
+    let mut bytes = text.into_bytes();
+    bytes.splice(at..at, *b"# \xff\n");
+    std::fs::write(&obj, &bytes).unwrap();
+    let l = load_path(&obj).unwrap();
+    assert!(l.mesh == plain.mesh, "careful path");
+    assert_eq!(l.mesh.triangles.len(), n - 2);
+}

@@ -189,19 +189,65 @@ pub fn load_path_hashed(path: &Path, hash: &mut Sha256) -> Result<Loaded, LoadEr
     load_path_impl(path, Some(hash))
 }
 
-fn load_path_impl(path: &Path, mut hash: Option<&mut Sha256>) -> Result<Loaded, LoadError> {
+fn load_path_impl(path: &Path, hash: Option<&mut Sha256>) -> Result<Loaded, LoadError> {
     let format = Format::from_path(path).ok_or_else(|| LoadError::UnknownFormat {
         path: path.to_path_buf(),
     })?;
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+    let bytes = read_file(path).map_err(|source| LoadError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    if let Some(h) = hash.as_deref_mut() {
-        h.update(&bytes);
-    }
     let dir = path.parent().unwrap_or_else(|| Path::new(""));
-    load_impl(format, &bytes, path, Some(dir), hash)
+    match hash {
+        // glTF feeds the hash the buffers it reads after the file: in order, after it.
+        Some(h) if matches!(format, Format::Gltf | Format::Glb) => {
+            h.update(&bytes);
+            load_impl(format, &bytes, path, Some(dir), Some(h))
+        }
+        // Otherwise the file is the only input: hashed on its own thread while it is parsed.
+        Some(h) => std::thread::scope(|s| {
+            let hashing = s.spawn(|| h.update(&bytes));
+            let loaded = load_impl(format, &bytes, path, Some(dir), None);
+            hashing.join().expect("hashing does not panic");
+            loaded
+        }),
+        None => load_impl(format, &bytes, path, Some(dir), None),
+    }
+}
+
+/// Files from this size on are read in parallel pieces.
+const PARALLEL_READ_BYTES: u64 = 16 << 20;
+
+/// Bytes per piece of a parallel read.
+const READ_PIECE_BYTES: usize = 4 << 20;
+
+/// The whole of the file at `path`, as [`std::fs::read`] gives it. A big regular file is
+/// read in pieces of [`READ_PIECE_BYTES`] in parallel (Unix): one core copies from the
+/// page cache at well under the rate the parallel parser reads.
+fn read_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    #[cfg(unix)]
+    {
+        use rayon::prelude::*;
+        use std::io::{Read, Seek, SeekFrom};
+        use std::os::unix::fs::FileExt;
+        let mut file = std::fs::File::open(path)?;
+        let meta = file.metadata()?;
+        if meta.is_file() && meta.len() >= PARALLEL_READ_BYTES {
+            let len = usize::try_from(meta.len()).map_err(std::io::Error::other)?;
+            let mut bytes = vec![0u8; len];
+            bytes
+                .par_chunks_mut(READ_PIECE_BYTES)
+                .enumerate()
+                .try_for_each(|(i, piece)| {
+                    file.read_exact_at(piece, (i * READ_PIECE_BYTES) as u64)
+                })?;
+            // Whatever was appended since the size was taken, as a plain read would see it.
+            file.seek(SeekFrom::Start(len as u64))?;
+            file.read_to_end(&mut bytes)?;
+            return Ok(bytes);
+        }
+    }
+    std::fs::read(path)
 }
 
 /// Loads a mesh held in memory, e.g. one embedded in the binary. `name` is used in messages and

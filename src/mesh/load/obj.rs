@@ -35,7 +35,7 @@ pub(super) fn load(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Result<Load
 
 /// The fast path: `None` when the careful path must read the file.
 pub(super) fn load_fast(bytes: &[u8], name: &Path, dir: Option<&Path>) -> Option<Loaded> {
-    let fast = super::obj_fast::parse(std::str::from_utf8(bytes).ok()?)?;
+    let fast = super::obj_fast::parse(bytes)?;
     let mtl_warnings = RefCell::new(Vec::new());
     let mut mtl = Vec::new();
     for lib in &fast.mtllibs {

@@ -71,23 +71,25 @@ struct Chunk {
 /// Chunks are cut at line ends near multiples of this many bytes.
 const CHUNK_BYTES: usize = 1 << 20;
 
-/// Reads `text` the fast way, or `None` when the careful path must (see the module docs).
-pub(super) fn parse(text: &str) -> Option<Fast> {
-    parse_chunked(text, CHUNK_BYTES)
+/// Reads `bytes` the fast way, or `None` when the careful path must (see the module docs;
+/// text that is not UTF-8 is left to it too).
+pub(super) fn parse(bytes: &[u8]) -> Option<Fast> {
+    parse_chunked(bytes, CHUNK_BYTES)
 }
 
 /// [`parse`] with chunks of about `chunk_bytes` (tests use tiny ones to cut everywhere).
-pub(super) fn parse_chunked(text: &str, chunk_bytes: usize) -> Option<Fast> {
-    let chunks: Vec<Chunk> = split_lines(text, chunk_bytes.max(1))
+/// Each chunk is checked to be UTF-8 on its own, in parallel: a chunk ends at a `\n`, which
+/// is never inside a UTF-8 sequence, so the chunks are UTF-8 iff the whole is.
+pub(super) fn parse_chunked(bytes: &[u8], chunk_bytes: usize) -> Option<Fast> {
+    let chunks: Vec<Chunk> = split_lines(bytes, chunk_bytes.max(1))
         .into_par_iter()
-        .map(parse_chunk)
+        .map(|c| parse_chunk(std::str::from_utf8(c).ok()?))
         .collect::<Option<_>>()?;
     assemble(chunks)
 }
 
-/// `text` cut into pieces of whole lines (each but the last ends with `\n`).
-fn split_lines(text: &str, chunk_bytes: usize) -> Vec<&str> {
-    let bytes = text.as_bytes();
+/// `bytes` cut into pieces of whole lines (each but the last ends with `\n`).
+fn split_lines(bytes: &[u8], chunk_bytes: usize) -> Vec<&[u8]> {
     let mut out = Vec::new();
     let mut start = 0;
     while start < bytes.len() {
@@ -96,8 +98,7 @@ fn split_lines(text: &str, chunk_bytes: usize) -> Vec<&str> {
             Some(i) => want + i + 1,
             None => bytes.len(),
         };
-        // `\n` is never inside a UTF-8 sequence, so `end` is a char boundary.
-        out.push(&text[start..end]);
+        out.push(&bytes[start..end]);
         start = end;
     }
     out
@@ -592,8 +593,7 @@ mod tests {
                 b.err()
             ),
         }
-        let text = std::str::from_utf8(bytes).unwrap_or("");
-        let whole = parse(text);
+        let whole = parse(bytes);
         assert_eq!(
             whole.is_some(),
             fast.is_some(),
@@ -602,7 +602,7 @@ mod tests {
         if let Some(f) = &whole {
             // Chunk boundaries anywhere give the same mesh, UVs and materials.
             for chunk in [1, 7, 100, 4096] {
-                let m = parse_chunked(text, chunk).expect("declined with other chunks");
+                let m = parse_chunked(bytes, chunk).expect("declined with other chunks");
                 assert_eq!(bits(&m.mesh), bits(&f.mesh), "{what}: chunks of {chunk}");
                 assert_eq!(m.mesh, f.mesh, "{what}: chunks of {chunk}");
                 assert_eq!(m.material_names, f.material_names, "{what}: {chunk}");
@@ -964,6 +964,24 @@ mod tests {
             "{fast} of {total} read fast"
         );
         assert!(with_uvs > total / 4 && with_materials > total / 4);
+    }
+
+    #[test]
+    fn utf8_is_checked_per_chunk_as_on_the_whole() {
+        let tri = "f 1 2 3\n";
+        let ok = format!("# caf\u{e9} \u{1f600}\nv 0 0 0\nv 1 0 0\n# \u{e9}\u{e9}\nv 0 1 0\n{tri}");
+        let mut bad = ok.clone().into_bytes();
+        let at = ok.find('\u{1f600}').unwrap() + 1;
+        bad[at] = b'\n'; // a line end inside a 4-byte sequence: not UTF-8
+        let mut lone = ok.clone().into_bytes();
+        lone.splice(0..0, [0xffu8, b'\n']);
+        for chunk in [1, 2, 3, 7, 100, 4096] {
+            let m = parse_chunked(ok.as_bytes(), chunk).expect("UTF-8 with multi-byte comments");
+            assert_eq!(m.mesh.triangles.len(), 1, "chunks of {chunk}");
+            assert!(parse_chunked(&bad, chunk).is_none(), "chunks of {chunk}");
+            assert!(parse_chunked(&lone, chunk).is_none(), "chunks of {chunk}");
+        }
+        assert!(std::str::from_utf8(&bad).is_err() && std::str::from_utf8(&lone).is_err());
     }
 
     #[test]
