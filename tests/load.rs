@@ -946,12 +946,17 @@ fn a_big_file_read_in_pieces_gives_the_plain_read_mesh_and_digest() {
     assert!(text.len() > 24 << 20, "{} bytes", text.len());
     let obj = dir.path().join("big.obj");
     std::fs::write(&obj, &text).unwrap();
+    // The hash goes on from what it was fed before (the parts of a multi-file shape).
     let mut h = Sha256::new();
+    h.update(b"an earlier part");
     let loaded = gen_dataset::mesh::load::load_path_hashed(&obj, &mut h).unwrap();
     let plain = load_bytes(Format::Obj, text.as_bytes(), &obj).unwrap();
     assert!(loaded.mesh == plain.mesh, "hashed load");
     assert_eq!(loaded.mesh.triangles.len(), n - 2);
-    assert_eq!(h.finalize(), Sha256::digest(text.as_bytes()));
+    let mut want = Sha256::new();
+    want.update(b"an earlier part");
+    want.update(text.as_bytes());
+    assert_eq!(h.finalize(), want.finalize());
     assert!(load_path(&obj).unwrap().mesh == plain.mesh, "plain load");
     // Not UTF-8 past the first pieces: the careful path reads it, as before.
     let at = text.rfind("\nf ").unwrap() + 1;

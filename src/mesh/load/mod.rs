@@ -204,13 +204,26 @@ fn load_path_impl(path: &Path, hash: Option<&mut Sha256>) -> Result<Loaded, Load
             h.update(&bytes);
             load_impl(format, &bytes, path, Some(dir), Some(h))
         }
-        // Otherwise the file is the only input: hashed on its own thread while it is parsed.
-        Some(h) => std::thread::scope(|s| {
-            let hashing = s.spawn(|| h.update(&bytes));
-            let loaded = load_impl(format, &bytes, path, Some(dir), None);
-            hashing.join().expect("hashing does not panic");
+        // Otherwise the file is the only input: hashed on its own thread while it is parsed
+        // (here, after it, when no thread can be started).
+        Some(h) => {
+            let mut hashed = false;
+            let loaded = std::thread::scope(|s| {
+                let hashing = std::thread::Builder::new()
+                    .name("hash".into())
+                    .spawn_scoped(s, || h.update(&bytes));
+                let loaded = load_impl(format, &bytes, path, Some(dir), None);
+                if let Ok(t) = hashing {
+                    t.join().expect("hashing does not panic");
+                    hashed = true;
+                }
+                loaded
+            });
+            if !hashed {
+                h.update(&bytes);
+            }
             loaded
-        }),
+        }
         None => load_impl(format, &bytes, path, Some(dir), None),
     }
 }
