@@ -59,9 +59,9 @@ fn builder(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, ReadErr
         path: path.to_path_buf(),
         source,
     })?;
-    ParquetRecordBatchReaderBuilder::try_new(f).map_err(|source| ReadError::Parquet {
+    ParquetRecordBatchReaderBuilder::try_new(f).map_err(|error| ReadError::Parquet {
         path: path.to_path_buf(),
-        error: source,
+        error,
     })
 }
 
@@ -104,9 +104,9 @@ pub fn file_meta(path: &Path) -> Result<FileMeta, ReadError> {
 pub fn read_all(path: &Path) -> Result<Option<RecordBatch>, ReadError> {
     let b = builder(path)?;
     let schema = b.schema().clone();
-    let reader = b.build().map_err(|source| ReadError::Parquet {
+    let reader = b.build().map_err(|error| ReadError::Parquet {
         path: path.to_path_buf(),
-        error: source,
+        error,
     })?;
     collect(reader, &schema, path)
 }
@@ -308,9 +308,9 @@ pub fn read_row_group(path: &Path, row_group: usize) -> Result<RecordBatch, Read
         .with_row_groups(vec![row_group])
         .with_batch_size(rows)
         .build()
-        .map_err(|source| ReadError::Parquet {
+        .map_err(|error| ReadError::Parquet {
             path: path.to_path_buf(),
-            error: source,
+            error,
         })?;
     Ok(collect(reader, &schema, path)?.unwrap_or_else(|| RecordBatch::new_empty(schema)))
 }

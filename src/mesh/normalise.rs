@@ -103,6 +103,23 @@ pub struct Normalised {
 
 /// Computes the transform for `mesh` under `mode`.
 pub fn transform_for(mesh: &Mesh, mode: &Normalisation) -> Result<Transform, NormaliseError> {
+    transform_within(fit_bounds(mesh, mode), mode)
+}
+
+/// The mesh's bounds where `mode` needs them (`Fit`); `None` otherwise or without triangles.
+fn fit_bounds(mesh: &Mesh, mode: &Normalisation) -> Option<([f64; 3], [f64; 3])> {
+    match mode {
+        Normalisation::Fit { .. } => mesh.bounds(),
+        Normalisation::Box { .. } => None,
+    }
+}
+
+/// The transform under `mode`, given the mesh's `bounds` (used by `Fit` only; `None`: no
+/// triangles).
+fn transform_within(
+    bounds: Option<([f64; 3], [f64; 3])>,
+    mode: &Normalisation,
+) -> Result<Transform, NormaliseError> {
     match *mode {
         Normalisation::Fit { margin } => {
             if !(0.0..0.5).contains(&margin) {
@@ -110,7 +127,7 @@ pub fn transform_for(mesh: &Mesh, mode: &Normalisation) -> Result<Transform, Nor
                     "margin {margin} is outside [0, 0.5)"
                 )));
             }
-            let (lo, hi) = mesh.bounds().ok_or(NormaliseError::Empty)?;
+            let (lo, hi) = bounds.ok_or(NormaliseError::Empty)?;
             let (lo, hi) = (DVec3::from_array(lo), DVec3::from_array(hi));
             let extent = (hi - lo).max_element();
             if extent.is_nan() || extent <= 0.0 {
@@ -154,11 +171,13 @@ pub fn box_transform(min: [f64; 3], max: [f64; 3]) -> Result<Transform, Normalis
 /// `transform.apply` (by a few units in the last place). `vertices_outside` counts the
 /// vertices truly outside the preimage (only possible with a fixed box).
 pub fn normalise(mesh: &Mesh, mode: &Normalisation) -> Result<Normalised, NormaliseError> {
-    let transform = transform_for(mesh, mode)?;
+    // The bounds once, for the transform and the cube.
+    let bounds = fit_bounds(mesh, mode);
+    let transform = transform_within(bounds, mode)?;
     let cube = match *mode {
         // With margin 0 the bounds are the cube's preimage: the extreme vertices land on
         // the boundary. With a margin every vertex is strictly inside the preimage.
-        Normalisation::Fit { margin } => match mesh.bounds() {
+        Normalisation::Fit { margin } => match bounds {
             Some((lo, hi)) if margin == 0.0 => Some(SourceCube::new(lo, hi)),
             _ => None,
         },

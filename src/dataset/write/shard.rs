@@ -276,10 +276,7 @@ impl RankWriter {
             options,
         )
         .and_then(ArrowWriter::into_serialized_writer)
-        .map_err(|source| WriteError::Parquet {
-            path: tmp,
-            error: source,
-        })?;
+        .map_err(|error| WriteError::Parquet { path: tmp, error })?;
         let tables = self
             .opts
             .tables
@@ -357,9 +354,9 @@ impl RankWriter {
         let xyz = self.opts.xyz;
         let open = self.open.as_mut().expect("opened above");
         let tmp = temp_path(&self.layout.points(self.opts.rank, open.seq));
-        let perr = |source| WriteError::Parquet {
+        let perr = |error| WriteError::Parquet {
             path: tmp.clone(),
-            error: source,
+            error,
         };
         let deferred = matches!(labels, Rows::Deferred(_));
         self.spill.set(deferred);
@@ -443,9 +440,9 @@ impl RankWriter {
         let inner = open
             .writer
             .into_inner()
-            .map_err(|source| WriteError::Parquet {
+            .map_err(|error| WriteError::Parquet {
                 path: points_tmp.clone(),
-                error: source,
+                error,
             })?;
         let (buf, points_sha256, points_bytes) = inner.finish();
         let file = buf.into_inner().map_err(|e| WriteError::Io {
@@ -477,13 +474,13 @@ impl RankWriter {
             schema::shapes_schema(),
             Some(self.properties("shapes")),
         )
-        .map_err(|source| WriteError::Parquet {
+        .map_err(|error| WriteError::Parquet {
             path: shapes_tmp.clone(),
-            error: source,
+            error,
         })?;
-        let perr = |source| WriteError::Parquet {
+        let perr = |error| WriteError::Parquet {
             path: shapes_tmp.clone(),
-            error: source,
+            error,
         };
         writer.write(&batch).map_err(perr)?;
         let inner = writer.into_inner().map_err(perr)?;
@@ -625,9 +622,9 @@ enum DeferredError {
 impl DeferredError {
     fn into_write_error(self, path: &std::path::Path) -> WriteError {
         match self {
-            DeferredError::Parquet(source) => WriteError::Parquet {
+            DeferredError::Parquet(error) => WriteError::Parquet {
                 path: path.to_path_buf(),
-                error: source,
+                error,
             },
             DeferredError::OverLimit { shape, message } => WriteError::OverLimit { shape, message },
         }

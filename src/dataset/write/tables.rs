@@ -285,9 +285,9 @@ impl TableShard {
             Some(props),
         )
         .and_then(ArrowWriter::into_serialized_writer)
-        .map_err(|source| WriteError::Parquet {
+        .map_err(|error| WriteError::Parquet {
             path: tmp.clone(),
-            error: source,
+            error,
         })?;
         Ok(Self {
             spec: spec.clone(),
@@ -313,9 +313,9 @@ impl TableShard {
         pool: Option<&rayon::ThreadPool>,
     ) -> Result<(), WriteError> {
         let tmp = temp_path(&self.path);
-        let perr = |source| WriteError::Parquet {
+        let perr = |error| WriteError::Parquet {
             path: tmp.clone(),
-            error: source,
+            error,
         };
         if batch.schema().fields() != self.spec.schema.fields() {
             return Err(WriteError::Option(format!(
@@ -371,9 +371,9 @@ impl TableShard {
         let inner = self
             .writer
             .into_inner()
-            .map_err(|source| WriteError::Parquet {
+            .map_err(|error| WriteError::Parquet {
                 path: tmp.clone(),
-                error: source,
+                error,
             })?;
         let (buf, sha256, bytes) = inner.finish();
         let file = buf.into_inner().map_err(|e| WriteError::Io {
