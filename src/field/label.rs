@@ -421,25 +421,43 @@ pub struct PlaneIndex {
 }
 
 impl PlaneIndex {
-    /// Counts the leaves of `tree` on each plane.
+    /// Counts the leaves of `tree` on each plane, blocks of leaves in parallel: each
+    /// thread counts into its own histogram, and the histograms are summed.
     pub fn new(tree: &Octree) -> Self {
-        let n = tree.resolution();
+        let planes = tree.resolution() as usize + 1;
         let n_leaves = tree.surface.len() + tree.empty.len();
-        let mut start = vec![0u64; n as usize + 2];
-        let mut blocks = Vec::with_capacity(n_leaves.div_ceil(BLOCK));
-        for b in (0..n_leaves).step_by(BLOCK) {
-            let mut reach = [u16::MAX, 0];
-            for l in b as u32..(b + BLOCK).min(n_leaves) as u32 {
-                let (m, s, _) = leaf_of(tree, l);
-                let (lower, upper) = (m[2] as usize, m[2] as usize + s as usize);
-                start[lower + 1] += 1;
-                start[upper + 1] += 1;
-                reach = [reach[0].min(lower as u16), reach[1].max(upper as u16)];
-            }
-            blocks.push(reach);
-        }
-        for z in 1..start.len() {
-            start[z] += start[z - 1];
+        let n_blocks = n_leaves.div_ceil(BLOCK);
+        let (blocks, counts) = (0..n_blocks)
+            .into_par_iter()
+            // Enough blocks per job that the histograms stay few (each is one per plane).
+            .with_min_len(256)
+            .fold(
+                || (Vec::new(), vec![0u64; planes]),
+                |(mut blocks, mut counts): (Vec<[u16; 2]>, Vec<u64>), b| {
+                    let mut reach = [u16::MAX, 0];
+                    for l in leaves_of_block(b, n_leaves) {
+                        let (lower, upper) = faces(tree, l);
+                        counts[lower] += 1;
+                        counts[upper] += 1;
+                        reach = [reach[0].min(lower as u16), reach[1].max(upper as u16)];
+                    }
+                    blocks.push(reach);
+                    (blocks, counts)
+                },
+            )
+            .reduce(
+                || (Vec::new(), vec![0u64; planes]),
+                |(mut blocks, mut counts), (more, other)| {
+                    // Rayon reduces neighbours in order: `more` follows `blocks`.
+                    blocks.extend(more);
+                    counts.iter_mut().zip(other).for_each(|(a, b)| *a += b);
+                    (blocks, counts)
+                },
+            );
+        let mut start = Vec::with_capacity(planes + 1);
+        start.push(0u64);
+        for c in counts {
+            start.push(start.last().expect("pushed above") + c);
         }
         Self { start, blocks }
     }
@@ -483,35 +501,11 @@ impl PlaneIndex {
         range: std::ops::Range<u32>,
     ) -> Planes {
         let (lo, hi) = (range.start as usize, range.end as usize);
-        // The range's leaves by plane, each plane's in ascending leaf order.
-        let base = self.start[lo];
-        let mut fill: Vec<usize> = self.start[lo..=hi]
+        let offsets: Vec<usize> = self.start[lo..=hi]
             .iter()
-            .map(|&s| (s - base) as usize)
+            .map(|&s| (s - self.start[lo]) as usize)
             .collect();
-        let offsets = fill.clone();
-        let mut bucket = vec![0u32; (self.start[hi] - base) as usize];
-        let n_leaves = tree.surface.len() + tree.empty.len();
-        // Only the blocks with a face in the range; in ascending leaf order.
-        let reached = self
-            .blocks
-            .iter()
-            .enumerate()
-            .filter(|&(_, &[a, b])| hi > lo && (a as usize) < hi && (b as usize) >= lo);
-        for (b, _) in reached {
-            let first = b * BLOCK;
-            for l in first as u32..(first + BLOCK).min(n_leaves) as u32 {
-                let (m, s, _) = leaf_of(tree, l);
-                for z in [m[2] as usize, m[2] as usize + s as usize] {
-                    if (lo..hi).contains(&z) {
-                        bucket[fill[z - lo]] = l;
-                        fill[z - lo] += 1;
-                    }
-                }
-            }
-        }
-        debug_assert!((lo..hi).all(|z| fill[z - lo] == offsets[z - lo + 1]));
-        drop(fill);
+        let bucket = self.bucket(tree, lo..hi, &offsets);
         let n_surface = tree.surface.len();
         let leaf = |l: u32| leaf_of(tree, l);
         let runs: Vec<Labels> = range
@@ -524,6 +518,102 @@ impl PlaneIndex {
             .collect();
         Planes::from_runs(runs)
     }
+}
+
+impl PlaneIndex {
+    /// The leaves with a face on the planes `range`, by plane, each plane's in ascending
+    /// leaf order: `offsets[z - lo]..offsets[z - lo + 1]` hold plane `z`'s. Only the blocks
+    /// with a face in the range are read, in chunks in parallel: each chunk counts its
+    /// leaves per plane, the counts give every chunk its own place in each plane, then the
+    /// chunks fill their places (a stable counting sort, so the order is that of one pass).
+    fn bucket(&self, tree: &Octree, range: std::ops::Range<usize>, offsets: &[usize]) -> Vec<u32> {
+        let blocks = self.blocks.len();
+        let chunk = blocks.div_ceil(4 * rayon::current_num_threads()).max(64);
+        self.bucket_in_chunks(tree, range, offsets, chunk)
+    }
+
+    /// [`PlaneIndex::bucket`], the reached blocks taken `chunk` at a time.
+    fn bucket_in_chunks(
+        &self,
+        tree: &Octree,
+        range: std::ops::Range<usize>,
+        offsets: &[usize],
+        chunk: usize,
+    ) -> Vec<u32> {
+        use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
+        let (lo, hi) = (range.start, range.end);
+        let reached: Vec<usize> = (0..self.blocks.len())
+            .filter(|&b| {
+                let [a, z] = self.blocks[b];
+                hi > lo && (a as usize) < hi && (z as usize) >= lo
+            })
+            .collect();
+        let counts: Vec<Vec<u32>> = reached
+            .par_chunks(chunk)
+            .map(|c| {
+                let mut count = vec![0u32; hi - lo];
+                faces_in(tree, c, lo..hi, |z, _| count[z] += 1);
+                count
+            })
+            .collect();
+        // Each chunk's first place in every plane: the plane's start and the counts of the
+        // chunks before it.
+        let mut cursors = Vec::with_capacity(counts.len());
+        let mut next: Vec<usize> = offsets[..hi - lo].to_vec();
+        for count in &counts {
+            cursors.push(next.clone());
+            next.iter_mut()
+                .zip(count)
+                .for_each(|(n, &c)| *n += c as usize);
+        }
+        debug_assert!(next.iter().zip(&offsets[1..]).all(|(a, b)| a == b));
+        let filled: Vec<AtomicU32> = (0..offsets[hi - lo]).map(|_| AtomicU32::new(0)).collect();
+        reached
+            .par_chunks(chunk)
+            .zip(cursors)
+            .for_each(|(c, mut cursor)| {
+                faces_in(tree, c, lo..hi, |z, l| {
+                    filled[cursor[z]].store(l, Relaxed);
+                    cursor[z] += 1;
+                });
+            });
+        filled.into_iter().map(AtomicU32::into_inner).collect()
+    }
+}
+
+/// Calls `each(z - lo, l)` for every face on a plane `z` of `range` of every leaf `l` of
+/// `blocks`, in order.
+#[inline]
+fn faces_in(
+    tree: &Octree,
+    blocks: &[usize],
+    range: std::ops::Range<usize>,
+    mut each: impl FnMut(usize, u32),
+) {
+    let n_leaves = tree.surface.len() + tree.empty.len();
+    for &b in blocks {
+        for l in leaves_of_block(b, n_leaves) {
+            let (lower, upper) = faces(tree, l);
+            for z in [lower, upper] {
+                if range.contains(&z) {
+                    each(z - range.start, l);
+                }
+            }
+        }
+    }
+}
+
+/// The leaves of block `b` (of [`BLOCK`]) among `n_leaves`.
+#[inline]
+fn leaves_of_block(b: usize, n_leaves: usize) -> std::ops::Range<u32> {
+    (b * BLOCK) as u32..((b + 1) * BLOCK).min(n_leaves) as u32
+}
+
+/// The planes of leaf `l`'s lower and upper faces.
+#[inline]
+fn faces(tree: &Octree, l: u32) -> (usize, usize) {
+    let (m, s, _) = leaf_of(tree, l);
+    (m[2] as usize, m[2] as usize + s as usize)
 }
 
 /// Everything labelling one shape's corners needs, owned: the octree, its [`PlaneIndex`] and
@@ -813,6 +903,10 @@ mod plane_index_tests {
     /// A closed tetrahedron at depth 6: thousands of surface cells and empty leaves of
     /// every size, so the index holds many blocks.
     fn tetrahedron() -> (Vec<DVec3>, Vec<[u32; 3]>, Octree) {
+        tetrahedron_at(6)
+    }
+
+    fn tetrahedron_at(depth: u8) -> (Vec<DVec3>, Vec<[u32; 3]>, Octree) {
         let p = vec![
             DVec3::new(-0.41, -0.37, -0.33),
             DVec3::new(0.43, -0.31, -0.29),
@@ -820,8 +914,77 @@ mod plane_index_tests {
             DVec3::new(0.02, 0.03, 0.47),
         ];
         let t = vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
-        let tree = crate::field::octree::build(&p, &t, 6).unwrap();
+        let tree = crate::field::octree::build(&p, &t, depth).unwrap();
         (p, t, tree)
+    }
+
+    /// The index one pass over the leaves gives (the code before the parallel count).
+    fn serial_index(tree: &Octree) -> PlaneIndex {
+        let n_leaves = tree.surface.len() + tree.empty.len();
+        let mut start = vec![0u64; tree.resolution() as usize + 2];
+        let mut blocks = Vec::new();
+        for b in (0..n_leaves).step_by(BLOCK) {
+            let mut reach = [u16::MAX, 0];
+            for l in b as u32..(b + BLOCK).min(n_leaves) as u32 {
+                let (lower, upper) = faces(tree, l);
+                start[lower + 1] += 1;
+                start[upper + 1] += 1;
+                reach = [reach[0].min(lower as u16), reach[1].max(upper as u16)];
+            }
+            blocks.push(reach);
+        }
+        for z in 1..start.len() {
+            start[z] += start[z - 1];
+        }
+        PlaneIndex { start, blocks }
+    }
+
+    /// The leaves of planes `lo..hi` by plane, in one pass in leaf order.
+    fn serial_bucket(tree: &Octree, lo: usize, hi: usize) -> Vec<Vec<u32>> {
+        let mut by_plane = vec![Vec::new(); hi - lo];
+        for l in 0..(tree.surface.len() + tree.empty.len()) as u32 {
+            let (lower, upper) = faces(tree, l);
+            for z in [lower, upper] {
+                if (lo..hi).contains(&z) {
+                    by_plane[z - lo].push(l);
+                }
+            }
+        }
+        by_plane
+    }
+
+    #[test]
+    fn the_parallel_index_and_buckets_are_those_of_one_pass() {
+        let (_, _, tree) = tetrahedron_at(8);
+        let want = serial_index(&tree);
+        assert!(want.blocks.len() > 64 * 8, "{} blocks", want.blocks.len());
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let got = pool.install(|| PlaneIndex::new(&tree));
+            assert_eq!((&got.start, &got.blocks), (&want.start, &want.blocks));
+        }
+        let n = want.planes() as usize;
+        for (lo, hi) in [(0, n), (3, 17), (n / 2, n / 2 + 1), (n - 1, n), (9, 9)] {
+            let by_plane = serial_bucket(&tree, lo, hi);
+            let offsets: Vec<usize> = want.start[lo..=hi]
+                .iter()
+                .map(|&s| (s - want.start[lo]) as usize)
+                .collect();
+            for chunk in [1, 5, 64, usize::MAX / 2] {
+                let got = want.bucket_in_chunks(&tree, lo..hi, &offsets, chunk);
+                for z in 0..hi - lo {
+                    assert_eq!(
+                        got[offsets[z]..offsets[z + 1]],
+                        by_plane[z][..],
+                        "plane {} of {lo}..{hi}, chunks of {chunk}",
+                        lo + z
+                    );
+                }
+            }
+        }
     }
 
     /// Equal runs, the distances compared by their bits (NaN for null corners).

@@ -328,6 +328,32 @@ impl Ctx<'_> {
         }
     }
 
+    /// [`Ctx::split`] of the mesh's triangles (no prepared tests), in parallel pieces of
+    /// [`SPLIT_PIECE`] triangles when there are more: each piece splits its own triangles,
+    /// and the pieces' lists are joined in order, so every child's list is the one a single
+    /// pass gives.
+    fn split_mesh(&self, min: [u32; 3], level: u8, tris: &[u32], children: &mut [Vec<u32>; 8]) {
+        if tris.len() <= SPLIT_PIECE {
+            self.split(min, level, tris, None, children);
+            return;
+        }
+        let pieces: Vec<[Vec<u32>; 8]> = tris
+            .par_chunks(SPLIT_PIECE)
+            .map(|piece| {
+                let mut lists: [Vec<u32>; 8] = Default::default();
+                self.split(min, level, piece, None, &mut lists);
+                lists
+            })
+            .collect();
+        for (c, list) in children.iter_mut().enumerate() {
+            list.clear();
+            list.reserve(pieces.iter().map(|p| p[c].len()).sum());
+            for p in &pieces {
+                list.extend_from_slice(&p[c]);
+            }
+        }
+    }
+
     /// Triangle `t` prepared for overlap tests.
     #[inline]
     fn test(&self, t: u32) -> TriangleTest {
@@ -346,7 +372,7 @@ impl Ctx<'_> {
             return;
         }
         let mut children: [Vec<u32>; 8] = Default::default();
-        self.split(min, level, tris, None, &mut children);
+        self.split_mesh(min, level, tris, &mut children);
         let half = 1u32 << (self.depth - level - 1);
         for (c, list) in children.iter().enumerate() {
             let cm = child_min(min, half, c);
@@ -365,7 +391,7 @@ impl Ctx<'_> {
     fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Out {
         if level < PARALLEL_LEVELS && level < self.depth {
             let mut children: [Vec<u32>; 8] = Default::default();
-            self.split(min, level, tris, None, &mut children);
+            self.split_mesh(min, level, tris, &mut children);
             let half = 1u32 << (self.depth - level - 1);
             let parts: Vec<Out> = children
                 .into_par_iter()
@@ -482,6 +508,10 @@ impl Subtree<'_> {
         }
     }
 }
+
+/// Above the serial subtrees, a cell with more triangles than this splits them in parallel
+/// pieces of this many.
+const SPLIT_PIECE: usize = 1 << 13;
 
 /// A serial subtree prepares its triangles once up to this many (26 MiB of tests).
 const PREPARED_MAX: usize = 1 << 16;
@@ -618,7 +648,8 @@ mod tests {
     }
 
     /// More triangles in one serial subtree than are prepared at once: the per-test path,
-    /// the same cells as brute force.
+    /// the same cells as brute force. The cells above it hold more than [`SPLIT_PIECE`]
+    /// triangles, so they split in parallel pieces.
     #[test]
     fn a_subtree_past_the_prepared_limit_gives_the_brute_force_cells() {
         let depth = 7u8;
