@@ -165,23 +165,48 @@ fn weld(positions: &[[f32; 3]], first: &[u64]) -> (Vec<u32>, Vec<[f32; 3]>) {
         .map(|(c, &i)| (by_key[i as usize].1, c as u32))
         .collect();
     leaders.par_sort_unstable();
-    let mut class_id = vec![0u32; starts.len()];
-    for (id, &(_, c)) in leaders.iter().enumerate() {
-        class_id[c as usize] = id as u32;
-    }
     let welded = leaders
         .par_iter()
         .map(|&(_, c)| positions[by_key[starts[c as usize] as usize].2 as usize])
         .collect();
-    let mut remap = vec![u32::MAX; positions.len()];
-    let mut class = 0;
-    for (i, e) in by_key.iter().enumerate() {
-        if starts.get(class + 1) == Some(&(i as u32)) {
-            class += 1;
-        }
-        remap[e.2 as usize] = class_id[class];
-    }
+    // Every class's entries get its number; a vertex is in one entry only, so the writes,
+    // done in parallel, never meet.
+    let class_id = scatter(
+        starts.len(),
+        0,
+        leaders.par_iter().enumerate(),
+        |(id, &(_, c))| (c as usize, id as u32),
+    );
+    let class_end = |c: usize| starts.get(c + 1).map_or(by_key.len(), |&e| e as usize);
+    let members = (0..starts.len()).into_par_iter().flat_map_iter(|c| {
+        by_key[starts[c] as usize..class_end(c)]
+            .iter()
+            .map(move |e| (e.2 as usize, c))
+    });
+    let remap = scatter(positions.len(), u32::MAX, members, |(v, c)| {
+        (v, class_id[c])
+    });
     (remap, welded)
+}
+
+/// A vector of `len` values, `fill` but at the `(index, value)` pairs `at` gives for each
+/// item of `items`, written in parallel; no two items may give the same index.
+fn scatter<I: ParallelIterator>(
+    len: usize,
+    fill: u32,
+    items: I,
+    at: impl Fn(I::Item) -> (usize, u32) + Sync + Send,
+) -> Vec<u32> {
+    use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
+    let out: Vec<AtomicU32> = (0..len)
+        .into_par_iter()
+        .map(|_| AtomicU32::new(fill))
+        .collect();
+    items.for_each(|item| {
+        let (i, v) = at(item);
+        out[i].store(v, Relaxed);
+    });
+    out.into_iter().map(AtomicU32::into_inner).collect()
 }
 
 /// Which welded faces are kept: not degenerate, and the first of their cyclic triple;
