@@ -172,6 +172,47 @@ impl Out {
     }
 }
 
+/// The tree's vectors filled near the root, in order, and the subtree built last: it is
+/// appended while the next one is built, so that the other threads are not idle while one
+/// copies it.
+#[derive(Default)]
+struct Sink {
+    out: Out,
+    pending: Option<Out>,
+}
+
+impl Sink {
+    /// Appends the subtree `build` gives, after the one before it.
+    fn subtree(&mut self, build: impl FnOnce() -> Out + Send) {
+        let part = match self.pending.take() {
+            Some(before) => {
+                let out = &mut self.out;
+                rayon::join(build, || out.append(before)).0
+            }
+            None => build(),
+        };
+        self.pending = Some(part);
+    }
+
+    /// Appends an empty leaf, after the subtree before it.
+    fn empty(&mut self, leaf: EmptyLeaf) {
+        self.flush();
+        self.out.empty.push(leaf);
+    }
+
+    fn flush(&mut self) {
+        if let Some(part) = self.pending.take() {
+            self.out.append(part);
+        }
+    }
+
+    /// Everything appended.
+    fn finish(mut self) -> Out {
+        self.flush();
+        self.out
+    }
+}
+
 /// Builds the octree of depth `depth` over the triangles (in cube coordinates).
 ///
 /// The root is tested against every triangle once; below it, each child only tests the
@@ -230,7 +271,9 @@ pub fn build_within(
             level: 0,
         });
     } else {
-        ctx.subtree_into([0, 0, 0], 0, &root_tris, &mut out);
+        let mut sink = Sink::default();
+        ctx.subtree_into([0, 0, 0], 0, &root_tris, &mut sink);
+        out = sink.finish();
     }
     if ctx.over.load(Ordering::Relaxed) {
         return Err(OctreeError::Memory {
@@ -361,14 +404,14 @@ impl Ctx<'_> {
         TriangleTest::new(a, b, c)
     }
 
-    /// Appends the leaves below an occupied cell to `out`: near the root one child after
+    /// Appends the leaves below an occupied cell to `sink`: near the root one child after
     /// the other, below that a subtree at a time, built in parallel.
-    fn subtree_into(&self, min: [u32; 3], level: u8, tris: &[u32], out: &mut Out) {
+    fn subtree_into(&self, min: [u32; 3], level: u8, tris: &[u32], sink: &mut Sink) {
         if self.over.load(Ordering::Relaxed) {
             return;
         }
         if level >= SEQUENTIAL_LEVELS || level >= self.depth {
-            out.append(self.subtree(min, level, tris));
+            sink.subtree(|| self.subtree(min, level, tris));
             return;
         }
         let mut children: [Vec<u32>; 8] = Default::default();
@@ -377,12 +420,12 @@ impl Ctx<'_> {
         for (c, list) in children.iter().enumerate() {
             let cm = child_min(min, half, c);
             if list.is_empty() {
-                out.empty.push(EmptyLeaf {
+                sink.empty(EmptyLeaf {
                     min: cm.map(|v| v as u16),
                     level: level + 1,
                 });
             } else {
-                self.subtree_into(cm, level + 1, list, out);
+                self.subtree_into(cm, level + 1, list, sink);
             }
         }
     }
