@@ -108,6 +108,36 @@ fn plane_by_plane_gives_the_bytes_of_the_in_memory_path_at_1_and_2_threads() {
     }
 }
 
+/// Without `--in-flight`, the bound is divided among the shapes listed, not among as many as
+/// could be in flight (threads + 1): one `--input` has it all and goes plane by plane with
+/// the bytes of the in-memory path; two have half each, and fail at 20 MB as they must.
+#[test]
+fn the_bound_is_divided_among_the_shapes_listed_not_the_shapes_that_could_be_in_flight() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = &TWO[..1];
+    let (whole, o) = label(dir.path(), "whole", one, &["--threads", "2"]);
+    assert_ok(&o);
+    let bound = ["--threads", "2", "--max-memory", "40M"];
+    let (planes, o) = label(dir.path(), "planes", one, &bound);
+    assert_ok(&o);
+    assert_eq!(stats(&planes)["shapes_plane_by_plane"], 1);
+    assert!(
+        shard_bytes(&planes) == shard_bytes(&whole),
+        "not the same bytes"
+    );
+    let (two, o) = label(dir.path(), "two", &TWO, &bound);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let lines = failures(&two);
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    for f in &lines {
+        let e = f["error"].as_str().unwrap();
+        assert!(
+            e.contains("its share 20.00 MB of --max-memory 40.00 MB (2 shapes in flight)"),
+            "{e}"
+        );
+    }
+}
+
 /// The run's failures, in job order (sorted paths).
 fn failures(out: &Path) -> Vec<Value> {
     std::fs::read_to_string(out.join("failures/00000.jsonl"))

@@ -441,16 +441,7 @@ pub fn run(
     let watch = existing.lock.watch();
     let guard = watch.clone();
     writer.set_guard(Guard::new(move || guard.check().map_err(|e| e.to_string())));
-    let to_do = known_total.map(|t| t.saturating_sub(existing.committed.len() as u64));
-    let fed = feed(
-        jobs,
-        &existing.committed,
-        opts,
-        threads,
-        to_do,
-        writer,
-        progress,
-    )?;
+    let fed = feed(jobs, &existing.committed, opts, threads, writer, progress)?;
     let written = match fed.written {
         Ok(r) => r,
         Err(e) => {
@@ -511,7 +502,6 @@ fn feed(
     committed: &HashSet<String>,
     opts: &RunOptions,
     threads: usize,
-    to_do: Option<u64>,
     writer: RankWriter,
     progress: Progress,
 ) -> Result<Fed, RunError> {
@@ -520,14 +510,21 @@ fn feed(
     } else {
         opts.in_flight
     };
-    // The bound is divided among the shapes that can be in flight at once.
+    let planned = std::cell::Cell::new(0u64);
+    let mut todo = jobs
+        .inspect(|_| planned.set(planned.get() + 1))
+        .filter(|j| !committed.contains(&j.id));
+    // The bound is divided among the shapes that can be in flight at once. A lazy listing
+    // does not say how many there are, so the first `in_flight` are listed before any
+    // starts: a run of fewer shapes (one `--input`, say) divides it among those alone.
+    let first: Vec<ShapeJob> = todo.by_ref().take(in_flight).collect();
     let limit = MemoryShare {
         max_memory: if opts.max_memory == 0 {
             memory::default_max_memory()
         } else {
             opts.max_memory
         },
-        in_flight: to_do.map_or(in_flight, |n| in_flight.min(n.max(1) as usize)),
+        in_flight: first.len().max(1),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -545,13 +542,9 @@ fn feed(
     let abort = Arc::new(AtomicBool::new(false));
     let writer_thread = spawn_writer(writer, progress, res_rx, tok_tx, abort.clone())?;
 
-    let planned = std::cell::Cell::new(0u64);
-    let todo = jobs
-        .inspect(|_| planned.set(planned.get() + 1))
-        .filter(|j| !committed.contains(&j.id));
     let params = Arc::new(opts.params.clone());
     let mut started = 0u64;
-    for (idx, job) in todo.enumerate() {
+    for (idx, job) in first.into_iter().chain(todo).enumerate() {
         // A closed token channel means the writer failed: stop feeding.
         if abort.load(Ordering::SeqCst) || tok_rx.recv().is_err() || abort.load(Ordering::SeqCst) {
             break;
