@@ -516,7 +516,7 @@ fn feed(
         .filter(|j| !committed.contains(&j.id));
     // The bound is divided among the shapes that can be in flight at once. A lazy listing
     // does not say how many there are, so the first `in_flight` are listed before any
-    // starts: a run of fewer shapes (one `--input`, say) divides it among those alone.
+    // starts: a run of fewer shapes (one mesh, say) divides it among those alone.
     let first: Vec<ShapeJob> = todo.by_ref().take(in_flight).collect();
     let limit = MemoryShare {
         max_memory: if opts.max_memory == 0 {
