@@ -6,8 +6,11 @@
 //! wall time.
 //! `OCTREES` (default 1) builds the octree that many times a run, each timed, for an A/B of
 //! the octree alone on a mesh that takes long to load.
+//! `LABELS` (default 0) labels the last octree of each run that many times (`label_planes`,
+//! rules v1, the threads of the global pool: `RAYON_NUM_THREADS`), each timed, for an A/B
+//! of the labelling alone.
 
-use gen_dataset::field::octree;
+use gen_dataset::field::{label, octree};
 use gen_dataset::geometry::pseudonormal::PseudoNormals;
 use gen_dataset::mesh::{clean, load, normalise};
 use std::time::Instant;
@@ -42,7 +45,7 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     anyhow::ensure!(
         args.len() >= 2,
-        "usage: stage_bench MESH [RUNS] [DEPTH] [OCTREES]"
+        "usage: stage_bench MESH [RUNS] [DEPTH] [OCTREES] [LABELS]"
     );
     let path = std::path::Path::new(&args[1]);
     let runs: usize = count(&args, 2, "RUNS", 3)?;
@@ -51,8 +54,12 @@ fn main() -> anyhow::Result<()> {
         .map_or(Ok(9), |s| s.parse())
         .map_err(|e| anyhow::anyhow!("DEPTH {:?}: {e}", args[3]))?;
     let octrees: usize = count(&args, 4, "OCTREES", 1)?;
+    let labels: usize = match args.get(5) {
+        Some(_) => count(&args, 5, "LABELS", 1)?,
+        None => 0,
+    };
     let bytes = std::fs::metadata(path)?.len() as f64;
-    let names = ["load", "clean", "normalise", "octree"];
+    let names = ["load", "clean", "normalise", "octree", "label"];
     let mut times = vec![Vec::new(); names.len()];
     let mut cpus = vec![Vec::new(); names.len()];
     let mut faces = 0;
@@ -71,14 +78,27 @@ fn main() -> anyhow::Result<()> {
         let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
         times[2].push(t.elapsed().as_secs_f64());
         cpus[2].push(cpu() - c);
+        let mut tree = None;
         for _ in 0..octrees {
             let (t, c) = (Instant::now(), cpu());
-            let tree = octree::build(&norm.positions, &norm.triangles, depth)?;
+            tree = Some(octree::build(&norm.positions, &norm.triangles, depth)?);
             times[3].push(t.elapsed().as_secs_f64());
             cpus[3].push(cpu() - c);
-            std::hint::black_box(tree);
         }
-        std::hint::black_box(normals);
+        let tree = tree.expect("OCTREES is at least 1");
+        let surface = label::Surface {
+            positions: &norm.positions,
+            triangles: &norm.triangles,
+            normals: &normals,
+            bvh: None,
+        };
+        for _ in 0..labels {
+            let (t, c) = (Instant::now(), cpu());
+            let planes = label::label_planes(&tree, &surface, label::Closest::Local);
+            times[4].push(t.elapsed().as_secs_f64());
+            cpus[4].push(cpu() - c);
+            std::hint::black_box(planes);
+        }
     }
     println!(
         "{} ({faces} faces after clean, {:.1} MB), {runs} runs:",
@@ -86,6 +106,9 @@ fn main() -> anyhow::Result<()> {
         bytes / 1e6
     );
     for ((name, t), c) in names.iter().zip(&times).zip(&cpus) {
+        if t.is_empty() {
+            continue;
+        }
         let all: Vec<String> = t.iter().map(|x| format!("{x:.3}")).collect();
         println!(
             "  {name:<9} median {:.3} s wall ({}), {:.2} s CPU",

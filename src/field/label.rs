@@ -7,9 +7,10 @@
 //! pseudo-normal of the feature `q` lies on; label 0 for a negative distance, else 1.
 //!
 //! Corners are found one lattice plane `z = k` at a time: every leaf with its lower or
-//! upper face on the plane contributes its four corners there; sorting the plane's
-//! corners groups the leaves that share a corner. Planes are independent, so they run in
-//! parallel, and the rows come out ordered by `(k, j, i)` whatever the thread count.
+//! upper face on the plane contributes the two edges of that face along `x`; sorting the
+//! edges by row and sweeping each row groups the leaves that share a corner. Planes are
+//! independent, so they run in parallel, and the rows come out ordered by `(k, j, i)`
+//! whatever the thread count.
 
 use crate::field::octree::{Octree, lattice_point};
 use crate::geometry::bvh::ClosestBvh;
@@ -172,23 +173,26 @@ impl Surface<'_> {
         p: DVec3,
         candidates: impl Iterator<Item = u32> + Clone,
     ) -> Option<Signed> {
-        let mut best: Option<(f64, u32, DVec3, Feature)> = None;
+        // The best so far in locals (not an `Option` of a tuple): they stay in registers.
+        let (mut any, mut bd, mut bt) = (false, f64::INFINITY, u32::MAX);
+        let (mut bq, mut bf) = (DVec3::ZERO, Feature::Face);
         let mut runner_up = f64::INFINITY;
         for t in candidates.clone() {
             let (q, d2, f) = self.closest(p, t);
-            match best {
-                Some((_, bt, ..)) if bt == t => {}
-                Some((bd, bt, ..)) if !(d2 < bd || (d2 == bd && t < bt)) => {
-                    runner_up = runner_up.min(d2)
-                }
-                Some((bd, ..)) => {
-                    runner_up = runner_up.min(bd);
-                    best = Some((d2, t, q, f));
-                }
-                None => best = Some((d2, t, q, f)),
+            if !any {
+                (any, bd, bt, bq, bf) = (true, d2, t, q, f);
+            } else if bt == t {
+            } else if !(d2 < bd || (d2 == bd && t < bt)) {
+                runner_up = runner_up.min(d2)
+            } else {
+                runner_up = runner_up.min(bd);
+                (bd, bt, bq, bf) = (d2, t, q, f);
             }
         }
-        let (d2, t, q, f) = best?;
+        if !any {
+            return None;
+        }
+        let (d2, t, q, f) = (bd, bt, bq, bf);
         let reach = d2.sqrt() + TIE_WINDOW;
         let reach2 = reach * reach;
         if runner_up <= reach2 {
@@ -204,7 +208,7 @@ impl Surface<'_> {
         Some(self.sign(p, d2, t, q, f))
     }
 
-    #[inline]
+    #[inline(always)]
     fn closest(&self, p: DVec3, t: u32) -> (DVec3, f64, Feature) {
         let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
         closest_point_on_triangle(p, a, b, c)
@@ -480,7 +484,9 @@ impl PlaneIndex {
     }
 
     /// An upper bound on the bytes labelling plane `z` holds at its peak: its leaves' ids,
-    /// its sort keys and their radix scratch (two `u64` per leaf corner) and its rows.
+    /// its sort keys and their radix scratch (two `u64` for each of a leaf's two edges,
+    /// counted twice over: the margin that keeps a range's peak within its share) and its
+    /// rows.
     pub fn plane_bytes(&self, z: u32) -> u64 {
         (4 + 16 * 4) * self.leaves(z) as u64 + ROW_BYTES * self.rows_bound(z)
     }
@@ -510,10 +516,12 @@ impl PlaneIndex {
         let leaf = |l: u32| leaf_of(tree, l);
         let runs: Vec<Labels> = range
             .into_par_iter()
-            .map(|z| {
+            // The sort keys and their scratch are kept from plane to plane: allocated anew,
+            // every plane's pages were faulted in again.
+            .map_init(Keys::default, |keys, z| {
                 let i = z as usize - lo;
                 let leaves = &bucket[offsets[i]..offsets[i + 1]];
-                plane(z, leaves, &leaf, n_surface, tree, surface, closest)
+                plane(z, leaves, &leaf, n_surface, tree, surface, closest, keys)
             })
             .collect();
         Planes::from_runs(runs)
@@ -690,13 +698,14 @@ fn leaf_of(tree: &Octree, l: u32) -> ([u16; 3], u32, u8) {
     }
 }
 
-/// Sorts plane keys `(y << 16 | x) << 32 | leaf` by corner, keeping leaves ascending
-/// within a corner, the order `sort_unstable` on the whole key gives: the keys arrive in
-/// ascending leaf order, so a stable LSD radix sort on the corner part alone suffices.
+/// Sorts plane keys `(y << 16 | x) << 32 | leaf` by lattice point `(y, x)` (the left end
+/// of a leaf's edge), keeping leaves ascending within a point, the order `sort_unstable`
+/// on the whole key gives: the keys arrive in ascending leaf order, so a stable LSD radix
+/// sort on the point part alone suffices.
 /// Passes of 11 bits, their histograms counted in one read of the keys: up to depth 10
 /// (coordinates below `2^11`) one pass on `x` and one on `y`, read straight from the key;
 /// deeper, over the `2 (D + 1)` significant bits of the compacted corner `y << (D + 1) | x`.
-fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
+fn sort_by_corner(keys: &mut Vec<u64>, scratch: &mut Vec<u64>, depth: u8) {
     debug_assert!(keys.windows(2).all(|w| (w[0] as u32) <= (w[1] as u32)));
     if keys.len() < 256 {
         keys.sort_unstable();
@@ -704,7 +713,9 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
     }
     let bits = depth as u32 + 1;
     if bits <= DIGIT {
-        radix(keys, 2, |k, p| ((k >> (32 + 16 * p)) & DIGIT_MASK) as usize);
+        radix(keys, scratch, 2, |k, p| {
+            ((k >> (32 + 16 * p)) & DIGIT_MASK) as usize
+        });
         return;
     }
     // Compact corner: y << bits | x, then radix over it (at most three 11-bit digits).
@@ -713,7 +724,7 @@ fn sort_by_corner(keys: &mut Vec<u64>, depth: u8) {
         ((c >> 16) << bits) | (c & 0xffff)
     };
     let passes = (2 * bits).div_ceil(DIGIT) as usize;
-    radix(keys, passes, |k, p| {
+    radix(keys, scratch, passes, |k, p| {
         ((corner(k) >> (p * DIGIT)) & DIGIT_MASK) as usize
     });
 }
@@ -725,14 +736,20 @@ const DIGIT_MASK: u64 = (1 << DIGIT) - 1;
 /// A stable LSD radix sort of `keys` on `passes` (at most three) digits, `digit(k, p)`
 /// the digit of pass `p`, least significant first; every pass's histogram in one read.
 #[inline(always)]
-fn radix(keys: &mut Vec<u64>, passes: usize, digit: impl Fn(u64, u32) -> usize) {
+fn radix(
+    keys: &mut Vec<u64>,
+    scratch: &mut Vec<u64>,
+    passes: usize,
+    digit: impl Fn(u64, u32) -> usize,
+) {
     let mut count = [[0u32; 1 << DIGIT]; 3];
     for &k in keys.iter() {
         for (p, hist) in count.iter_mut().enumerate().take(passes) {
             hist[digit(k, p as u32)] += 1;
         }
     }
-    let mut scratch = vec![0u64; keys.len()];
+    // Every slot is written by each pass before it is read: only new slots are zeroed.
+    scratch.resize(keys.len(), 0);
     for (p, hist) in count.iter_mut().enumerate().take(passes) {
         let mut sum = 0;
         for c in hist.iter_mut() {
@@ -740,15 +757,47 @@ fn radix(keys: &mut Vec<u64>, passes: usize, digit: impl Fn(u64, u32) -> usize) 
             *c = sum;
             sum += n;
         }
-        for &k in keys.iter() {
+        // Slices, so that the vectors' pointers are not read again at every key.
+        let (from, to) = (keys.as_slice(), scratch.as_mut_slice());
+        for &k in from {
             let d = digit(k, p as u32);
-            scratch[hist[d] as usize] = k;
+            to[hist[d] as usize] = k;
             hist[d] += 1;
         }
-        std::mem::swap(keys, &mut scratch);
+        std::mem::swap(keys, scratch);
     }
 }
 
+/// One thread's buffers for labelling a plane, kept from plane to plane: the sort keys,
+/// their radix scratch, the corners waiting in a row and a corner's surface cells.
+#[derive(Default)]
+struct Keys {
+    keys: Vec<u64>,
+    scratch: Vec<u64>,
+    waiting: Vec<Waiting>,
+    cells: Vec<u32>,
+}
+
+/// A leaf waiting in a row for the corner at `x`, the right end of its edge.
+#[derive(Clone, Copy)]
+struct Waiting {
+    x: u32,
+    leaf: u32,
+    level: u8,
+}
+
+/// Labels the corners of plane `z`, whose leaves (with their lower or upper face on it)
+/// are `leaves`, in `(y, x)` order.
+///
+/// Every face has two edges along `x`, at `y` and `y + s`; each edge holds two corners, at
+/// `x` and `x + s`. The edges are sorted by `(row, x)`, then each row is swept along `x`:
+/// an edge gives its leaf to the corner at its `x` and leaves it waiting for the corner at
+/// `x + s`. The faces of the leaves above the plane tile it, and so do those below; the
+/// edges of one tiling on one row do not overlap, so at most one per tiling and side waits
+/// past the sweep's `x`. A corner's leaves are every leaf it is a face corner of; their
+/// order does not matter (a corner's level and mask are a maximum and a union, and
+/// [`Surface::signed_among`] does not depend on the order of its candidates).
+#[allow(clippy::too_many_arguments)]
 fn plane(
     z: u32,
     leaves: &[u32],
@@ -757,73 +806,119 @@ fn plane(
     tree: &Octree,
     surface: &Surface<'_>,
     closest: Closest,
+    buffers: &mut Keys,
 ) -> Labels {
-    // (y << 16 | x) << 32 | leaf: sorting groups a corner's leaves, surface cells first.
-    let mut keys: Vec<u64> = Vec::with_capacity(leaves.len() * 4);
+    let Keys {
+        keys,
+        scratch,
+        waiting,
+        cells,
+    } = buffers;
+    // (row << 16 | x) << 32 | leaf, for the lower and upper edge of every face.
+    keys.clear();
+    keys.reserve(leaves.len() * 2);
     keys.extend(leaves.iter().flat_map(|&l| {
         let (m, s, _) = leaf(l);
         let (x, y, s, l) = (m[0] as u64, m[1] as u64, s as u64, l as u64);
-        [
-            ((y << 16 | x) << 32) | l,
-            ((y << 16 | (x + s)) << 32) | l,
-            (((y + s) << 16 | x) << 32) | l,
-            (((y + s) << 16 | (x + s)) << 32) | l,
-        ]
+        [((y << 16 | x) << 32) | l, (((y + s) << 16 | x) << 32) | l]
     }));
-    sort_by_corner(&mut keys, tree.depth);
-    // Exact column sizes: growing seven vectors by doubling copied every row about twice.
-    let corners = if keys.is_empty() {
-        0
-    } else {
-        1 + keys.windows(2).filter(|w| w[0] >> 32 != w[1] >> 32).count()
-    };
-    let mut out = Labels::with_capacity(corners);
-    let mut cells: Vec<u32> = Vec::with_capacity(8);
+    sort_by_corner(keys, scratch, tree.depth);
+    // About one corner per face where the faces are unit cells; a guess, not a bound.
+    let mut out = Labels::with_capacity(keys.len());
     let mut tris: Vec<u32> = Vec::with_capacity(64);
+    let x_of = |k: u64| ((k >> 32) & 0xffff) as u32;
     let mut g = 0;
     while g < keys.len() {
-        let corner = keys[g] >> 32;
+        let y = (keys[g] >> 48) as u16;
         let mut e = g;
-        let mut level = 0u8;
-        cells.clear();
-        while e < keys.len() && keys[e] >> 32 == corner {
-            let l = (keys[e] & 0xffff_ffff) as u32;
-            if (l as usize) < n_surface {
-                cells.push(l);
-            } else if cells.is_empty() {
-                // After a surface cell (they come first) the level is the depth already.
-                level = level.max(leaf(l).2);
-            }
+        while e < keys.len() && (keys[e] >> 48) as u16 == y {
             e += 1;
         }
-        if !cells.is_empty() {
-            level = tree.depth;
+        // Descending by `x`: the nearest waits at the end.
+        waiting.clear();
+        loop {
+            let x = match (waiting.last(), (g < e).then(|| x_of(keys[g]))) {
+                (Some(w), Some(n)) => w.x.min(n),
+                (Some(w), None) => w.x,
+                (None, Some(n)) => n,
+                (None, None) => break,
+            };
+            cells.clear();
+            let mut level = 0u8;
+            let mut join = |l: u32, lv: u8| {
+                if (l as usize) < n_surface {
+                    cells.push(l);
+                } else {
+                    level = level.max(lv);
+                }
+            };
+            while let Some(w) = waiting.last().copied().filter(|w| w.x == x) {
+                waiting.pop();
+                join(w.leaf, w.level);
+            }
+            while g < e && x_of(keys[g]) == x {
+                let l = (keys[g] & 0xffff_ffff) as u32;
+                let (_, s, lv) = leaf(l);
+                join(l, lv);
+                let at = waiting.partition_point(|w| w.x > x + s);
+                waiting.insert(
+                    at,
+                    Waiting {
+                        x: x + s,
+                        leaf: l,
+                        level: lv,
+                    },
+                );
+                g += 1;
+            }
+            if !cells.is_empty() {
+                level = tree.depth;
+            }
+            let at = [x as u16, y, z as u16];
+            corner(
+                at, level, cells, tree, surface, closest, &mut tris, &mut out,
+            );
         }
-        g = e;
-        let (x, y) = ((corner & 0xffff) as u16, (corner >> 16) as u16);
-        out.i.push(x);
-        out.j.push(y);
-        out.k.push(z as u16);
-        out.level.push(level);
-        let mut mask = 0u8;
-        for &c in &cells {
-            let m = tree.surface[c as usize];
-            let bit = (x - m[0]) | (y - m[1]) << 1 | (z as u16 - m[2]) << 2;
-            mask |= 1 << bit;
-        }
-        out.surface.push(mask);
-        if cells.is_empty() {
-            out.label.push(crate::field::label::NULL);
-            out.sdf.push(f32::NAN);
-            continue;
-        }
-        let p = lattice_point(x as u32, y as u32, z, tree.depth);
-        let signed = signed_at(tree, surface, closest, &cells, p, &mut tris)
-            .expect("a surface cell has at least one triangle");
-        out.label.push(signed.label());
-        out.sdf.push(sdf_f32(signed.sdf));
     }
     out
+}
+
+/// Appends the row of corner `at` (`[x, y, z]`), of level `level`, a face corner of the
+/// surface cells `cells` (none: a null corner).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn corner(
+    at: [u16; 3],
+    level: u8,
+    cells: &[u32],
+    tree: &Octree,
+    surface: &Surface<'_>,
+    closest: Closest,
+    tris: &mut Vec<u32>,
+    out: &mut Labels,
+) {
+    let [x, y, z] = at;
+    out.i.push(x);
+    out.j.push(y);
+    out.k.push(z);
+    out.level.push(level);
+    let mut mask = 0u8;
+    for &c in cells {
+        let m = tree.surface[c as usize];
+        let bit = (x - m[0]) | (y - m[1]) << 1 | (z - m[2]) << 2;
+        mask |= 1 << bit;
+    }
+    out.surface.push(mask);
+    if cells.is_empty() {
+        out.label.push(NULL);
+        out.sdf.push(f32::NAN);
+        return;
+    }
+    let p = lattice_point(x as u32, y as u32, z as u32, tree.depth);
+    let signed = signed_at(tree, surface, closest, cells, p, tris)
+        .expect("a surface cell has at least one triangle");
+    out.label.push(signed.label());
+    out.sdf.push(sdf_f32(signed.sdf));
 }
 
 /// The signed distance of a point `p` by rules v1, given the surface cells `cells` of
@@ -850,12 +945,18 @@ pub fn signed_at(
                 .sum();
             if total <= SCAN_DEDUP {
                 // A cell's own list is ascending and distinct: the first needs no scan.
+                // `seen` has bit `t % 64` of every triangle kept: a triangle whose bit is
+                // clear is new without a scan.
                 let (&first, rest) = cells.split_first()?;
-                tris.extend_from_slice(tree.cell_triangles(first as usize));
+                let first = tree.cell_triangles(first as usize);
+                tris.extend_from_slice(first);
+                let mut seen = first.iter().fold(0u64, |m, &t| m | 1 << (t % 64));
                 for &c in rest {
                     for &t in tree.cell_triangles(c as usize) {
-                        if !tris.contains(&t) {
+                        let bit = 1u64 << (t % 64);
+                        if seen & bit == 0 || !tris.contains(&t) {
                             tris.push(t);
+                            seen |= bit;
                         }
                     }
                 }
@@ -877,6 +978,9 @@ mod sort_tests {
     #[test]
     fn radix_matches_a_full_sort() {
         let mut seed = 7u64;
+        // One scratch for every sort, longer than the keys and full of stale values, as the
+        // planes reuse it.
+        let mut scratch = vec![u64::MAX; 20_000];
         for depth in [3u8, 8, 10, 15] {
             let max = 1u64 << depth;
             let mut keys = Vec::new();
@@ -890,7 +994,7 @@ mod sort_tests {
             }
             let mut want = keys.clone();
             want.sort_unstable();
-            super::sort_by_corner(&mut keys, depth);
+            super::sort_by_corner(&mut keys, &mut scratch, depth);
             assert_eq!(keys, want, "depth {depth}");
         }
     }
@@ -916,6 +1020,20 @@ mod plane_index_tests {
         let t = vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
         let tree = crate::field::octree::build(&p, &t, depth).unwrap();
         (p, t, tree)
+    }
+
+    /// The surface of a mesh, for local closest points.
+    fn without_bvh<'a>(
+        p: &'a [DVec3],
+        t: &'a [[u32; 3]],
+        normals: &'a PseudoNormals,
+    ) -> Surface<'a> {
+        Surface {
+            positions: p,
+            triangles: t,
+            normals,
+            bvh: None,
+        }
     }
 
     /// The index one pass over the leaves gives (the code before the parallel count).
@@ -987,6 +1105,71 @@ mod plane_index_tests {
         }
     }
 
+    /// Every leaf's eight corners, each with the leaves it is a corner of: the rows must be
+    /// these corners in `(k, j, i)` order, each with the finest level among its leaves, the
+    /// mask of its surface cells, null iff it has none, else the distance from those cells.
+    #[test]
+    fn the_rows_are_the_corners_of_the_leaves_each_with_its_leaves() {
+        use std::collections::BTreeMap;
+        for (depth, p, t) in [
+            {
+                let (p, t, _) = tetrahedron_at(6);
+                (6, p, t)
+            },
+            {
+                // A thin sliver off the axes: leaves of every size meet at odd corners.
+                let p = vec![
+                    DVec3::new(-0.43, -0.02, 0.11),
+                    DVec3::new(0.39, 0.07, -0.13),
+                    DVec3::new(0.05, 0.41, 0.29),
+                ];
+                (7, p, vec![[0, 1, 2]])
+            },
+        ] {
+            let tree = crate::field::octree::build(&p, &t, depth).unwrap();
+            let normals = PseudoNormals::compute(&p, &t);
+            let surface = without_bvh(&p, &t, &normals);
+            // (k, j, i) -> the leaves it is a corner of.
+            let mut want: BTreeMap<[u16; 3], Vec<u32>> = BTreeMap::new();
+            for l in 0..(tree.surface.len() + tree.empty.len()) as u32 {
+                let (m, s, _) = leaf_of(&tree, l);
+                for d in 0..8u32 {
+                    let c = [0, 1, 2].map(|a| m[a] + (((d >> a) & 1) * s) as u16);
+                    want.entry([c[2], c[1], c[0]]).or_default().push(l);
+                }
+            }
+            let got = label_planes(&tree, &surface, Closest::Local).concat();
+            assert_eq!(got.len(), want.len(), "depth {depth}: rows");
+            let n_surface = tree.surface.len();
+            let mut tris = Vec::new();
+            for (r, ([k, j, i], leaves)) in want.iter().enumerate() {
+                let at = format!("depth {depth}, corner {:?}", [i, j, k]);
+                assert_eq!([got.i[r], got.j[r], got.k[r]], [*i, *j, *k], "{at}");
+                let level = leaves.iter().map(|&l| leaf_of(&tree, l).2).max().unwrap();
+                assert_eq!(got.level[r], level, "{at}: level");
+                let cells: Vec<u32> = leaves
+                    .iter()
+                    .copied()
+                    .filter(|&l| (l as usize) < n_surface)
+                    .collect();
+                let mask = cells.iter().fold(0u8, |m, &c| {
+                    let o = tree.surface[c as usize];
+                    m | 1 << ((i - o[0]) | (j - o[1]) << 1 | (k - o[2]) << 2)
+                });
+                assert_eq!(got.surface[r], mask, "{at}: surface mask");
+                if cells.is_empty() {
+                    assert_eq!(got.label[r], NULL, "{at}");
+                    assert!(got.sdf[r].is_nan(), "{at}");
+                    continue;
+                }
+                let q = lattice_point(*i as u32, *j as u32, *k as u32, depth);
+                let s = signed_at(&tree, &surface, Closest::Local, &cells, q, &mut tris).unwrap();
+                assert_eq!(got.label[r], s.label(), "{at}: label");
+                assert_eq!(got.sdf[r].to_bits(), sdf_f32(s.sdf).to_bits(), "{at}: sdf");
+            }
+        }
+    }
+
     /// Equal runs, the distances compared by their bits (NaN for null corners).
     fn same_rows(a: &Planes, b: &Planes) -> bool {
         let bits = |l: &Labels| l.sdf.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
@@ -1002,12 +1185,7 @@ mod plane_index_tests {
     fn any_split_of_the_planes_gives_the_runs_of_the_whole() {
         let (p, t, tree) = tetrahedron();
         let normals = PseudoNormals::compute(&p, &t);
-        let surface = Surface {
-            positions: &p,
-            triangles: &t,
-            normals: &normals,
-            bvh: None,
-        };
+        let surface = without_bvh(&p, &t, &normals);
         let index = PlaneIndex::new(&tree);
         let n = index.planes();
         assert_eq!(n, 65);

@@ -24,7 +24,7 @@ pub enum Feature {
 /// tests are exact sign tests on dot products, so the feature is the true one except for
 /// points within rounding of a region boundary, where the neighbouring features give the
 /// same sign anyway. Degenerate triangles fall back to the closest of their edges.
-#[inline]
+#[inline(always)]
 pub fn closest_point_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
     let ab = b - a;
     let ac = c - a;
@@ -107,6 +107,8 @@ fn face_is_ill_conditioned(sum: f64, [ab, ac]: [DVec3; 2], [ap, bp, cp]: [DVec3;
 }
 
 /// Closest point for a triangle whose area is (numerically) zero: the best of its edges.
+#[cold]
+#[inline(never)]
 fn degenerate(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
     let verts = [a, b, c];
     let mut best = (a, (p - a).length_squared(), Feature::Vertex(0));
