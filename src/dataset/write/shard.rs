@@ -230,8 +230,10 @@ impl RankWriter {
         let mut b = WriterProperties::builder();
         if table == "points" {
             // High-cardinality columns: dictionary encoding costs time and falls back to
-            // plain anyway; `sdf` statistics are of no use (NaN for nulls).
-            for c in ["i", "j", "sdf", "x", "y", "z"] {
+            // plain anyway; `sdf` statistics are of no use (NaN for nulls). `k` is constant
+            // along a plane: zstd takes its plain runs to almost nothing (0.04 % more file
+            // than its dictionary, at depth 10), and the dictionary costs a hash a row.
+            for c in ["i", "j", "k", "sdf", "x", "y", "z"] {
                 b = b.set_column_dictionary_enabled(ColumnPath::from(c), false);
             }
             b = b.set_column_statistics_enabled(ColumnPath::from("sdf"), EnabledStatistics::None);
