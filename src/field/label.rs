@@ -99,6 +99,17 @@ impl Labels {
         c
     }
 
+    /// Gives back the columns' spare capacity (in place: no row is copied).
+    fn shrink_to_fit(&mut self) {
+        self.i.shrink_to_fit();
+        self.j.shrink_to_fit();
+        self.k.shrink_to_fit();
+        self.level.shrink_to_fit();
+        self.label.shrink_to_fit();
+        self.sdf.shrink_to_fit();
+        self.surface.shrink_to_fit();
+    }
+
     fn append(&mut self, other: Labels) {
         self.i.extend(other.i);
         self.j.extend(other.j);
@@ -823,7 +834,9 @@ fn plane(
         [((y << 16 | x) << 32) | l, (((y + s) << 16 | x) << 32) | l]
     }));
     sort_by_corner(keys, scratch, tree.depth);
-    // About one corner per face where the faces are unit cells; a guess, not a bound.
+    // A corner is a corner of two faces or more (but along the cube's sides), so the rows
+    // are about the edges at most, and half that where the faces are unit cells: the spare
+    // capacity is given back below.
     let mut out = Labels::with_capacity(keys.len());
     let mut tris: Vec<u32> = Vec::with_capacity(64);
     let x_of = |k: u64| ((k >> 32) & 0xffff) as u32;
@@ -880,6 +893,7 @@ fn plane(
             );
         }
     }
+    out.shrink_to_fit();
     out
 }
 
