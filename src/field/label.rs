@@ -841,60 +841,92 @@ fn plane(
     // the columns left their tails in the allocator's heap (+4 % peak RSS at depth 10).
     out.clear();
     let mut tris: Vec<u32> = Vec::with_capacity(64);
-    let x_of = |k: u64| ((k >> 32) & 0xffff) as u32;
+    let row_of = |k: u64| (k >> 48) as u16;
     let mut g = 0;
     while g < keys.len() {
-        let y = (keys[g] >> 48) as u16;
-        let mut e = g;
-        while e < keys.len() && (keys[e] >> 48) as u16 == y {
-            e += 1;
-        }
-        // Descending by `x`: the nearest waits at the end.
+        let y = row_of(keys[g]);
+        let e = g + keys[g..].iter().take_while(|&&k| row_of(k) == y).count();
         waiting.clear();
-        loop {
-            let x = match (waiting.last(), (g < e).then(|| x_of(keys[g]))) {
-                (Some(w), Some(n)) => w.x.min(n),
-                (Some(w), None) => w.x,
-                (None, Some(n)) => n,
-                (None, None) => break,
-            };
-            cells.clear();
-            let mut level = 0u8;
-            let mut join = |l: u32, lv: u8| {
-                if (l as usize) < n_surface {
-                    cells.push(l);
-                } else {
-                    level = level.max(lv);
-                }
-            };
-            while let Some(w) = waiting.last().copied().filter(|w| w.x == x) {
-                waiting.pop();
-                join(w.leaf, w.level);
-            }
-            while g < e && x_of(keys[g]) == x {
-                let l = (keys[g] & 0xffff_ffff) as u32;
-                let (_, s, lv) = leaf(l);
-                join(l, lv);
-                let at = waiting.partition_point(|w| w.x > x + s);
-                waiting.insert(
-                    at,
-                    Waiting {
-                        x: x + s,
-                        leaf: l,
-                        level: lv,
-                    },
-                );
-                g += 1;
-            }
-            if !cells.is_empty() {
-                level = tree.depth;
-            }
+        let mut row = RowSweep {
+            edges: &keys[g..e],
+            waiting,
+            cells,
+            leaf,
+            n_surface,
+            depth: tree.depth,
+        };
+        while let Some((x, level)) = row.next_corner() {
             let at = [x as u16, y, z as u16];
-            corner(at, level, cells, tree, surface, closest, &mut tris, out);
+            corner(at, level, row.cells, tree, surface, closest, &mut tris, out);
         }
+        g = e;
     }
     // A clone's columns are at their exact size.
     out.clone()
+}
+
+/// The `x` of a plane key (the left end of its edge).
+#[inline]
+fn x_of(key: u64) -> u32 {
+    ((key >> 32) & 0xffff) as u32
+}
+
+/// One row of a plane's edges (sorted by `x`), swept along `x`; `waiting` is descending
+/// by `x`, the nearest at the end.
+struct RowSweep<'a, F> {
+    edges: &'a [u64],
+    waiting: &'a mut Vec<Waiting>,
+    cells: &'a mut Vec<u32>,
+    leaf: &'a F,
+    n_surface: usize,
+    depth: u8,
+}
+
+impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
+    /// The next corner of the row: its `x` and level, its surface cells left in `cells`.
+    #[inline]
+    fn next_corner(&mut self) -> Option<(u32, u8)> {
+        let x = match (self.waiting.last(), self.edges.first()) {
+            (Some(w), Some(&k)) => w.x.min(x_of(k)),
+            (Some(w), None) => w.x,
+            (None, Some(&k)) => x_of(k),
+            (None, None) => return None,
+        };
+        self.cells.clear();
+        let mut level = 0u8;
+        while let Some(w) = self.waiting.last().copied().filter(|w| w.x == x) {
+            self.waiting.pop();
+            self.join(w.leaf, w.level, &mut level);
+        }
+        while let Some(&k) = self.edges.first().filter(|&&k| x_of(k) == x) {
+            self.edges = &self.edges[1..];
+            let l = (k & 0xffff_ffff) as u32;
+            let (_, s, lv) = (self.leaf)(l);
+            self.join(l, lv, &mut level);
+            let at = self.waiting.partition_point(|w| w.x > x + s);
+            let w = Waiting {
+                x: x + s,
+                leaf: l,
+                level: lv,
+            };
+            self.waiting.insert(at, w);
+        }
+        if !self.cells.is_empty() {
+            level = self.depth;
+        }
+        Some((x, level))
+    }
+
+    /// Leaf `l` (of level `lv`) has the current corner: a surface cell is kept, an empty
+    /// leaf raises the level.
+    #[inline]
+    fn join(&mut self, l: u32, lv: u8, level: &mut u8) {
+        if (l as usize) < self.n_surface {
+            self.cells.push(l);
+        } else {
+            *level = (*level).max(lv);
+        }
+    }
 }
 
 /// Appends the row of corner `at` (`[x, y, z]`), of level `level`, a face corner of the
