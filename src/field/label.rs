@@ -192,6 +192,7 @@ impl Surface<'_> {
             if !any {
                 (any, bd, bt, bq, bf) = (true, d2, t, q, f);
             } else if bt == t {
+                // The best triangle again (a repeated candidate): nothing new.
             } else if !(d2 < bd || (d2 == bd && t < bt)) {
                 runner_up = runner_up.min(d2)
             } else {
@@ -526,12 +527,12 @@ impl PlaneIndex {
         let leaf = |l: u32| leaf_of(tree, l);
         let runs: Vec<Labels> = range
             .into_par_iter()
-            // The sort keys and their scratch are kept from plane to plane: allocated anew,
-            // every plane's pages were faulted in again.
-            .map_init(Keys::default, |keys, z| {
+            // The buffers are kept from plane to plane (each run of planes a thread takes
+            // has its own): allocated anew, every plane's pages were faulted in again.
+            .map_init(PlaneBuffers::default, |buffers, z| {
                 let i = z as usize - lo;
                 let leaves = &bucket[offsets[i]..offsets[i + 1]];
-                plane(z, leaves, &leaf, n_surface, tree, surface, closest, keys)
+                plane(z, leaves, &leaf, n_surface, tree, surface, closest, buffers)
             })
             .collect();
         Planes::from_runs(runs)
@@ -778,11 +779,12 @@ fn radix(
     }
 }
 
-/// One thread's buffers for labelling a plane, kept from plane to plane: the sort keys,
-/// their radix scratch, the corners waiting in a row, a corner's surface cells, and the
-/// plane's rows before they are copied out at their exact size.
+/// The buffers for labelling a plane, kept from plane to plane by each run of planes a
+/// thread takes: the sort keys, their radix scratch, the corners waiting in a row, a
+/// corner's surface cells, and the plane's rows before they are copied out at their exact
+/// size.
 #[derive(Default)]
-struct Keys {
+struct PlaneBuffers {
     keys: Vec<u64>,
     scratch: Vec<u64>,
     waiting: Vec<Waiting>,
@@ -818,9 +820,9 @@ fn plane(
     tree: &Octree,
     surface: &Surface<'_>,
     closest: Closest,
-    buffers: &mut Keys,
+    buffers: &mut PlaneBuffers,
 ) -> Labels {
-    let Keys {
+    let PlaneBuffers {
         keys,
         scratch,
         waiting,
