@@ -496,8 +496,10 @@ impl PlaneIndex {
 
     /// An upper bound on the bytes labelling plane `z` holds at its peak: its leaves' ids,
     /// its sort keys and their radix scratch (two `u64` for each of a leaf's two edges,
-    /// counted twice over: the margin that keeps a range's peak within its share) and its
-    /// rows.
+    /// counted twice over) and its rows, which are held twice while they are copied out at
+    /// their exact size: [`PlaneIndex::rows_bound`] counts four a leaf, and a plane has
+    /// about two a leaf at most (a corner is a corner of two faces or more, but along the
+    /// cube's sides).
     pub fn plane_bytes(&self, z: u32) -> u64 {
         (4 + 16 * 4) * self.leaves(z) as u64 + ROW_BYTES * self.rows_bound(z)
     }
@@ -781,14 +783,15 @@ fn radix(
 
 /// The buffers for labelling a plane, kept from plane to plane by each run of planes a
 /// thread takes: the sort keys, their radix scratch, the corners waiting in a row, a
-/// corner's surface cells, and the plane's rows before they are copied out at their exact
-/// size.
+/// corner's surface cells and their triangles, and the plane's rows before they are copied
+/// out at their exact size.
 #[derive(Default)]
 struct PlaneBuffers {
     keys: Vec<u64>,
     scratch: Vec<u64>,
     waiting: Vec<Waiting>,
     cells: Vec<u32>,
+    tris: Vec<u32>,
     rows: Labels,
 }
 
@@ -827,6 +830,7 @@ fn plane(
         scratch,
         waiting,
         cells,
+        tris,
         rows: out,
     } = buffers;
     // (row << 16 | x) << 32 | leaf, for the lower and upper edge of every face.
@@ -842,7 +846,6 @@ fn plane(
     // buffer and copied out at their exact size: reserved at a guess and shrunk in place,
     // the columns left their tails in the allocator's heap (+4 % peak RSS at depth 10).
     out.clear();
-    let mut tris: Vec<u32> = Vec::with_capacity(64);
     let row_of = |k: u64| (k >> 48) as u16;
     let mut g = 0;
     while g < keys.len() {
@@ -859,7 +862,7 @@ fn plane(
         };
         while let Some((x, level)) = row.next_corner() {
             let at = [x as u16, y, z as u16];
-            corner(at, level, row.cells, tree, surface, closest, &mut tris, out);
+            corner(at, level, row.cells, tree, surface, closest, tris, out);
         }
         g = e;
     }
