@@ -17,7 +17,9 @@ use crate::geometry::bvh::ClosestBvh;
 use crate::geometry::exact::on_plane;
 use crate::geometry::point_triangle::exact_side;
 use crate::geometry::pseudonormal::PseudoNormals;
-use crate::geometry::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};
+use crate::geometry::{
+    ExactDistance, Feature, certified_feature, closest_point_on_triangle, vertices,
+};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -221,7 +223,7 @@ impl Surface<'_> {
 
     #[inline(always)]
     fn closest(&self, p: DVec3, t: u32) -> (DVec3, f64, Feature) {
-        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let [a, b, c] = vertices(self.positions, self.triangles[t as usize]);
         closest_point_on_triangle(p, a, b, c)
     }
 
@@ -232,7 +234,7 @@ impl Surface<'_> {
     fn near_tie(&self, p: DVec3, members: &[u32]) -> Signed {
         // The common case, a shared vertex or edge (or a coincident face): every member's
         // feature certified in f64 and the same set of points, so the same distance.
-        let corners = |t: u32| self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let corners = |t: u32| vertices(self.positions, self.triangles[t as usize]);
         let certified: Vec<Option<Feature>> = members
             .iter()
             .map(|&t| {
@@ -280,7 +282,7 @@ impl Surface<'_> {
     /// triangle `t` are at the same distance from every point for which they are the
     /// closest: the same set of points (same vertex positions), or two faces in one plane.
     fn same_feature(&self, s: u32, f: Feature, t: u32, g: Feature) -> bool {
-        let corners = |t: u32| self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let corners = |t: u32| vertices(self.positions, self.triangles[t as usize]);
         let (x, y) = (corners(s), corners(t));
         match (f, g) {
             (Feature::Vertex(i), Feature::Vertex(j)) => x[i as usize] == y[j as usize],
@@ -300,12 +302,15 @@ impl Surface<'_> {
         if d2 <= TIE_WINDOW * TIE_WINDOW {
             return self.sign_near_surface(p, t);
         }
+        // `p - q` before the call: kept across it, `q` went through the stack in other
+        // widths than it was read back in, and the reload waited on the stores.
+        let pq = p - q;
         let n = self
             .normals
             .normal(t as usize, &self.triangles[t as usize], f);
         let d = d2.sqrt();
         // Never -0.0: a distance of zero is outside.
-        let sdf = if d > 0.0 && n.dot(p - q) < 0.0 { -d } else { d };
+        let sdf = if d > 0.0 && n.dot(pq) < 0.0 { -d } else { d };
         Signed { sdf, triangle: t }
     }
 
@@ -315,7 +320,7 @@ impl Surface<'_> {
     #[cold]
     fn sign_near_surface(&self, p: DVec3, t: u32) -> Signed {
         let tri = &self.triangles[t as usize];
-        let v = tri.map(|i| self.positions[i as usize]);
+        let v = vertices(self.positions, *tri);
         let exact = ExactDistance::of(p, v[0], v[1], v[2]);
         if exact.is_zero() {
             return Signed {

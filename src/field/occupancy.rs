@@ -30,6 +30,7 @@
 //! about one cell per triangle, and is made coarser if large triangles would make its
 //! lists longer than 16 entries per triangle in all.
 
+use crate::geometry::vertices;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -74,7 +75,7 @@ impl AxisGrid {
         let bounds: Vec<([f64; 2], [f64; 2])> = triangles
             .iter()
             .map(|t| {
-                let [a, b, c] = t.map(|i| positions[i as usize]);
+                let [a, b, c] = vertices(positions, *t);
                 let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
                 ([lo[u], lo[v]], [hi[u], hi[v]])
             })
@@ -263,7 +264,7 @@ impl<'a> Occupancy<'a> {
     fn crosses(&self, t: usize, p: DVec3, axis: usize) -> (bool, bool) {
         let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
         let tri = self.triangles[t];
-        let q = tri.map(|i| self.positions[i as usize]);
+        let q = vertices(self.positions, tri);
         if q[0][axis].max(q[1][axis]).max(q[2][axis]) <= p[axis] {
             return (false, false);
         }

@@ -7,6 +7,7 @@
 //! their level (*empty leaves*). Triangle lists are narrowed from parent to child, so a
 //! triangle is only ever tested against the children of cells it overlaps.
 
+use crate::geometry::vertices;
 use crate::geometry::{Aabb3, TriangleTest, triangle_overlaps_box};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -246,7 +247,7 @@ pub fn build_within(
     let bounds: Vec<OuterBox> = triangles
         .par_iter()
         .map(|t| {
-            let [a, b, c] = t.map(|v| positions[v as usize]);
+            let [a, b, c] = vertices(positions, *t);
             OuterBox::new(a.min(b).min(c), a.max(b).max(c))
         })
         .collect();
@@ -315,7 +316,7 @@ impl Ctx<'_> {
 
     #[inline]
     fn overlaps(&self, t: u32, bx: &Aabb3) -> bool {
-        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let [a, b, c] = vertices(self.positions, self.triangles[t as usize]);
         triangle_overlaps_box(a, b, c, bx)
     }
 
@@ -400,7 +401,7 @@ impl Ctx<'_> {
     /// Triangle `t` prepared for overlap tests.
     #[inline]
     fn test(&self, t: u32) -> TriangleTest {
-        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let [a, b, c] = vertices(self.positions, self.triangles[t as usize]);
         TriangleTest::new(a, b, c)
     }
 

@@ -15,6 +15,7 @@
 use crate::field::label::{self, Closest, NULL, Signed, Surface};
 use crate::field::octree::Octree;
 use crate::geometry::closest_point_on_triangle;
+use crate::geometry::vertices;
 use glam::DVec3;
 
 /// Labels points of one shape by rules v1.
@@ -111,7 +112,7 @@ impl<'a> QueryField<'a> {
             .triangles
             .iter()
             .map(|t| {
-                let [a, b, c] = t.map(|v| surface.positions[v as usize]);
+                let [a, b, c] = vertices(surface.positions, *t);
                 (a.min(b).min(c), a.max(b).max(c))
             })
             .collect();
@@ -240,7 +241,7 @@ impl<'a> QueryField<'a> {
         tris.dedup();
         let s = self.surface;
         let d2 = |t: u32| {
-            let [a, b, c] = s.triangles[t as usize].map(|v| s.positions[v as usize]);
+            let [a, b, c] = vertices(s.positions, s.triangles[t as usize]);
             closest_point_on_triangle(p, a, b, c).1
         };
         // Start from the local closest triangle; a triangle whose box is farther than the

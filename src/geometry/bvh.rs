@@ -7,6 +7,7 @@
 //! rounding never prunes the true closest triangle.
 
 use crate::geometry::bvh_blocks;
+use crate::geometry::vertices;
 use crate::geometry::{Feature, closest_point_on_triangle};
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::{
@@ -79,7 +80,7 @@ impl ClosestBvh {
             if node.is_leaf() {
                 for slot in node.first_index..node.first_index + node.prim_count {
                     let t = self.bvh.primitive_indices[slot as usize];
-                    let [a, b, c] = triangles[t as usize].map(|v| positions[v as usize]);
+                    let [a, b, c] = vertices(positions, triangles[t as usize]);
                     let (q, d2, f) = closest_point_on_triangle(p, a, b, c);
                     let better = match best {
                         None => true,
@@ -362,7 +363,7 @@ mod tests {
             let mut bd = f64::INFINITY;
             let mut bt = 0;
             for (i, tri) in tris.iter().enumerate() {
-                let [a, b, c] = tri.map(|v| pos[v as usize]);
+                let [a, b, c] = vertices(&pos, *tri);
                 let (_, d, _) = closest_point_on_triangle(p, a, b, c);
                 if d < bd {
                     bd = d;
@@ -381,7 +382,7 @@ mod tests {
         );
         // Straight down onto the grid near its centre: hit at t = 1 - height there.
         let (t, dist) = hit.expect("the grid is below the origin");
-        let [a, b, c] = tris[t as usize].map(|v| pos[v as usize]);
+        let [a, b, c] = vertices(&pos, tris[t as usize]);
         let z = 1.0 - dist as f64;
         let q = DVec3::new(0.01, 0.02, z);
         let (_, d2, _) = closest_point_on_triangle(q, a, b, c);

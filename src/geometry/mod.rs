@@ -11,7 +11,9 @@ pub mod exact;
 pub mod point_triangle;
 pub mod pseudonormal;
 pub mod tri_box;
+pub mod vertices;
 
 pub use boxes::{box_corner, box_triangles};
 pub use point_triangle::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};
 pub use tri_box::{Aabb3, TriangleTest, triangle_overlaps_box};
+pub use vertices::vertices;

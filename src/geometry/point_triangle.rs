@@ -107,34 +107,58 @@ fn face_is_ill_conditioned(sum: f64, [ab, ac]: [DVec3; 2], [ap, bp, cp]: [DVec3;
 }
 
 /// Closest point for a triangle whose area is (numerically) zero: the best of its edges.
+///
+/// Inlined around the out-of-line search, which takes a fresh array of the points and
+/// returns only the feature and the edge's parameter (two registers). Points passed or
+/// returned by value go through memory, and would make the callers' points stack slots
+/// that their loads wait on, on the hot paths too.
+#[inline(always)]
+fn degenerate(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
+    let (f, t) = degenerate_feature(&[p, a, b, c]);
+    let q = match f {
+        Feature::Vertex(0) => a,
+        Feature::Vertex(1) => b,
+        Feature::Vertex(_) => c,
+        Feature::Edge(i) => {
+            let (s, e) = [(a, b), (b, c), (c, a)][i as usize];
+            s + (e - s) * t
+        }
+        Feature::Face => unreachable!("a degenerate triangle's closest point is on an edge"),
+    };
+    (q, (p - q).length_squared(), f)
+}
+
+/// The feature of the closest point to `p` of a degenerate triangle `(a, b, c)`, and for an
+/// edge `i` its parameter `t` (the point `s + (e - s) t`, `s` and `e` its ends): the same points and
+/// squared distances [`degenerate`] rebuilds from them.
 #[cold]
 #[inline(never)]
-fn degenerate(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
+fn degenerate_feature(&[p, a, b, c]: &[DVec3; 4]) -> (Feature, f64) {
     let verts = [a, b, c];
-    let mut best = (a, (p - a).length_squared(), Feature::Vertex(0));
+    let mut best = ((p - a).length_squared(), Feature::Vertex(0), 0.0);
     for i in 0..3 {
         let s = verts[i];
         let e = verts[(i + 1) % 3];
         let d = e - s;
         let len2 = d.length_squared();
-        let (q, f) = if len2 > 0.0 {
+        let (q, f, t) = if len2 > 0.0 {
             let t = ((p - s).dot(d) / len2).clamp(0.0, 1.0);
             if t <= 0.0 {
-                (s, Feature::Vertex(i as u8))
+                (s, Feature::Vertex(i as u8), 0.0)
             } else if t >= 1.0 {
-                (e, Feature::Vertex(((i + 1) % 3) as u8))
+                (e, Feature::Vertex(((i + 1) % 3) as u8), 0.0)
             } else {
-                (s + d * t, Feature::Edge(i as u8))
+                (s + d * t, Feature::Edge(i as u8), t)
             }
         } else {
-            (s, Feature::Vertex(i as u8))
+            (s, Feature::Vertex(i as u8), 0.0)
         };
         let d2 = (p - q).length_squared();
-        if d2 < best.1 {
-            best = (q, d2, f);
+        if d2 < best.0 {
+            best = (d2, f, t);
         }
     }
-    best
+    (best.1, best.2)
 }
 
 /// The feature of triangle `(a, b, c)` that the exact closest point to `p` lies on, when
@@ -483,5 +507,79 @@ mod tests {
         assert!((q - DVec3::new(0.5, 0.0, 0.0)).length() < 1e-12);
         assert!((d2 - 1.0).abs() < 1e-12);
         assert!(matches!(f, Feature::Edge(_)));
+    }
+
+    /// The search over the edges, returning the point itself (what `degenerate` did before it
+    /// rebuilt the point from the feature and parameter).
+    fn edges_directly(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
+        let verts = [a, b, c];
+        let mut best = (a, (p - a).length_squared(), Feature::Vertex(0));
+        for i in 0..3 {
+            let (s, e) = (verts[i], verts[(i + 1) % 3]);
+            let d = e - s;
+            let len2 = d.length_squared();
+            let (q, f) = if len2 > 0.0 {
+                let t = ((p - s).dot(d) / len2).clamp(0.0, 1.0);
+                if t <= 0.0 {
+                    (s, Feature::Vertex(i as u8))
+                } else if t >= 1.0 {
+                    (e, Feature::Vertex(((i + 1) % 3) as u8))
+                } else {
+                    (s + d * t, Feature::Edge(i as u8))
+                }
+            } else {
+                (s, Feature::Vertex(i as u8))
+            };
+            let d2 = (p - q).length_squared();
+            if d2 < best.1 {
+                best = (q, d2, f);
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn a_degenerate_triangle_s_point_is_rebuilt_bit_for_bit_on_every_edge() {
+        // Collinear triangles in every vertex order, and ones with repeated vertices; points
+        // all around them, so that every edge and vertex is the closest somewhere.
+        let (u, v, w) = (
+            DVec3::new(0.1, 0.2, 0.3),
+            DVec3::new(0.7, -0.1, 0.9),
+            DVec3::new(1.3, -0.4, 1.5),
+        );
+        let orders = [
+            [u, v, w],
+            [v, w, u],
+            [w, u, v],
+            [u, w, v],
+            [u, u, w],
+            [u, w, w],
+            [v, v, v],
+        ];
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 1.5
+        };
+        let mut features = std::collections::HashSet::new();
+        for [a, b, c] in orders {
+            for _ in 0..2000 {
+                let p = DVec3::new(next(), next(), next());
+                let (q, d2, f) = degenerate(p, a, b, c);
+                let (q0, d0, f0) = edges_directly(p, a, b, c);
+                assert_eq!(f, f0, "{p} to {a} {b} {c}");
+                assert_eq!(
+                    q.to_array().map(f64::to_bits),
+                    q0.to_array().map(f64::to_bits)
+                );
+                assert_eq!(d2.to_bits(), d0.to_bits());
+                features.insert(f);
+            }
+        }
+        for f in [Feature::Edge(0), Feature::Edge(1), Feature::Edge(2)] {
+            assert!(features.contains(&f), "{f:?} never closest");
+        }
     }
 }

@@ -17,6 +17,7 @@
 //! residue would give an arbitrary direction.
 
 use crate::geometry::Feature;
+use crate::geometry::vertices;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -83,7 +84,7 @@ impl PseudoNormals {
         let face: Vec<DVec3> = triangles
             .par_iter()
             .map(|t| {
-                let [a, b, c] = t.map(|v| positions[v as usize]);
+                let [a, b, c] = vertices(positions, *t);
                 (b - a).cross(c - a).normalize_or_zero()
             })
             .collect();
@@ -97,7 +98,7 @@ impl PseudoNormals {
             let angles: Vec<[f64; 3]> = block
                 .par_iter()
                 .map(|t| {
-                    let p = t.map(|v| positions[v as usize]);
+                    let p = vertices(positions, *t);
                     std::array::from_fn(|k| {
                         let u = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
                         let w = (p[(k + 2) % 3] - p[k]).normalize_or_zero();

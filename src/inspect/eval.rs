@@ -16,6 +16,7 @@
 use crate::dataset::read::ShapeRow;
 use crate::field::marching::Field;
 use crate::geometry::bvh::ClosestBvh;
+use crate::geometry::vertices;
 use crate::inspect::reconstruct::{ReconstructError, reconstruct};
 use crate::run::rebuild::{self, RebuildError};
 use glam::DVec3;
@@ -161,7 +162,7 @@ impl Surface {
         let mut normals = Vec::with_capacity(triangles.len());
         let mut total = 0.0;
         for t in &triangles {
-            let [a, b, c] = t.map(|v| positions[v as usize]);
+            let [a, b, c] = vertices(&positions, *t);
             let n = (b - a).cross(c - a);
             let len = n.length();
             total += 0.5 * len;
@@ -216,7 +217,7 @@ impl Surface {
                     .cumulative
                     .partition_point(|&c| c <= x)
                     .min(self.triangles.len() - 1);
-                let [a, b, c] = self.triangles[t].map(|v| self.positions[v as usize]);
+                let [a, b, c] = vertices(&self.positions, self.triangles[t]);
                 let (mut u, mut v) = (next(), next());
                 if u + v > 1.0 {
                     (u, v) = (1.0 - u, 1.0 - v);

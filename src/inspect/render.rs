@@ -1,6 +1,7 @@
 //! Shaded pictures of a triangle mesh by ray casting with the project's BVH (orthographic views).
 
 use crate::geometry::bvh::RayBvh;
+use crate::geometry::vertices;
 use crate::inspect::picture::Picture;
 use crate::mesh::Mesh;
 use glam::DVec3;
@@ -111,7 +112,7 @@ impl Renderer {
         let Some((t, _)) = self.bvh.ray_hit(origin, dir, 0.0, tmax) else {
             return BACKGROUND;
         };
-        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let [a, b, c] = vertices(&self.positions, self.triangles[t as usize]);
         let n = (b - a).cross(c - a).normalize_or_zero();
         let facing = n.dot(-dir) >= 0.0;
         let base = if facing { FRONT_COLOUR } else { BACK_COLOUR };

@@ -6,6 +6,7 @@
 //! a triangle is chosen with probability proportional to its area (binary search in the
 //! cumulative areas), and a point in it uniformly (`sqrt` parametrisation).
 
+use crate::geometry::vertices;
 use glam::DVec3;
 use sha2::{Digest, Sha256};
 
@@ -88,7 +89,7 @@ impl<'a> AreaSampler<'a> {
         let cumulative = triangles
             .iter()
             .map(|t| {
-                let [a, b, c] = t.map(|v| positions[v as usize]);
+                let [a, b, c] = vertices(positions, *t);
                 sum += 0.5 * (b - a).cross(c - a).length();
                 sum
             })
@@ -120,7 +121,7 @@ impl<'a> AreaSampler<'a> {
             .cumulative
             .partition_point(|&c| c <= x)
             .min(self.triangles.len() - 1);
-        let [a, b, c] = self.triangles[t].map(|v| self.positions[v as usize]);
+        let [a, b, c] = vertices(self.positions, self.triangles[t]);
         let r = rng.uniform().sqrt();
         let s = rng.uniform();
         let p = a * (1.0 - r) + b * (r * (1.0 - s)) + c * (r * s);
@@ -196,7 +197,7 @@ mod tests {
         let mut counts = [0f64; 2];
         for (q, &f) in pts.points.iter().zip(&pts.faces) {
             counts[f as usize] += 1.0;
-            let [a, b, c] = tris[f as usize].map(|v| p[v as usize]);
+            let [a, b, c] = vertices(&p, tris[f as usize]);
             let (_, d2, _) = crate::geometry::closest_point_on_triangle(*q, a, b, c);
             assert!(d2.sqrt() < 1e-12);
         }

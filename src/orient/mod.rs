@@ -24,6 +24,7 @@ pub mod rays;
 pub mod viewpoints;
 
 use crate::geometry::bvh::RayBvh;
+use crate::geometry::vertices;
 use crate::mesh::Mesh;
 use decide::How;
 use glam::DVec3;
@@ -223,7 +224,7 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
 fn face_normals(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<DVec3> {
     tris.par_iter()
         .map(|t| {
-            let [a, b, c] = t.map(|v| pos[v as usize]);
+            let [a, b, c] = vertices(pos, *t);
             (b - a).cross(c - a).normalize_or_zero()
         })
         .collect()
@@ -233,7 +234,7 @@ fn face_normals(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<DVec3> {
 fn face_areas(pos: &[DVec3], tris: &[[u32; 3]]) -> Vec<f64> {
     tris.par_iter()
         .map(|t| {
-            let [a, b, c] = t.map(|v| pos[v as usize]);
+            let [a, b, c] = vertices(pos, *t);
             0.5 * (b - a).cross(c - a).length()
         })
         .collect()

@@ -6,6 +6,7 @@
 //! non-orientable surface (a Möbius strip) the search still ends, with one seam.
 
 use super::adjacency::{Adjacency, NONE};
+use crate::geometry::vertices;
 use glam::DVec3;
 
 /// One connected part.
@@ -65,7 +66,7 @@ impl Parts {
                 faces.push(f);
                 let f = f as usize;
                 open += u64::from(adj.open_slots[f]);
-                let [a, b, c] = tris[f].map(|v| pos[v as usize]);
+                let [a, b, c] = vertices(pos, tris[f]);
                 area += 0.5 * (b - a).cross(c - a).length();
                 for e in 0..3 {
                     let g = adj.across[f][e];

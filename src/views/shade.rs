@@ -11,6 +11,7 @@ use super::camera::Camera;
 use super::raster::{self, Raster, Triangles};
 use super::texture::{Texture, linear_to_srgb};
 use super::{DEPTH_SCALE, View, ViewError, ViewMesh, ViewParams, encode};
+use crate::geometry::vertices;
 use crate::mesh::Material;
 use glam::DVec3;
 use std::sync::Arc;
@@ -121,7 +122,7 @@ impl<'a> Shader<'a> {
     /// Face `f`'s unit normal turned towards the camera as seen at `p`.
     fn normal(&self, f: usize, bary: [f32; 2]) -> DVec3 {
         let t = self.mesh.triangles[f];
-        let [a, b, c] = t.map(|v| self.mesh.positions[v as usize]);
+        let [a, b, c] = vertices(self.mesh.positions, t);
         let n = (b - a).cross(c - a).normalize_or_zero();
         let (u, v) = (bary[0] as f64, bary[1] as f64);
         let p = a * (1.0 - u - v) + b * u + c * v;
