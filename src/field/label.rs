@@ -777,7 +777,26 @@ fn radix(
         }
         // Slices, so that the vectors' pointers are not read again at every key.
         let (from, to) = (keys.as_slice(), scratch.as_mut_slice());
-        for &k in from {
+        // Two keys at a time: neighbours often share a digit (a face's two edges share
+        // their `x`), and one increment of two breaks the chain of a bucket's
+        // load-add-store through memory that the second key would wait on.
+        let mut pairs = from.chunks_exact(2);
+        for pair in &mut pairs {
+            let (k0, k1) = (pair[0], pair[1]);
+            let (d0, d1) = (digit(k0, p as u32), digit(k1, p as u32));
+            if d0 == d1 {
+                let at = hist[d0] as usize;
+                to[at] = k0;
+                to[at + 1] = k1;
+                hist[d0] += 2;
+            } else {
+                to[hist[d0] as usize] = k0;
+                hist[d0] += 1;
+                to[hist[d1] as usize] = k1;
+                hist[d1] += 1;
+            }
+        }
+        for &k in pairs.remainder() {
             let d = digit(k, p as u32);
             to[hist[d] as usize] = k;
             hist[d] += 1;
@@ -1040,14 +1059,23 @@ mod sort_tests {
         for depth in [3u8, 8, 10, 15] {
             let max = 1u64 << depth;
             let mut keys = Vec::new();
+            // A leaf's keys in pairs that share `x` (a face's two edges) or both digits, and
+            // one more key, so that the count is odd: every path of the two-at-a-time scatter.
             for leaf in 0..3000u64 {
-                for _ in 0..4 {
+                for _ in 0..2 {
                     seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
                     let x = (seed >> 20) % (max + 1);
                     let y = (seed >> 40) % (max + 1);
+                    let y2 = if seed & 1 == 0 {
+                        y
+                    } else {
+                        (seed >> 8) % (max + 1)
+                    };
                     keys.push(((y << 16 | x) << 32) | leaf);
+                    keys.push(((y2 << 16 | x) << 32) | leaf);
                 }
             }
+            keys.push(((max << 16 | max) << 32) | 3000);
             let mut want = keys.clone();
             want.sort_unstable();
             super::sort_by_corner(&mut keys, &mut scratch, depth);
