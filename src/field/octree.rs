@@ -351,9 +351,9 @@ impl Ctx<'_> {
                 Some(tests) => tests[t as usize].bounds(),
                 None => self.bounds[t as usize].widen(),
             };
-            let (n, candidates) = reached(lo, hi, mid);
-            if n == 1 && !last_level {
-                children[candidates[0]].push(t);
+            let reach = reached(lo, hi, mid);
+            if reach.count_ones() == 1 && !last_level {
+                children[reach.trailing_zeros() as usize].push(t);
                 continue;
             }
             let made;
@@ -364,7 +364,10 @@ impl Ctx<'_> {
                     &made
                 }
             };
-            for &c in &candidates[..n] {
+            let mut rest = reach;
+            while rest != 0 {
+                let c = rest.trailing_zeros() as usize;
+                rest &= rest - 1;
                 if test.overlaps(&boxes[c]) {
                     children[c].push(t);
                 }
@@ -593,23 +596,17 @@ impl OuterBox {
     }
 }
 
-/// The children of a cell split at `mid` that a box `[lo, hi]` reaches (closed halves):
-/// how many, and which (the first that many entries), in ascending order.
+/// The children of a cell split at `mid` that a box `[lo, hi]` reaches (closed halves), as
+/// a mask: bit `c` for child `c` (`c & 1` the high half in `x`, `c & 2` in `y`, `c & 4` in
+/// `z`). A mask in a register, not a list in an array: the list was written a child at a
+/// time and copied out in wider pieces, and the copy waited on the writes.
 #[inline]
-fn reached(lo: DVec3, hi: DVec3, mid: DVec3) -> (usize, [usize; 8]) {
-    // Per axis: bit 0 = may meet the low half, bit 1 = may meet the high half.
-    let ax = |a: usize| -> u8 { u8::from(lo[a] <= mid[a]) | (u8::from(hi[a] >= mid[a]) << 1) };
-    let (mx, my, mz) = (ax(0), ax(1), ax(2));
-    let mut candidates = [0usize; 8];
-    let mut n = 0;
-    for c in 0..8 {
-        let bit = |m: u8, s: usize| m & (1 << ((c >> s) & 1)) != 0;
-        if bit(mx, 0) && bit(my, 1) && bit(mz, 2) {
-            candidates[n] = c;
-            n += 1;
-        }
-    }
-    (n, candidates)
+fn reached(lo: DVec3, hi: DVec3, mid: DVec3) -> u8 {
+    // Per axis, the children on its low half and those on its high half.
+    let halves = |a: usize, low: u8| -> u8 {
+        (if lo[a] <= mid[a] { low } else { 0 }) | (if hi[a] >= mid[a] { !low } else { 0 })
+    };
+    halves(0, 0x55) & halves(1, 0x33) & halves(2, 0x0f)
 }
 
 #[inline]
@@ -624,6 +621,46 @@ fn child_min(min: [u32; 3], half: u32, c: usize) -> [u32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reached_is_the_children_whose_closed_halves_the_box_meets() {
+        let mid = DVec3::new(0.5, -0.25, 0.125);
+        // Each axis's bounds below, at and above the split, in every combination.
+        let around = |m: f64| [m - 0.1, m, m + 0.1];
+        let mut masks = std::collections::HashSet::new();
+        for lx in around(mid.x) {
+            for hx in around(mid.x).into_iter().filter(|&h| h >= lx) {
+                for ly in around(mid.y) {
+                    for hy in around(mid.y).into_iter().filter(|&h| h >= ly) {
+                        for lz in around(mid.z) {
+                            for hz in around(mid.z).into_iter().filter(|&h| h >= lz) {
+                                let (lo, hi) = (DVec3::new(lx, ly, lz), DVec3::new(hx, hy, hz));
+                                let mask = reached(lo, hi, mid);
+                                for c in 0..8 {
+                                    let meets = (0..3).all(|a| {
+                                        if c >> a & 1 == 0 {
+                                            lo[a] <= mid[a]
+                                        } else {
+                                            hi[a] >= mid[a]
+                                        }
+                                    });
+                                    assert_eq!(mask >> c & 1 == 1, meets, "{lo} {hi} child {c}");
+                                }
+                                masks.insert(mask);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // One child, two, four and all eight are among the masks.
+        for n in [1, 2, 4, 8] {
+            assert!(
+                masks.iter().any(|m| m.count_ones() == n),
+                "no box reaches {n}"
+            );
+        }
+    }
 
     #[test]
     fn single_triangle_cells_are_all_at_depth() {
