@@ -932,13 +932,20 @@ impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
             let l = (k & 0xffff_ffff) as u32;
             let (_, s, lv) = (self.leaf)(l);
             self.join(l, lv, &mut level);
-            let at = self.waiting.partition_point(|w| w.x > x + s);
             let w = Waiting {
                 x: x + s,
                 leaf: l,
                 level: lv,
             };
-            self.waiting.insert(at, w);
+            // Before the first that waits no further (the list holds a few): shifted by
+            // hand, as `insert` calls `memmove` for a move of a few entries.
+            self.waiting.push(w);
+            let mut at = self.waiting.len() - 1;
+            while at > 0 && self.waiting[at - 1].x <= w.x {
+                self.waiting[at] = self.waiting[at - 1];
+                at -= 1;
+            }
+            self.waiting[at] = w;
         }
         if !self.cells.is_empty() {
             level = self.depth;
