@@ -129,8 +129,8 @@ fn degenerate(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec3, f64, Feature) {
 }
 
 /// The feature of the closest point to `p` of a degenerate triangle `(a, b, c)`, and for an
-/// edge `i` its parameter `t` (the point `s + (e - s) t`, `s` and `e` its ends): the same points and
-/// squared distances [`degenerate`] rebuilds from them.
+/// edge its parameter `t` (the point `s + (e - s) t`, `s` and `e` the edge's ends): from them
+/// [`degenerate`] rebuilds the same point and squared distance.
 #[cold]
 #[inline(never)]
 fn degenerate_feature(&[p, a, b, c]: &[DVec3; 4]) -> (Feature, f64) {
