@@ -626,33 +626,33 @@ mod tests {
     fn reached_is_the_children_whose_closed_halves_the_box_meets() {
         let mid = DVec3::new(0.5, -0.25, 0.125);
         // Each axis's bounds below, at and above the split, in every combination.
-        let around = |m: f64| [m - 0.1, m, m + 0.1];
+        let spans = |m: f64| -> Vec<(f64, f64)> {
+            let around = [m - 0.1, m, m + 0.1];
+            let pairs = around.iter().flat_map(|&l| around.map(|h| (l, h)));
+            pairs.filter(|&(l, h)| h >= l).collect()
+        };
+        let (sx, sy, sz) = (&spans(mid.x), &spans(mid.y), &spans(mid.z));
+        let boxes = sx.iter().flat_map(|&x| {
+            sy.iter()
+                .flat_map(move |&y| sz.iter().map(move |&z| (x, y, z)))
+        });
         let mut masks = std::collections::HashSet::new();
-        for lx in around(mid.x) {
-            for hx in around(mid.x).into_iter().filter(|&h| h >= lx) {
-                for ly in around(mid.y) {
-                    for hy in around(mid.y).into_iter().filter(|&h| h >= ly) {
-                        for lz in around(mid.z) {
-                            for hz in around(mid.z).into_iter().filter(|&h| h >= lz) {
-                                let (lo, hi) = (DVec3::new(lx, ly, lz), DVec3::new(hx, hy, hz));
-                                let mask = reached(lo, hi, mid);
-                                for c in 0..8 {
-                                    let meets = (0..3).all(|a| {
-                                        if c >> a & 1 == 0 {
-                                            lo[a] <= mid[a]
-                                        } else {
-                                            hi[a] >= mid[a]
-                                        }
-                                    });
-                                    assert_eq!(mask >> c & 1 == 1, meets, "{lo} {hi} child {c}");
-                                }
-                                masks.insert(mask);
-                            }
-                        }
+        for ((lx, hx), (ly, hy), (lz, hz)) in boxes {
+            let (lo, hi) = (DVec3::new(lx, ly, lz), DVec3::new(hx, hy, hz));
+            let mask = reached(lo, hi, mid);
+            for c in 0..8 {
+                let meets = (0..3).all(|a| {
+                    if c >> a & 1 == 0 {
+                        lo[a] <= mid[a]
+                    } else {
+                        hi[a] >= mid[a]
                     }
-                }
+                });
+                assert_eq!(mask >> c & 1 == 1, meets, "{lo} {hi} child {c}");
             }
+            masks.insert(mask);
         }
+        assert_eq!(masks.len(), 27, "every combination of halves per axis");
         // One child, two, four and all eight are among the masks.
         for n in [1, 2, 4, 8] {
             assert!(
