@@ -7,7 +7,8 @@ use glam::DVec3;
 /// Three indexed loads into an array literal, which the optimiser keeps in registers.
 /// `t.map(|v| positions[v as usize])` builds the array through the stack in pieces of other
 /// widths than it is read back in: the loads wait on the stores (a failed store-to-load
-/// forward), which cost the closest-point loop of the labelling about a seventh of its time.
+/// forward). Replacing it in the labelling's closest points took that stage to 0.85 of its
+/// time (docs/PERFORMANCE.md, issue 16 sixth sitting).
 #[inline(always)]
 pub fn vertices(positions: &[DVec3], t: [u32; 3]) -> [DVec3; 3] {
     [
