@@ -569,7 +569,7 @@ fn full_disk_in_a_rank_of_many_shapes_exits_2_instead_of_hanging() {
     let dir = tempfile::tempdir().unwrap();
     let inputs = many_shapes(dir.path());
     let mnt = dir.path().join("mnt");
-    for size in ["400k", "700k", "1000k", "1500k"] {
+    for size in ["300k", "550k", "800k", "1100k"] {
         let Some(fs) = Tmpfs::mount(&mnt, size) else {
             eprintln!("SKIPPED the tmpfs cases: mount is not permitted here");
             break;

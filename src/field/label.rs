@@ -367,6 +367,11 @@ impl Planes {
         self.runs
     }
 
+    /// The runs, in row order.
+    pub fn runs(&self) -> &[Labels] {
+        &self.runs
+    }
+
     /// Number of corners.
     pub fn len(&self) -> usize {
         self.runs.iter().map(Labels::len).sum()

@@ -63,9 +63,11 @@ pub enum Fit {
     Over(String),
 }
 
-/// Bytes the writer's column writers of one shape hold besides its encoded rows, per
-/// column: a data page of values not yet encoded and a dictionary page (1 MiB each by
-/// default in the Parquet writer).
+/// Bytes the writer's column writers of one shape hold besides the rows they hold, per
+/// column: the compressed copy of a page (half a MiB at most,
+/// [`PAGE_ROWS`](crate::dataset::write::chunk::PAGE_ROWS) plain values) and zstd's context
+/// (1.3 MB at the default level 3, measured; about 10 MB at level 19, which this does not
+/// cover). The open pages are counted with the rows, as the writer goes.
 pub const WRITER_BYTES_PER_COLUMN: u64 = 2 << 20;
 
 /// Bytes a shape holds whatever its rows: the normalised mesh, its pseudo-normals, the BVH

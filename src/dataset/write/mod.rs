@@ -14,8 +14,11 @@
 //! a shard set (points, the per-shape [`tables`], shapes) counts as committed once its
 //! shapes file exists (it is renamed last).
 
+pub mod chunk;
 pub mod files;
 pub mod hashing;
+pub mod hybrid;
+pub mod points;
 pub mod record;
 pub mod shard;
 pub mod spill;

@@ -3,25 +3,20 @@
 
 use super::files::{Layout, temp_path};
 use super::hashing::HashingWriter;
-use super::record::{Deferred, Rows, ShapeOutput, ShapeRecord, human_bytes};
-use super::spill::{SpillFactory, SpillSwitch};
+use super::points::{DeferredError, PointsChunks};
+use super::record::{Rows, ShapeOutput, ShapeRecord};
 use super::tables::{TableFile, TableShard, TableSpec};
 use crate::dataset::schema::{self, keys};
 use arrow_array::{
-    ArrayRef, DictionaryArray, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array,
-    UInt16Array, UInt32Array, UInt64Array, types::Int32Type,
+    ArrayRef, Float64Array, RecordBatch, StringArray, UInt8Array, UInt32Array, UInt64Array,
 };
 use parquet::arrow::ArrowWriter;
-use parquet::arrow::arrow_writer::{
-    ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, ArrowWriterOptions,
-    compute_leaves,
-};
+use parquet::arrow::arrow_writer::ArrowWriterOptions;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
-use parquet::file::properties::{EnabledStatistics, WriterProperties};
+use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::ColumnPath;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::BufWriter;
@@ -150,7 +145,6 @@ pub struct ShardInfo {
 struct Open {
     seq: u32,
     writer: SerializedFileWriter<HashingWriter<BufWriter<File>>>,
-    columns: ArrowRowGroupWriterFactory,
     records: Vec<ShapeRecord>,
     rows: u64,
     tables: Vec<TableShard>,
@@ -166,9 +160,6 @@ pub struct RankWriter {
     pool: Option<rayon::ThreadPool>,
     /// Labels shapes written plane by plane: `pool`'s threads, or one.
     label_pool: Option<rayon::ThreadPool>,
-    /// On while the column writers of a shape written plane by plane are made: their
-    /// pages go to a temporary file.
-    spill: SpillSwitch,
     guard: Option<Guard>,
 }
 
@@ -205,7 +196,6 @@ impl RankWriter {
             closed: Vec::new(),
             pool,
             label_pool: None,
-            spill: SpillSwitch::default(),
             guard: None,
         })
     }
@@ -228,16 +218,8 @@ impl RankWriter {
             .collect();
         kv.push(KeyValue::new(keys::TABLE.to_string(), table.to_string()));
         let mut b = WriterProperties::builder();
-        if table == "points" {
-            // High-cardinality columns: dictionary encoding costs time and falls back to
-            // plain anyway; `sdf` statistics are of no use (NaN for nulls). `k` is constant
-            // along a plane: zstd takes its plain runs to almost nothing (0.04 % more file
-            // than its dictionary, at depth 10), and the dictionary costs a hash a row.
-            for c in ["i", "j", "k", "sdf", "x", "y", "z"] {
-                b = b.set_column_dictionary_enabled(ColumnPath::from(c), false);
-            }
-            b = b.set_column_statistics_enabled(ColumnPath::from("sdf"), EnabledStatistics::None);
-        }
+        // The points table's columns are encoded by `chunk::ChunkWriter`, which chooses
+        // their encodings and statistics; these properties give its files their metadata.
         for spec in self.opts.tables.iter().filter(|t| t.name == table) {
             for c in spec.plain {
                 b = b.set_column_dictionary_enabled(ColumnPath::from(*c), false);
@@ -261,18 +243,10 @@ impl RankWriter {
             path: tmp.clone(),
             source,
         })?;
-        // The Arrow writer embeds the Arrow schema; its low-level parts then let each
-        // shape's columns be encoded in parallel.
-        // Pages of shapes written plane by plane are spilled next to the shard.
-        let spill = SpillFactory::new(
-            self.spill.clone(),
-            tmp.parent().map(PathBuf::from).unwrap_or_default(),
-            format!("{}-{seq:03}", self.opts.rank),
-        );
-        let options = ArrowWriterOptions::new()
-            .with_properties(self.properties("points"))
-            .with_page_store_factory(Arc::new(spill));
-        let (writer, columns) = ArrowWriter::try_new_with_options(
+        // The Arrow writer embeds the Arrow schema; each shape's column chunks are then
+        // encoded by `PointsChunks` and copied into the file's row groups.
+        let options = ArrowWriterOptions::new().with_properties(self.properties("points"));
+        let (writer, _) = ArrowWriter::try_new_with_options(
             HashingWriter::new(BufWriter::with_capacity(1 << 20, file)),
             schema::points_schema(self.opts.xyz),
             options,
@@ -296,7 +270,6 @@ impl RankWriter {
         self.open = Some(Open {
             seq,
             writer,
-            columns,
             records: Vec::new(),
             rows: 0,
             tables,
@@ -353,56 +326,38 @@ impl RankWriter {
             );
         }
         let mut record = record;
-        let xyz = self.opts.xyz;
         let open = self.open.as_mut().expect("opened above");
         let tmp = temp_path(&self.layout.points(self.opts.rank, open.seq));
         let perr = |error| WriteError::Parquet {
             path: tmp.clone(),
             error,
         };
-        let deferred = matches!(labels, Rows::Deferred(_));
-        self.spill.set(deferred);
-        let writers = open.columns.create_column_writers(open.records.len());
-        self.spill.set(false);
-        let mut writers = writers.map_err(perr)?;
-        let schema = schema::points_schema(xyz);
-        let fields: Vec<_> = schema.fields().iter().cloned().collect();
+        // A shape written plane by plane spills its pages next to the shard.
+        let dir = tmp.parent().map(PathBuf::from).unwrap_or_default();
+        let prefix = format!("{}-{:03}", self.opts.rank, open.seq);
+        let spill = matches!(labels, Rows::Deferred(_)).then_some((dir.as_path(), prefix.as_str()));
+        let mut chunks = PointsChunks::new(
+            open.writer.schema_descr(),
+            &record,
+            self.opts.zstd_level,
+            spill,
+        )
+        .map_err(perr)?;
         let pool = self.pool.as_ref();
         let rows = match labels {
             Rows::Planes(planes) => {
-                let rows = planes.len() as u64;
-                let columns = points_columns(&record, planes, xyz);
-                encode_batch(pool, &mut writers, columns, &fields).map_err(perr)?;
-                rows
+                chunks.push(pool, planes.runs()).map_err(perr)?;
+                planes.len() as u64
             }
             Rows::Deferred(d) => {
                 let label_pool = self.label_pool.as_ref().expect("built above");
-                let mut enc = Encoder {
-                    pool,
-                    writers: &mut writers,
-                    fields: &fields,
-                    xyz,
-                };
-                enc.deferred(label_pool, &mut record, *d)
-                    .map_err(|e| e.into_write_error(&tmp))?
+                chunks
+                    .push_deferred(pool, label_pool, &mut record, *d)
+                    .map_err(|e| deferred_error(e, &tmp))?
             }
         };
-        let close = || -> Vec<parquet::errors::Result<ArrowColumnChunk>> {
-            writers
-                .into_par_iter()
-                .map(ArrowColumnWriter::close)
-                .collect()
-        };
-        let chunks = match pool {
-            Some(pool) => pool.install(close),
-            None => close(),
-        };
         let mut group = open.writer.next_row_group().map_err(perr)?;
-        for chunk in chunks {
-            chunk
-                .and_then(|c| c.append_to_row_group(&mut group))
-                .map_err(perr)?;
-        }
+        chunks.close_into(pool, &mut group).map_err(perr)?;
         group.close().map_err(perr)?;
         for shard in &mut open.tables {
             let rows = tables
@@ -540,200 +495,15 @@ pub fn remove_manifest(layout: &Layout) -> Result<(), WriteError> {
     }
 }
 
-/// One column of a shape, as arrays per run; the coordinate columns are computed from the
-/// lattice column by the thread that encodes them.
-enum Column {
-    Arrays(Vec<ArrayRef>),
-    Position { lattice: Vec<ArrayRef>, h: f64 },
-}
-
-/// The shape's columns in schema order, each as one array per run (moved, not copied).
-fn points_columns(
-    record: &ShapeRecord,
-    planes: crate::field::label::Planes,
-    xyz: bool,
-) -> Vec<Column> {
-    let runs = planes.into_runs();
-    let longest = runs.iter().map(|r| r.len()).max().unwrap_or(0);
-    // Every row has dictionary key 0: one zero buffer, sliced per run.
-    let zeros = arrow_array::Int32Array::from(vec![0i32; longest]);
-    let values: ArrayRef = Arc::new(StringArray::from(vec![record.shape_id.as_str()]));
-    let mut cols: [Vec<ArrayRef>; 8] = Default::default();
-    for r in runs {
-        let n = r.len();
-        let keys = zeros.slice(0, n);
-        cols[0].push(Arc::new(DictionaryArray::<Int32Type>::new(
-            keys,
-            values.clone(),
-        )));
-        cols[1].push(Arc::new(UInt16Array::from(r.i)));
-        cols[2].push(Arc::new(UInt16Array::from(r.j)));
-        cols[3].push(Arc::new(UInt16Array::from(r.k)));
-        cols[4].push(Arc::new(UInt8Array::from(r.level)));
-        cols[5].push(Arc::new(UInt8Array::from(r.label)));
-        cols[6].push(Arc::new(Float32Array::from(r.sdf)));
-        cols[7].push(Arc::new(UInt8Array::from(r.surface)));
+/// The error of a shape written plane by plane, for the points file `path`.
+fn deferred_error(e: DeferredError, path: &std::path::Path) -> WriteError {
+    match e {
+        DeferredError::Parquet(error) => WriteError::Parquet {
+            path: path.to_path_buf(),
+            error,
+        },
+        DeferredError::OverLimit { shape, message } => WriteError::OverLimit { shape, message },
     }
-    let h = 1.0 / (1u64 << record.depth) as f64;
-    let positions: Vec<Column> = if xyz {
-        cols[1..4]
-            .iter()
-            .map(|lattice| Column::Position {
-                lattice: lattice.clone(),
-                h,
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    cols.into_iter()
-        .map(Column::Arrays)
-        .chain(positions)
-        .collect()
-}
-
-/// Encodes one batch of a shape's columns (schema order) into its column writers, the
-/// columns in parallel. A shape's bytes depend only on the arrays each writer receives, in
-/// order, not on how they are batched.
-fn encode_batch(
-    pool: Option<&rayon::ThreadPool>,
-    writers: &mut [ArrowColumnWriter],
-    columns: Vec<Column>,
-    fields: &[arrow_schema::FieldRef],
-) -> parquet::errors::Result<()> {
-    let run = || -> parquet::errors::Result<()> {
-        writers
-            .par_iter_mut()
-            .zip(columns)
-            .zip(fields)
-            .map(|((w, col), field)| encode_column(w, col, field))
-            .collect()
-    };
-    match pool {
-        Some(pool) => pool.install(run),
-        None => run(),
-    }
-}
-
-/// Why a shape written plane by plane stopped.
-enum DeferredError {
-    Parquet(parquet::errors::ParquetError),
-    OverLimit { shape: String, message: String },
-}
-
-impl DeferredError {
-    fn into_write_error(self, path: &std::path::Path) -> WriteError {
-        match self {
-            DeferredError::Parquet(error) => WriteError::Parquet {
-                path: path.to_path_buf(),
-                error,
-            },
-            DeferredError::OverLimit { shape, message } => WriteError::OverLimit { shape, message },
-        }
-    }
-}
-
-/// The column writers of one shape's row group.
-struct Encoder<'a> {
-    pool: Option<&'a rayon::ThreadPool>,
-    writers: &'a mut [ArrowColumnWriter],
-    fields: &'a [arrow_schema::FieldRef],
-    xyz: bool,
-}
-
-impl Encoder<'_> {
-    /// Labels a deferred shape a range of planes at a time, each range as large as its
-    /// share allows once the fixed bytes and the rows encoded so far are counted, and
-    /// encodes it before the next. Sets the record's counts and adds the labelling time;
-    /// returns the rows written.
-    fn deferred(
-        &mut self,
-        label_pool: &rayon::ThreadPool,
-        record: &mut ShapeRecord,
-        d: Deferred,
-    ) -> Result<u64, DeferredError> {
-        let t = std::time::Instant::now();
-        let index = &d.labeller.index;
-        let n = index.planes();
-        let share = d.limit.bytes();
-        let (mut z, mut rows, mut counts) = (0u32, 0u64, [0u64; 3]);
-        while z < n {
-            let encoded: u64 = self.writers.iter().map(|w| w.memory_size() as u64).sum();
-            let avail = share.saturating_sub(d.fixed + encoded);
-            let (mut end, mut bytes) = (z, 0u64);
-            while end < n && bytes + index.plane_bytes(end) <= avail {
-                bytes += index.plane_bytes(end);
-                end += 1;
-            }
-            if end == z {
-                return Err(DeferredError::OverLimit {
-                    shape: record.shape_id.clone(),
-                    message: format!(
-                        "{}: does not fit in {} even plane by plane: plane {z} of {n} \
-                         needs up to {} to label, and the mesh, octree and column writers ({}) \
-                         and the rows encoded so far ({}, planes 0..{z}) leave {}; raise \
-                         --max-memory, lower --in-flight or --depth",
-                        record.source,
-                        d.limit,
-                        human_bytes(index.plane_bytes(z)),
-                        human_bytes(d.fixed),
-                        human_bytes(encoded),
-                        human_bytes(avail)
-                    ),
-                });
-            }
-            let planes = label_pool.install(|| d.labeller.label(z..end));
-            for (a, b) in counts.iter_mut().zip(planes.counts()) {
-                *a += b;
-            }
-            rows += planes.len() as u64;
-            let columns = points_columns(record, planes, self.xyz);
-            encode_batch(self.pool, self.writers, columns, self.fields)
-                .map_err(DeferredError::Parquet)?;
-            z = end;
-        }
-        record.counts = counts;
-        let secs = t.elapsed().as_secs_f64();
-        record.times.label += secs;
-        record.times.total += secs;
-        Ok(rows)
-    }
-}
-
-/// Encodes one column's arrays of a batch into its writer.
-fn encode_column(
-    w: &mut ArrowColumnWriter,
-    col: Column,
-    field: &arrow_schema::FieldRef,
-) -> parquet::errors::Result<()> {
-    let mut put = |a: &ArrayRef| -> parquet::errors::Result<()> {
-        for leaf in compute_leaves(field, a)? {
-            w.write(&leaf)?;
-        }
-        Ok(())
-    };
-    match col {
-        Column::Arrays(arrays) => {
-            for a in &arrays {
-                put(a)?;
-            }
-        }
-        Column::Position { lattice, h } => {
-            for a in &lattice {
-                let c = a
-                    .as_any()
-                    .downcast_ref::<UInt16Array>()
-                    .expect("lattice columns are u16");
-                let v: Float32Array = c
-                    .values()
-                    .iter()
-                    .map(|&c| (c as f64 * h - 0.5) as f32)
-                    .collect();
-                put(&(Arc::new(v) as ArrayRef))?;
-            }
-        }
-    }
-    Ok(())
 }
 
 fn shapes_batch(records: &[ShapeRecord], points_shard: &str) -> Result<RecordBatch, WriteError> {

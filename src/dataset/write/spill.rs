@@ -1,106 +1,100 @@
-//! Spilling a shape's encoded pages to a temporary file while its row group is written, so
-//! that a shape written plane by plane does not hold its whole encoded column chunks in memory.
-//!
-//! The Parquet writer keeps every finished page of a row group until the row group is
-//! written out; a [`SpillFactory`] gives it, while [`SpillSwitch`] is on, a page store that
-//! appends each page to an unlinked temporary file in the shard's folder and reads it back
-//! when the chunk is copied into the shard. The pages are the same bytes either way.
+//! Where a points column chunk's encoded pages wait until its row group is written: in
+//! memory, or (for a shape written plane by plane) an unlinked temporary file in the shard's
+//! folder, so that such a shape does not hold its encoded column chunks in memory. The bytes
+//! are the same either way.
 
 use bytes::Bytes;
-use parquet::arrow::arrow_writer::{
-    InMemoryPageStore, PageKey, PageStore, PageStoreArgs, PageStoreFactory,
-};
-use parquet::errors::{ParquetError, Result};
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom, Write};
-use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::io::{Seek, SeekFrom, Write};
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Turns spilling on for the column writers created while it is on.
-#[derive(Clone, Debug, Default)]
-pub struct SpillSwitch(Arc<AtomicBool>);
+/// Names the spill files of one process apart.
+static SPILLS: AtomicU64 = AtomicU64::new(0);
 
-impl SpillSwitch {
-    /// Spill the pages of the column writers created from now on (`true`), or keep them
-    /// in memory.
-    pub fn set(&self, on: bool) {
-        self.0.store(on, Ordering::SeqCst);
+/// The encoded pages of one column chunk so far.
+pub enum PageSink {
+    /// In memory.
+    Memory(Vec<u8>),
+    /// Appended to an unlinked temporary file.
+    File(File),
+}
+
+impl PageSink {
+    /// Pages kept in memory.
+    pub fn memory() -> Self {
+        PageSink::Memory(Vec::new())
     }
-}
 
-/// Page stores for the points writer: in memory, or spilled to `dir` while the switch is on.
-#[derive(Debug)]
-pub struct SpillFactory {
-    /// The switch.
-    pub switch: SpillSwitch,
-    /// Folder of the spill files (the shard's own, so on the same disk).
-    pub dir: PathBuf,
-    /// Names spill files apart.
-    pub prefix: String,
-    counter: AtomicU64,
-}
-
-impl SpillFactory {
-    /// A factory spilling into `dir`, its files named from `prefix`, while `switch` is on.
-    pub fn new(switch: SpillSwitch, dir: PathBuf, prefix: String) -> Self {
-        Self {
-            switch,
-            dir,
-            prefix,
-            counter: AtomicU64::new(0),
-        }
-    }
-}
-
-impl PageStoreFactory for SpillFactory {
-    fn create(&self, _args: &PageStoreArgs<'_>) -> Result<Box<dyn PageStore>> {
-        if !self.switch.0.load(Ordering::SeqCst) {
-            return Ok(Box::new(InMemoryPageStore::default()));
-        }
-        let n = self.counter.fetch_add(1, Ordering::Relaxed);
-        let path = self.dir.join(format!(".{}-spill-{n}.tmp", self.prefix));
-        let io = |e: std::io::Error| {
-            ParquetError::General(format!("spill file {}: {e}", path.display()))
+    /// Pages spilled to a new unlinked file in `dir`, named from `prefix` while it exists.
+    pub fn spill(dir: &Path, prefix: &str) -> std::io::Result<Self> {
+        let n = SPILLS.fetch_add(1, Ordering::Relaxed);
+        let path = dir.join(format!(".{prefix}-spill-{}-{n}.tmp", std::process::id()));
+        let with_path = |e: std::io::Error| {
+            std::io::Error::new(e.kind(), format!("spill file {}: {e}", path.display()))
         };
         let file = File::options()
             .read(true)
             .write(true)
             .create_new(true)
             .open(&path)
-            .map_err(io)?;
+            .map_err(with_path)?;
         // Unlinked at once: the open file stays usable and nothing is left behind.
-        std::fs::remove_file(&path).map_err(io)?;
-        Ok(Box::new(FilePageStore {
-            file,
-            end: 0,
-            pages: Vec::new(),
-        }))
+        std::fs::remove_file(&path).map_err(with_path)?;
+        Ok(PageSink::File(file))
+    }
+
+    /// Bytes held in memory.
+    pub fn memory_size(&self) -> usize {
+        match self {
+            PageSink::Memory(v) => v.capacity(),
+            PageSink::File(_) => 0,
+        }
+    }
+
+    /// The pages written, to read back (a file is rewound).
+    pub fn into_reader(self) -> std::io::Result<Pages> {
+        match self {
+            PageSink::Memory(v) => Ok(Pages::Memory(Bytes::from(v))),
+            PageSink::File(mut f) => {
+                f.flush()?;
+                f.seek(SeekFrom::Start(0))?;
+                Ok(Pages::File(f))
+            }
+        }
     }
 }
 
-/// Pages appended to a file and read back by offset.
-struct FilePageStore {
-    file: File,
-    end: u64,
-    pages: Vec<(u64, usize)>,
+impl Write for PageSink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            PageSink::Memory(v) => v.write(buf),
+            PageSink::File(f) => f.write(buf),
+        }
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        match self {
+            PageSink::Memory(v) => {
+                v.extend_from_slice(buf);
+                Ok(())
+            }
+            PageSink::File(f) => f.write_all(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            PageSink::Memory(_) => Ok(()),
+            PageSink::File(f) => f.flush(),
+        }
+    }
 }
 
-impl PageStore for FilePageStore {
-    fn put(&mut self, value: Bytes) -> Result<PageKey> {
-        self.file.seek(SeekFrom::Start(self.end))?;
-        self.file.write_all(&value)?;
-        let key = PageKey::new(self.pages.len() as u64);
-        self.pages.push((self.end, value.len()));
-        self.end += value.len() as u64;
-        Ok(key)
-    }
-
-    fn take(&mut self, key: PageKey) -> Result<Bytes> {
-        let (offset, len) = self.pages[key.get() as usize];
-        let mut buf = vec![0u8; len];
-        self.file.seek(SeekFrom::Start(offset))?;
-        self.file.read_exact(&mut buf)?;
-        Ok(Bytes::from(buf))
-    }
+/// A column chunk's pages, read back to be copied into the shard.
+pub enum Pages {
+    /// From memory.
+    Memory(Bytes),
+    /// From the spill file.
+    File(File),
 }
