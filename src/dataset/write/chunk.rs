@@ -211,9 +211,10 @@ impl ChunkWriter {
         debug_assert!(matches!(self.kind, Kind::Small { .. }));
         self.push_with(values, |w, part| {
             w.page.extend_from_slice(part);
-            let lo = *part.iter().min().expect("parts are not empty") as i32;
-            let hi = *part.iter().max().expect("parts are not empty") as i32;
-            MinMax::Int(lo, hi)
+            let (lo, hi) = part
+                .iter()
+                .fold((u8::MAX, 0), |(l, h), &v| (l.min(v), h.max(v)));
+            MinMax::Int(lo as i32, hi as i32)
         })
     }
 
@@ -221,13 +222,10 @@ impl ChunkWriter {
     pub fn push_lattice(&mut self, values: &[u16]) -> Result<()> {
         debug_assert!(matches!(self.kind, Kind::Lattice));
         self.push_with(values, |w, part| {
-            let (mut lo, mut hi) = (u16::MAX, 0u16);
-            w.page.reserve(4 * part.len());
-            for &v in part {
-                lo = lo.min(v);
-                hi = hi.max(v);
-                w.page.extend_from_slice(&(v as i32).to_le_bytes());
-            }
+            put_le(&mut w.page, part, |v| (v as i32).to_le_bytes());
+            let (lo, hi) = part
+                .iter()
+                .fold((u16::MAX, 0), |(l, h), &v| (l.min(v), h.max(v)));
             MinMax::Int(lo as i32, hi as i32)
         })
     }
@@ -236,13 +234,12 @@ impl ChunkWriter {
     pub fn push_float(&mut self, values: &[f32]) -> Result<()> {
         debug_assert!(matches!(self.kind, Kind::Float { .. }));
         self.push_with(values, |w, part| {
-            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            w.page.reserve(4 * part.len());
-            for &v in part {
-                lo = lo.min(v);
-                hi = hi.max(v);
-                w.page.extend_from_slice(&v.to_le_bytes());
-            }
+            put_le(&mut w.page, part, f32::to_le_bytes);
+            let (lo, hi) = part
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| {
+                    (l.min(v), h.max(v))
+                });
             MinMax::Float(lo, hi)
         })
     }
@@ -339,6 +336,15 @@ impl ChunkWriter {
         let nan = matches!(mm, MinMax::Float(..)).then_some(0);
         t.column_index.append(false, lo, hi, 0, nan);
         t.min_max = Some(t.min_max.map_or(mm, |a| a.merge(mm)));
+    }
+}
+
+/// Appends the 4-byte little-endian form `le` of every value of `part` to `page`.
+fn put_le<T: Copy>(page: &mut Vec<u8>, part: &[T], le: impl Fn(T) -> [u8; 4]) {
+    let start = page.len();
+    page.resize(start + 4 * part.len(), 0);
+    for (d, &v) in page[start..].chunks_exact_mut(4).zip(part) {
+        d.copy_from_slice(&le(v));
     }
 }
 
