@@ -278,10 +278,18 @@ impl ChunkWriter {
         let (body, encoding) = match &self.kind {
             Kind::Constant(_) => {
                 let mut b = vec![0u8];
-                hybrid::encode(&vec![0u8; rows], 0, &mut b);
+                hybrid::rle(0, rows, 0, &mut b);
                 (b, Encoding::RLE_DICTIONARY)
             }
             Kind::Small { max } => {
+                if let Some(MinMax::Int(_, hi)) = self.page_min_max
+                    && hi > *max as i32
+                {
+                    return Err(ParquetError::General(format!(
+                        "column {}: value {hi} is past its dictionary 0..={max}",
+                        self.descr.name()
+                    )));
+                }
                 let width = hybrid::bit_width(*max as u32);
                 let mut b = Vec::with_capacity(1 + rows * width as usize / 8 + 16);
                 b.push(width);
@@ -469,5 +477,37 @@ pub fn append<W: Write + Send>(
     match pages {
         Pages::Memory(b) => group.append_column(&b, close),
         Pages::File(f) => group.append_column(&f, close),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use parquet::schema::parser::parse_message_type;
+    use parquet::schema::types::SchemaDescriptor;
+    use std::sync::Arc;
+
+    fn writer(kind: Kind) -> ChunkWriter {
+        let schema =
+            parse_message_type("message m { required int32 level (INTEGER(8, false)); }").unwrap();
+        let descr = SchemaDescriptor::new(Arc::new(schema)).column(0);
+        ChunkWriter::new(descr, kind, 3, PageSink::memory()).unwrap()
+    }
+
+    #[test]
+    fn a_small_value_past_its_dictionary_is_an_error_not_a_corrupt_page() {
+        let mut w = writer(Kind::Small { max: 10 });
+        w.push_small(&[0, 3, 10, 10]).unwrap();
+        w.push_small(&[11]).unwrap();
+        let e = w.close().err().expect("11 is past 0..=10");
+        assert!(
+            e.to_string()
+                .contains("value 11 is past its dictionary 0..=10"),
+            "{e}"
+        );
+        let mut w = writer(Kind::Small { max: 10 });
+        w.push_small(&[0, 3, 10, 10]).unwrap();
+        let (close, _) = w.close().unwrap();
+        assert_eq!(close.rows_written, 4);
     }
 }

@@ -39,8 +39,9 @@ pub fn encode(values: &[u8], bit_width: u8, out: &mut Vec<u8>) {
     bit_packed(&values[literal..], bit_width, out);
 }
 
-/// An RLE run: `count` times `value`.
-fn rle(value: u8, count: usize, bit_width: u8, out: &mut Vec<u8>) {
+/// Appends one RLE run of `count` times `value` to `out` (any count; a whole page of one
+/// value).
+pub fn rle(value: u8, count: usize, bit_width: u8, out: &mut Vec<u8>) {
     varint((count as u64) << 1, out);
     if bit_width > 0 {
         out.push(value);
