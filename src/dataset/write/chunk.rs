@@ -214,7 +214,7 @@ impl ChunkWriter {
             let (lo, hi) = part
                 .iter()
                 .fold((u8::MAX, 0), |(l, h), &v| (l.min(v), h.max(v)));
-            MinMax::Int(lo as i32, hi as i32)
+            Some(MinMax::Int(lo as i32, hi as i32))
         })
     }
 
@@ -226,35 +226,41 @@ impl ChunkWriter {
             let (lo, hi) = part
                 .iter()
                 .fold((u16::MAX, 0), |(l, h), &v| (l.min(v), h.max(v)));
-            MinMax::Int(lo as i32, hi as i32)
+            Some(MinMax::Int(lo as i32, hi as i32))
         })
     }
 
     /// Appends the values of a [`Kind::Float`] column.
     pub fn push_float(&mut self, values: &[f32]) -> Result<()> {
-        debug_assert!(matches!(self.kind, Kind::Float { .. }));
+        let stats = match self.kind {
+            Kind::Float { stats } => stats,
+            _ => unreachable!("push_float on a {:?} column", self.kind),
+        };
         self.push_with(values, |w, part| {
             put_le(&mut w.page, part, f32::to_le_bytes);
-            let (lo, hi) = part
-                .iter()
-                .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| {
-                    (l.min(v), h.max(v))
-                });
-            MinMax::Float(lo, hi)
+            stats.then(|| {
+                let (lo, hi) = part
+                    .iter()
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| {
+                        (l.min(v), h.max(v))
+                    });
+                MinMax::Float(lo, hi)
+            })
         })
     }
 
     /// Appends `values` a page's room at a time: `add` puts a part in the open page and
-    /// gives its minimum and maximum.
+    /// gives its minimum and maximum (none for a column without statistics).
     fn push_with<T>(
         &mut self,
         mut values: &[T],
-        add: impl Fn(&mut Self, &[T]) -> MinMax,
+        add: impl Fn(&mut Self, &[T]) -> Option<MinMax>,
     ) -> Result<()> {
         while !values.is_empty() {
             let (part, rest) = values.split_at(values.len().min(PAGE_ROWS - self.page_rows));
-            let mm = add(self, part);
-            self.page_min_max = Some(self.page_min_max.map_or(mm, |a| a.merge(mm)));
+            if let Some(mm) = add(self, part) {
+                self.page_min_max = Some(self.page_min_max.map_or(mm, |a| a.merge(mm)));
+            }
             self.page_rows += part.len();
             values = rest;
             self.end_page_if_full()?;

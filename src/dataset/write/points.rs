@@ -12,6 +12,8 @@ use parquet::schema::types::SchemaDescriptor;
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Which field of the labelled rows a column holds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,6 +31,21 @@ enum Source {
 }
 
 impl Source {
+    /// Where the column comes in the order the encoding threads take the columns: the
+    /// costliest first (measured on truck x2 at depth 10: `sdf` 34 ms, `i` 17, `surface`
+    /// and `label` 11, `j` 9, `level` 7, `k` 6, `shape_id` nothing).
+    fn cost_rank(self) -> u8 {
+        use Source::*;
+        match self {
+            Sdf | Position(_) => 0,
+            I => 1,
+            Surface | Label => 2,
+            J | Level => 3,
+            K => 4,
+            ShapeId => 5,
+        }
+    }
+
     /// The source and the encoding of points column `name`, for a shape of `depth`.
     fn of(name: &str, shape_id: &str, depth: u8) -> Option<(Source, Kind)> {
         use Source::*;
@@ -95,18 +112,27 @@ impl PointsChunks {
             .sum()
     }
 
-    /// Appends the rows of `runs`, in order, the columns in parallel on `pool`.
+    /// Appends the rows of `runs`, in order, the columns in parallel on `pool`: each thread
+    /// takes the next column not yet taken, the costliest first ([`Source::cost_rank`]),
+    /// so that the longest column does not wait behind others on one thread.
     pub fn push(&mut self, pool: Option<&rayon::ThreadPool>, runs: &[Labels]) -> Result<()> {
-        let (h, columns) = (self.h, &mut self.columns);
-        let mut run = move || -> Result<()> {
-            columns
-                .par_iter_mut()
-                .map(|(source, w)| runs.iter().try_for_each(|r| feed(w, *source, r, h)))
-                .collect()
+        let h = self.h;
+        let mut order: Vec<&mut (Source, ChunkWriter)> = self.columns.iter_mut().collect();
+        order.sort_by_key(|(s, _)| s.cost_rank());
+        let jobs: Vec<Mutex<&mut (Source, ChunkWriter)>> =
+            order.into_iter().map(Mutex::new).collect();
+        let next = AtomicUsize::new(0);
+        let work = || -> Result<()> {
+            while let Some(job) = jobs.get(next.fetch_add(1, Ordering::Relaxed)) {
+                let mut job = job.lock().expect("a column is taken by one thread");
+                let (source, w) = &mut **job;
+                runs.iter().try_for_each(|r| feed(w, *source, r, h))?;
+            }
+            Ok(())
         };
         match pool {
-            Some(pool) => pool.install(run),
-            None => run(),
+            Some(pool) => pool.broadcast(|_| work()).into_iter().collect(),
+            None => work(),
         }
     }
 
