@@ -539,8 +539,11 @@ impl PlaneIndex {
         let leaf = |l: u32| leaf_of(tree, l);
         let runs: Vec<Labels> = range
             .into_par_iter()
-            // The buffers are kept from plane to plane (each run of planes a thread takes
-            // has its own): allocated anew, every plane's pages were faulted in again.
+            // Jobs of at most PLANES_PER_JOB planes, so that the last one to end does not
+            // keep the other threads waiting long.
+            .with_max_len(PLANES_PER_JOB)
+            // The buffers are kept from plane to plane (each job has its own): allocated
+            // anew, every plane's pages were faulted in again.
             .map_init(PlaneBuffers::default, |buffers, z| {
                 let i = z as usize - lo;
                 let leaves = &bucket[offsets[i]..offsets[i + 1]];
@@ -810,8 +813,12 @@ fn radix(
     }
 }
 
-/// The buffers for labelling a plane, kept from plane to plane by each run of planes a
-/// thread takes: the sort keys, their radix scratch, the corners waiting in a row, a
+/// The most planes one parallel job of [`PlaneIndex::label`] labels: on truck x2 at depth
+/// 10 (1,025 planes), 16 made the labelling on 2 threads 4-7 % faster (the last job ends
+/// sooner after the others) and kept it the same on one (docs/PERFORMANCE.md).
+const PLANES_PER_JOB: usize = 16;
+
+/// The buffers for labelling a plane, kept from plane to plane by each job of planes: the sort keys, their radix scratch, the corners waiting in a row, a
 /// corner's surface cells and their triangles, and the plane's rows before they are copied
 /// out at their exact size.
 #[derive(Default)]
