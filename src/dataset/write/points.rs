@@ -113,7 +113,7 @@ impl PointsChunks {
     }
 
     /// Appends the rows of `runs`, in order, the columns in parallel on `pool`: each thread
-    /// takes the next column not yet taken, the costliest first ([`Source::cost_rank`]),
+    /// takes the next column not yet taken, the costliest first (by a fixed rank per column),
     /// so that the longest column does not wait behind others on one thread.
     pub fn push(&mut self, pool: Option<&rayon::ThreadPool>, runs: &[Labels]) -> Result<()> {
         let h = self.h;
