@@ -141,21 +141,6 @@ struct Out {
 }
 
 impl Out {
-    /// Joins `parts` in order into one, each vector allocated once at its exact size.
-    fn join(parts: Vec<Out>) -> Out {
-        let mut out = Out {
-            surface: Vec::with_capacity(parts.iter().map(|p| p.surface.len()).sum()),
-            offsets: Vec::with_capacity(parts.iter().map(|p| p.offsets.len()).sum::<usize>() + 1),
-            tris: Vec::with_capacity(parts.iter().map(|p| p.tris.len()).sum()),
-            empty: Vec::with_capacity(parts.iter().map(|p| p.empty.len()).sum()),
-            pending: 0,
-        };
-        for p in parts {
-            out.append(p);
-        }
-        out
-    }
-
     fn shrink(&mut self) {
         self.surface.shrink_to_fit();
         self.offsets.shrink_to_fit();
@@ -179,20 +164,20 @@ impl Out {
 #[derive(Default)]
 struct Sink {
     out: Out,
-    pending: Option<Out>,
+    pending: Option<Vec<Out>>,
 }
 
 impl Sink {
-    /// Appends the subtree `build` gives, after the one before it.
-    fn subtree(&mut self, build: impl FnOnce() -> Out + Send) {
-        let part = match self.pending.take() {
+    /// Appends the subtree `build` gives (its parts, in order), after the one before it.
+    fn subtree(&mut self, build: impl FnOnce() -> Vec<Out> + Send) {
+        let parts = match self.pending.take() {
             Some(before) => {
                 let out = &mut self.out;
-                rayon::join(build, || out.append(before)).0
+                rayon::join(build, || before.into_iter().for_each(|p| out.append(p))).0
             }
             None => build(),
         };
-        self.pending = Some(part);
+        self.pending = Some(parts);
     }
 
     /// Appends an empty leaf, after the subtree before it.
@@ -202,7 +187,7 @@ impl Sink {
     }
 
     fn flush(&mut self) {
-        if let Some(part) = self.pending.take() {
+        for part in self.pending.take().into_iter().flatten() {
             self.out.append(part);
         }
     }
@@ -434,13 +419,15 @@ impl Ctx<'_> {
         }
     }
 
-    /// The leaves below an occupied cell.
-    fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Out {
+    /// The leaves below an occupied cell, as parts in order: the parallel levels pass their
+    /// children's parts up as they are, so a leaf is copied once, into the tree (by
+    /// [`Sink`]), not once more at every parallel level.
+    fn subtree(&self, min: [u32; 3], level: u8, tris: &[u32]) -> Vec<Out> {
         if level < PARALLEL_LEVELS && level < self.depth {
             let mut children: [Vec<u32>; 8] = Default::default();
             self.split_mesh(min, level, tris, &mut children);
             let half = 1u32 << (self.depth - level - 1);
-            let parts: Vec<Out> = children
+            let parts: Vec<Vec<Out>> = children
                 .into_par_iter()
                 .enumerate()
                 .map(|(c, list)| {
@@ -451,17 +438,17 @@ impl Ctx<'_> {
                             min: cm.map(|v| v as u16),
                             level: level + 1,
                         });
-                        o
+                        vec![o]
                     } else {
                         self.subtree(cm, level + 1, &list)
                     }
                 })
                 .collect();
             if self.over.load(Ordering::Relaxed) {
-                // Past the limit: the parts are dropped, not joined (twice their size).
-                return Out::default();
+                // Past the limit: the parts are dropped, not kept.
+                return Vec::new();
             }
-            Out::join(parts)
+            parts.into_iter().flatten().collect()
         } else {
             let mut out = Out::default();
             let mut scratch: Vec<[Vec<u32>; 8]> =
@@ -488,7 +475,7 @@ impl Ctx<'_> {
             self.serial(min, level, &sub, &local, &mut scratch, &mut out);
             self.flush(&mut out);
             out.shrink();
-            out
+            vec![out]
         }
     }
 
