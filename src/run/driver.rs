@@ -15,6 +15,7 @@ use crate::dataset::params::Params;
 use crate::dataset::read;
 use crate::dataset::schema::{self, keys};
 use crate::dataset::write::files::is_temp_name;
+use crate::dataset::write::points::{PointsEncoding, points_descriptor};
 use crate::dataset::write::tables::{self, TABLES};
 use crate::dataset::write::{
     Guard, Layout, RankStats, RankWriter, ShapeFailure, ShapeOutput, ShardInfo, Stage, WriteError,
@@ -543,6 +544,14 @@ fn feed(
     let writer_thread = spawn_writer(writer, progress, res_rx, tok_tx, abort.clone())?;
 
     let params = Arc::new(opts.params.clone());
+    // Workers encode their shapes' points rows as they label them; the writer copies them.
+    let encode =
+        Arc::new(PointsEncoding {
+            schema: Arc::new(points_descriptor(opts.params.xyz).map_err(|e| {
+                RunError::Internal(format!("the points schema (please report): {e}"))
+            })?),
+            zstd_level: opts.zstd_level,
+        });
     let mut started = 0u64;
     for (idx, job) in first.into_iter().chain(todo).enumerate() {
         // A closed token channel means the writer failed: stop feeding.
@@ -552,13 +561,14 @@ fn feed(
         started += 1;
         let tx = res_tx.clone();
         let params = params.clone();
+        let encode = encode.clone();
         let abort = abort.clone();
         let planned = opts.planned.as_ref().and_then(|m| m.get(&job.id)).copied();
         pool.spawn(move || {
             let outcome = if abort.load(Ordering::SeqCst) {
                 Outcome::Aborted
             } else {
-                run_one(&job, &params, planned.as_ref(), &limit)
+                run_one(&job, (&params, &encode), planned.as_ref(), &limit)
             };
             let _ = tx.send((idx, outcome));
         });
@@ -792,7 +802,7 @@ impl WriterState {
 /// after, so a file rewritten while it is read is caught too) fails at stage load.
 fn run_one(
     job: &ShapeJob,
-    params: &Params,
+    (params, encode): (&Params, &PointsEncoding),
     planned: Option<&Stamp>,
     limit: &MemoryShare,
 ) -> Outcome {
@@ -810,7 +820,7 @@ fn run_one(
         return changed(e);
     }
     let result = catch_unwind(AssertUnwindSafe(|| {
-        process::process_within(job, params, Some(limit))
+        process::process_within(job, params, Some(limit), Some(encode))
     }));
     if let Err(e) = check() {
         return changed(e);

@@ -4,6 +4,7 @@
 use crate::dataset::params::Params;
 use crate::dataset::write::TableRows;
 use crate::dataset::write::hashing::sha256_hex;
+use crate::dataset::write::points::{PointsChunks, PointsEncoding};
 use crate::dataset::write::tables;
 use crate::dataset::write::{
     Deferred, MemoryShare, Rows, ShapeOutput, ShapeRecord, Stage, StageTimes,
@@ -94,6 +95,14 @@ pub enum ProcessError {
         /// What failed.
         message: String,
     },
+    /// The points rows could not be encoded (a bug, or zstd out of memory).
+    #[error("{file}: encoding the points rows: {message}")]
+    Encode {
+        /// Source of the shape.
+        file: String,
+        /// What failed.
+        message: String,
+    },
 }
 
 impl ProcessError {
@@ -107,7 +116,7 @@ impl ProcessError {
             // The normalisation put the shape outside the cube.
             ProcessError::NoSurface { .. } => Stage::Normalise,
             ProcessError::Memory { .. } => Stage::Label,
-            ProcessError::Tables { .. } => Stage::Write,
+            ProcessError::Tables { .. } | ProcessError::Encode { .. } => Stage::Write,
             ProcessError::Views { .. } => Stage::Views,
         }
     }
@@ -358,15 +367,71 @@ fn octree_cleaned(
     Ok((l, bvh))
 }
 
+/// Planes a shape's labelling is split into when a worker encodes its rows
+/// ([`label_and_encode`]): each range is encoded while the next is labelled.
+const ENCODED_RANGES: u64 = 8;
+
+/// Labels a shape's planes a range at a time (about an eighth of its rows each) and encodes
+/// each range into the points column chunks while the next is labelled, on the caller's
+/// pool. The chunks' bytes are those the writer would encode from the whole rows (pages
+/// are cut by row count); the label counts are in the result.
+fn label_and_encode(
+    tree: &crate::field::octree::Octree,
+    index: &label::PlaneIndex,
+    surface: &Surface<'_>,
+    params: &Params,
+    enc: &PointsEncoding,
+    shape: &str,
+) -> parquet::errors::Result<Rows> {
+    let n = index.planes();
+    let total: u64 = (0..n).map(|z| index.rows_bound(z)).sum();
+    let step = total.div_ceil(ENCODED_RANGES).max(1);
+    let (mut ranges, mut start, mut acc) = (Vec::new(), 0u32, 0u64);
+    for z in 0..n {
+        acc += index.rows_bound(z);
+        if acc >= step || z + 1 == n {
+            ranges.push(start..z + 1);
+            (start, acc) = (z + 1, 0);
+        }
+    }
+    let mut chunks = PointsChunks::new(&enc.schema, (shape, params.depth), enc.zstd_level, None)?;
+    let mut counts = [0u64; 3];
+    let mut pending: Option<label::Planes> = None;
+    let mut push = |chunks: &mut PointsChunks, p: Option<label::Planes>| match p {
+        Some(p) => {
+            for (a, b) in counts.iter_mut().zip(p.counts()) {
+                *a += b;
+            }
+            chunks.push(None, p.runs())
+        }
+        None => Ok(()),
+    };
+    for r in ranges {
+        let before = pending.take();
+        let (planes, pushed) = rayon::join(
+            || index.label(tree, surface, params.closest, r),
+            || push(&mut chunks, before),
+        );
+        pushed?;
+        pending = Some(planes);
+    }
+    push(&mut chunks, pending)?;
+    Ok(Rows::Encoded {
+        chunks: Box::new(chunks.close(None)?),
+        counts,
+    })
+}
+
 /// The rows of a shape with its octree built: labelled now when they fit in `limit`'s
-/// share (or without a limit), left to the writer to label plane by plane when only that
-/// fits, else the error naming the limit. Adds the labelling time to `times`.
+/// share (or without a limit), and encoded too with `encode`; left to the writer to label
+/// plane by plane when only that fits, else the error naming the limit. Adds the
+/// labelling time to `times`.
 fn shape_rows(
     l: Labelled<()>,
     bvh: Option<ClosestBvh>,
     params: &Params,
-    limit: Option<&MemoryShare>,
-    file: &str,
+    (limit, encode): (Option<&MemoryShare>, Option<&PointsEncoding>),
+    (file, shape): (&str, &str),
 ) -> Result<(Rows, f64), ProcessError> {
     let t = Instant::now();
     let index = label::PlaneIndex::new(&l.tree);
@@ -393,8 +458,17 @@ fn shape_rows(
                 normals: &normals,
                 bvh: bvh.as_ref(),
             };
-            let rows = index.label(&l.tree, &surface, params.closest, 0..index.planes());
-            Ok((Rows::Planes(rows), t.elapsed().as_secs_f64()))
+            let rows = match encode {
+                Some(enc) => label_and_encode(&l.tree, &index, &surface, params, enc, shape)
+                    .map_err(|e| ProcessError::Encode {
+                        file: file.to_string(),
+                        message: e.to_string(),
+                    })?,
+                None => {
+                    Rows::Planes(index.label(&l.tree, &surface, params.closest, 0..index.planes()))
+                }
+            };
+            Ok((rows, t.elapsed().as_secs_f64()))
         }
         memory::Fit::PlaneByPlane => {
             let labeller = label::PlaneLabeller::new(
@@ -427,16 +501,18 @@ fn shape_rows(
 /// Processes one shape with no memory bound. A 3D-FRONT shape is oriented as a scene
 /// whatever `params` says.
 pub fn process(job: &ShapeJob, params: &Params) -> Result<ShapeOutput, ProcessError> {
-    process_within(job, params, None)
+    process_within(job, params, None, None)
 }
 
 /// Processes one shape within `limit` (its share of `--max-memory`): its rows labelled at
-/// once when they fit, else left to the writer to label plane by plane, else an error
-/// naming the limit ([`memory::fit`]).
+/// once when they fit (and with `encode`, encoded into the points column chunks as they
+/// are labelled), else left to the writer to label plane by plane, else an error naming
+/// the limit ([`memory::fit`]).
 pub fn process_within(
     job: &ShapeJob,
     params: &Params,
     limit: Option<&MemoryShare>,
+    encode: Option<&PointsEncoding>,
 ) -> Result<ShapeOutput, ProcessError> {
     let file = job.origin.describe();
     let t0 = Instant::now();
@@ -479,9 +555,11 @@ pub fn process_within(
         source_sha256,
         warnings,
     };
-    let (labels, label_s) = shape_rows(l, bvh, params, limit, &file)?;
-    if let Rows::Planes(p) = &labels {
-        record.counts = p.counts();
+    let (labels, label_s) = shape_rows(l, bvh, params, (limit, encode), (&file, &job.id))?;
+    match &labels {
+        Rows::Planes(p) => record.counts = p.counts(),
+        Rows::Encoded { counts, .. } => record.counts = *counts,
+        Rows::Deferred(_) => {}
     }
     record.times.label = label_s;
     record.times.total = t0.elapsed().as_secs_f64();

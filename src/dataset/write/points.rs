@@ -5,7 +5,9 @@
 use super::chunk::{self, ChunkWriter, Kind};
 use super::record::{Deferred, ShapeRecord, human_bytes};
 use super::spill::PageSink;
+use super::spill::Pages;
 use crate::field::label::{Labels, Planes};
+use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::{ParquetError, Result};
 use parquet::file::writer::SerializedRowGroupWriter;
 use parquet::schema::types::SchemaDescriptor;
@@ -74,11 +76,12 @@ pub struct PointsChunks {
 }
 
 impl PointsChunks {
-    /// Writers of every column of `schema` for the shape of `record`, compressed at zstd
-    /// `level`; with `spill`, (folder, name prefix), their pages go to temporary files.
+    /// Writers of every column of `schema` for shape `shape_id` of octree depth `depth`,
+    /// compressed at zstd `level`; with `spill`, (folder, name prefix), their pages go to
+    /// temporary files.
     pub fn new(
         schema: &SchemaDescriptor,
-        record: &ShapeRecord,
+        (shape_id, depth): (&str, u8),
         level: i32,
         spill: Option<(&Path, &str)>,
     ) -> Result<Self> {
@@ -86,8 +89,8 @@ impl PointsChunks {
             .columns()
             .iter()
             .map(|descr| {
-                let (source, kind) = Source::of(descr.name(), &record.shape_id, record.depth)
-                    .ok_or_else(|| {
+                let (source, kind) =
+                    Source::of(descr.name(), shape_id, depth).ok_or_else(|| {
                         ParquetError::General(format!("no points column {}", descr.name()))
                     })?;
                 let sink = match spill {
@@ -99,7 +102,7 @@ impl PointsChunks {
             .collect::<Result<_>>()?;
         Ok(Self {
             columns,
-            h: 1.0 / (1u64 << record.depth) as f64,
+            h: 1.0 / (1u64 << depth) as f64,
         })
     }
 
@@ -112,9 +115,10 @@ impl PointsChunks {
             .sum()
     }
 
-    /// Appends the rows of `runs`, in order, the columns in parallel on `pool`: each thread
-    /// takes the next column not yet taken, the costliest first (by a fixed rank per column),
-    /// so that the longest column does not wait behind others on one thread.
+    /// Appends the rows of `runs`, in order, the columns in parallel on `pool` (or, without
+    /// one, on the caller's rayon pool): each thread takes the next column not yet taken,
+    /// the costliest first (by a fixed rank per column), so that the longest column does
+    /// not wait behind others on one thread.
     pub fn push(&mut self, pool: Option<&rayon::ThreadPool>, runs: &[Labels]) -> Result<()> {
         let h = self.h;
         let mut order: Vec<&mut (Source, ChunkWriter)> = self.columns.iter_mut().collect();
@@ -132,16 +136,14 @@ impl PointsChunks {
         };
         match pool {
             Some(pool) => pool.broadcast(|_| work()).into_iter().collect(),
-            None => work(),
+            // Inside the caller's pool (a worker labelling the next planes meanwhile): one
+            // task per column, which its threads take as they come free.
+            None => (0..jobs.len()).into_par_iter().map(|_| work()).collect(),
         }
     }
 
-    /// Closes every column (in parallel on `pool`) and copies them into `group`, in order.
-    pub fn close_into<W: Write + Send>(
-        self,
-        pool: Option<&rayon::ThreadPool>,
-        group: &mut SerializedRowGroupWriter<'_, W>,
-    ) -> Result<()> {
+    /// Closes every column (in parallel on `pool`, or the caller's pool).
+    pub fn close(self, pool: Option<&rayon::ThreadPool>) -> Result<Encoded> {
         let close = || -> Vec<_> {
             self.columns
                 .into_par_iter()
@@ -152,10 +154,57 @@ impl PointsChunks {
             Some(pool) => pool.install(close),
             None => close(),
         };
-        closed
-            .into_iter()
-            .try_for_each(|c| c.and_then(|c| chunk::append(group, c)))
+        Ok(Encoded {
+            chunks: closed.into_iter().collect::<Result<_>>()?,
+        })
     }
+}
+
+/// A shape's points column chunks, closed: to copy into a row group of a file with the same
+/// schema.
+pub struct Encoded {
+    chunks: Vec<(ColumnCloseResult, Pages)>,
+}
+
+impl std::fmt::Debug for Encoded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Encoded")
+            .field("columns", &self.chunks.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Encoded {
+    /// Rows of the chunks.
+    pub fn rows(&self) -> u64 {
+        self.chunks.first().map_or(0, |(c, _)| c.rows_written)
+    }
+
+    /// Copies the chunks into `group`, in order (they are its columns, all of them).
+    pub fn append_to<W: Write + Send>(
+        self,
+        group: &mut SerializedRowGroupWriter<'_, W>,
+    ) -> Result<()> {
+        self.chunks
+            .into_iter()
+            .try_for_each(|c| chunk::append(group, c))
+    }
+}
+
+/// How a worker encodes a shape's points column chunks itself, for the run's writer to
+/// copy: the shards' schema ([`points_descriptor`]) and zstd level.
+#[derive(Clone, Debug)]
+pub struct PointsEncoding {
+    /// The points table's Parquet schema.
+    pub schema: std::sync::Arc<SchemaDescriptor>,
+    /// zstd level of the shards.
+    pub zstd_level: i32,
+}
+
+/// The points table's Parquet schema, as the shards' files have it (their Arrow schema
+/// converted), for encoding a shape's chunks away from the file.
+pub fn points_descriptor(xyz: bool) -> Result<SchemaDescriptor> {
+    parquet::arrow::ArrowSchemaConverter::new().convert(&crate::dataset::schema::points_schema(xyz))
 }
 
 /// Appends one run's values of `source` to `w`.
@@ -331,18 +380,19 @@ mod tests {
             .unwrap()
             .into_serialized_writer()
             .unwrap();
-        let record = ShapeRecord {
-            shape_id: "shape-7".into(),
-            depth: DEPTH,
-            ..Default::default()
-        };
+        // Encoded against the schema converted on its own, as a worker does: the file's
+        // row group takes the chunks only if the two are the same.
+        let schema = points_descriptor(true).unwrap();
+        assert_eq!(&schema, writer.schema_descr());
         let spill = spill.map(|d| (d, "test"));
-        let mut chunks = PointsChunks::new(writer.schema_descr(), &record, 3, spill).unwrap();
+        let mut chunks = PointsChunks::new(&schema, ("shape-7", DEPTH), 3, spill).unwrap();
         for batch in runs.chunks(per_push) {
             chunks.push(None, batch).unwrap();
         }
+        let encoded = chunks.close(None).unwrap();
+        assert_eq!(encoded.rows(), ROWS as u64);
         let mut group = writer.next_row_group().unwrap();
-        chunks.close_into(None, &mut group).unwrap();
+        encoded.append_to(&mut group).unwrap();
         group.close().unwrap();
         writer.into_inner().unwrap()
     }

@@ -111,6 +111,14 @@ pub enum Rows {
     Planes(Planes),
     /// The labeller of a shape written plane by plane.
     Deferred(Box<Deferred>),
+    /// Every row, already encoded into the points table's column chunks (by the worker,
+    /// each range of planes while it labelled the next).
+    Encoded {
+        /// The chunks.
+        chunks: Box<super::points::Encoded>,
+        /// Rows per label: `[inside, outside, null]`.
+        counts: [u64; 3],
+    },
 }
 
 impl Rows {
@@ -118,7 +126,7 @@ impl Rows {
     pub fn len(&self) -> usize {
         match self {
             Rows::Planes(p) => p.len(),
-            Rows::Deferred(_) => 0,
+            Rows::Deferred(_) | Rows::Encoded { .. } => 0,
         }
     }
 

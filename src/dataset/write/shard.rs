@@ -336,28 +336,35 @@ impl RankWriter {
         let dir = tmp.parent().map(PathBuf::from).unwrap_or_default();
         let prefix = format!("{}-{:03}", self.opts.rank, open.seq);
         let spill = matches!(labels, Rows::Deferred(_)).then_some((dir.as_path(), prefix.as_str()));
-        let mut chunks = PointsChunks::new(
-            open.writer.schema_descr(),
-            &record,
-            self.opts.zstd_level,
-            spill,
-        )
-        .map_err(perr)?;
         let pool = self.pool.as_ref();
-        let rows = match labels {
+        let new_chunks = || {
+            PointsChunks::new(
+                open.writer.schema_descr(),
+                (&record.shape_id, record.depth),
+                self.opts.zstd_level,
+                spill,
+            )
+        };
+        let encoded = match labels {
+            Rows::Encoded { chunks, .. } => *chunks,
             Rows::Planes(planes) => {
+                let mut chunks = new_chunks().map_err(perr)?;
                 chunks.push(pool, planes.runs()).map_err(perr)?;
-                planes.len() as u64
+                drop(planes);
+                chunks.close(pool).map_err(perr)?
             }
             Rows::Deferred(d) => {
                 let label_pool = self.label_pool.as_ref().expect("built above");
+                let mut chunks = new_chunks().map_err(perr)?;
                 chunks
                     .push_deferred(pool, label_pool, &mut record, *d)
-                    .map_err(|e| deferred_error(e, &tmp))?
+                    .map_err(|e| deferred_error(e, &tmp))?;
+                chunks.close(pool).map_err(perr)?
             }
         };
+        let rows = encoded.rows();
         let mut group = open.writer.next_row_group().map_err(perr)?;
-        chunks.close_into(pool, &mut group).map_err(perr)?;
+        encoded.append_to(&mut group).map_err(perr)?;
         group.close().map_err(perr)?;
         for shard in &mut open.tables {
             let rows = tables
