@@ -367,9 +367,13 @@ fn octree_cleaned(
     Ok((l, bvh))
 }
 
-/// Planes a shape's labelling is split into when a worker encodes its rows
+/// Ranges a shape's planes are split into at most when a worker encodes its rows
 /// ([`label_and_encode`]): each range is encoded while the next is labelled.
 const ENCODED_RANGES: u64 = 8;
+
+/// The fewest rows (bound) a range holds: smaller shapes are labelled in fewer ranges, each
+/// range's labelling ending in a wait for its slowest job.
+const ENCODED_RANGE_ROWS: u64 = 1 << 22;
 
 /// Labels a shape's planes a range at a time (about an eighth of its rows each) and encodes
 /// each range into the points column chunks while the next is labelled, on the caller's
@@ -385,7 +389,7 @@ fn label_and_encode(
 ) -> parquet::errors::Result<Rows> {
     let n = index.planes();
     let total: u64 = (0..n).map(|z| index.rows_bound(z)).sum();
-    let step = total.div_ceil(ENCODED_RANGES).max(1);
+    let step = total.div_ceil(ENCODED_RANGES).max(ENCODED_RANGE_ROWS);
     let (mut ranges, mut start, mut acc) = (Vec::new(), 0u32, 0u64);
     for z in 0..n {
         acc += index.rows_bound(z);
