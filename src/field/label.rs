@@ -818,9 +818,10 @@ fn radix(
 /// sooner after the others) and kept it the same on one (docs/PERFORMANCE.md).
 const PLANES_PER_JOB: usize = 16;
 
-/// The buffers for labelling a plane, kept from plane to plane by each job of planes: the sort keys, their radix scratch, the corners waiting in a row, a
-/// corner's surface cells and their triangles, and the plane's rows before they are copied
-/// out at their exact size.
+/// The buffers for labelling a plane, kept from plane to plane by each job of planes: the
+/// sort keys, their radix scratch, the corners waiting in a row, a corner's surface cells
+/// and their triangles, and the plane's rows before they are copied out at their exact
+/// size.
 #[derive(Default)]
 struct PlaneBuffers {
     keys: Vec<u64>,

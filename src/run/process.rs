@@ -375,7 +375,8 @@ const ENCODED_RANGES: u64 = 8;
 /// range's labelling ending in a wait for its slowest job.
 const ENCODED_RANGE_ROWS: u64 = 1 << 22;
 
-/// Labels a shape's planes a range at a time (about an eighth of its rows each) and encodes
+/// Labels a shape's planes a range at a time (at most [`ENCODED_RANGES`] ranges, each of at
+/// least [`ENCODED_RANGE_ROWS`] rows by their bound) and encodes
 /// each range into the points column chunks while the next is labelled, on the caller's
 /// pool. The chunks' bytes are those the writer would encode from the whole rows (pages
 /// are cut by row count); the label counts are in the result.

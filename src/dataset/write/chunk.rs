@@ -115,6 +115,8 @@ pub struct ChunkWriter {
     /// The open page: its values (`Small`), its plain bytes (`Lattice`, `Float`), nothing
     /// (`Constant`).
     page: Vec<u8>,
+    /// A dictionary-encoded page's body, kept from page to page.
+    scratch: Vec<u8>,
     page_rows: usize,
     page_min_max: Option<MinMax>,
     totals: Totals,
@@ -132,6 +134,7 @@ impl ChunkWriter {
             compressor: zstd::bulk::Compressor::new(level).map_err(zstd_error)?,
             sink: TrackedWrite::new(sink),
             page: Vec::new(),
+            scratch: Vec::new(),
             page_rows: 0,
             page_min_max: None,
             totals: Totals {
@@ -189,9 +192,9 @@ impl ChunkWriter {
     }
 
     /// Bytes of rows this writer holds in memory: its open page (at most [`PAGE_ROWS`]
-    /// values) and the encoded pages not spilled.
+    /// values), its encoded body, and the encoded pages not spilled.
     pub fn memory_size(&self) -> usize {
-        self.page.capacity() + self.sink.inner().memory_size()
+        self.page.capacity() + self.scratch.capacity() + self.sink.inner().memory_size()
     }
 
     /// Appends `n` rows of a [`Kind::Constant`] column.
@@ -281,11 +284,13 @@ impl ChunkWriter {
         if rows == 0 {
             return Ok(());
         }
-        let (body, encoding) = match &self.kind {
+        let scratch = &mut self.scratch;
+        scratch.clear();
+        let (body, encoding): (&[u8], _) = match &self.kind {
             Kind::Constant(_) => {
-                let mut b = vec![0u8];
-                hybrid::rle(0, rows, 0, &mut b);
-                (b, Encoding::RLE_DICTIONARY)
+                scratch.push(0);
+                hybrid::rle(0, rows, 0, scratch);
+                (scratch, Encoding::RLE_DICTIONARY)
             }
             Kind::Small { max } => {
                 if let Some(MinMax::Int(_, hi)) = self.page_min_max
@@ -297,15 +302,17 @@ impl ChunkWriter {
                     )));
                 }
                 let width = hybrid::bit_width(*max as u32);
-                let mut b = Vec::with_capacity(1 + rows * width as usize / 8 + 16);
-                b.push(width);
-                hybrid::encode(&self.page, width, &mut b);
-                (b, Encoding::RLE_DICTIONARY)
+                scratch.push(width);
+                hybrid::encode(&self.page, width, scratch);
+                (scratch, Encoding::RLE_DICTIONARY)
             }
-            Kind::Lattice | Kind::Float { .. } => (std::mem::take(&mut self.page), Encoding::PLAIN),
+            // The open page's own bytes; it is cleared, not reallocated, for the next page.
+            Kind::Lattice | Kind::Float { .. } => (&self.page, Encoding::PLAIN),
         };
+        let uncompressed = body.len();
+        let compressed = self.compressor.compress(body).map_err(zstd_error)?;
         let page = Page::DataPage {
-            buf: Bytes::from(self.compress(&body)?),
+            buf: Bytes::from(compressed),
             num_values: rows as u32,
             encoding,
             def_level_encoding: Encoding::RLE,
@@ -314,7 +321,7 @@ impl ChunkWriter {
         };
         let spec = self
             .page_writer()
-            .write_page(CompressedPage::new(page, body.len()))?;
+            .write_page(CompressedPage::new(page, uncompressed))?;
         let t = &mut self.totals;
         t.offset_index
             .append_offset_and_size(spec.offset as i64, spec.compressed_size as i32);

@@ -246,19 +246,19 @@ impl PointsChunks {
     /// Labels a deferred shape a range of planes at a time (on `label_pool`), each range as
     /// large as its share allows once the fixed bytes and the rows encoded so far are
     /// counted, and encodes it before the next. Sets the record's counts and adds the
-    /// labelling time; returns the rows written.
+    /// labelling time.
     pub fn push_deferred(
         &mut self,
         pool: Option<&rayon::ThreadPool>,
         label_pool: &rayon::ThreadPool,
         record: &mut ShapeRecord,
         d: Deferred,
-    ) -> std::result::Result<u64, DeferredError> {
+    ) -> std::result::Result<(), DeferredError> {
         let t = std::time::Instant::now();
         let index = &d.labeller.index;
         let n = index.planes();
         let share = d.limit.bytes();
-        let (mut z, mut rows, mut counts) = (0u32, 0u64, [0u64; 3]);
+        let (mut z, mut counts) = (0u32, [0u64; 3]);
         while z < n {
             let encoded = self.memory_size();
             let avail = share.saturating_sub(d.fixed + encoded);
@@ -288,7 +288,6 @@ impl PointsChunks {
             for (a, b) in counts.iter_mut().zip(planes.counts()) {
                 *a += b;
             }
-            rows += planes.len() as u64;
             self.push(pool, planes.runs())
                 .map_err(DeferredError::Parquet)?;
             z = end;
@@ -297,7 +296,7 @@ impl PointsChunks {
         let secs = t.elapsed().as_secs_f64();
         record.times.label += secs;
         record.times.total += secs;
-        Ok(rows)
+        Ok(())
     }
 }
 

@@ -122,7 +122,7 @@ pub enum Rows {
 }
 
 impl Rows {
-    /// Rows held now (none for a deferred shape).
+    /// Rows held now, unencoded (none for a deferred shape or an encoded one).
     pub fn len(&self) -> usize {
         match self {
             Rows::Planes(p) => p.len(),
