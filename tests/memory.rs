@@ -399,3 +399,40 @@ fn bad_max_memory_values_are_refused_naming_the_flag() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("[run] max_memory"), "{err}");
 }
+
+#[test]
+fn the_column_writers_are_counted_at_the_run_s_zstd_level() {
+    // zstd's context grows with the level: about 1.3 MB a column at the default level 3 and
+    // 9.7 MB at 19. The disk fails at 20 MB either way; the figure its error gives for the
+    // mesh, octree, plane index and column writers must grow by the contexts of its columns
+    // (at least eight), not stay that of the default level.
+    let dir = tempfile::tempdir().unwrap();
+    let fixed = |level: &str| {
+        let args = [
+            "--threads",
+            "2",
+            "--in-flight",
+            "1",
+            "--max-memory",
+            "20M",
+            "--zstd-level",
+            level,
+        ];
+        let (out, o) = label(
+            dir.path(),
+            &format!("level{level}"),
+            &["topology/disk.obj"],
+            &args,
+        );
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let lines = failures(&out);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        let e = lines[0]["error"].as_str().unwrap();
+        parse_bytes(between(e, "plane index take ", " with the column writers"))
+    };
+    let (default, high) = (fixed("3"), fixed("19"));
+    assert!(
+        high >= default + 8 * 8_000_000,
+        "level 19: {high} B, level 3: {default} B"
+    );
+}

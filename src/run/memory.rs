@@ -7,6 +7,7 @@
 //! never later; the bytes written are the same either way.
 
 use crate::dataset::write::MemoryShare;
+use crate::dataset::write::chunk::writer_bytes;
 use crate::dataset::write::record::human_bytes;
 use crate::field::label::{PlaneIndex, ROW_BYTES};
 use crate::field::octree::Octree;
@@ -63,16 +64,11 @@ pub enum Fit {
     Over(String),
 }
 
-/// Bytes the writer's column writers of one shape hold besides the rows they hold, per
-/// column: the compressed copy of a page (half a MiB at most,
-/// [`PAGE_ROWS`](crate::dataset::write::chunk::PAGE_ROWS) plain values) and zstd's context
-/// (1.3 MB at the default level 3, measured; about 10 MB at level 19, which this does not
-/// cover). The open pages are counted with the rows, as the writer goes.
-pub const WRITER_BYTES_PER_COLUMN: u64 = 2 << 20;
-
 /// Bytes a shape holds whatever its rows: the normalised mesh, its pseudo-normals, the BVH
 /// (global closest points), the octree and its plane index, and the column writers of its
-/// `columns` columns.
+/// `columns` columns at zstd level `zstd_level` ([`writer_bytes`]: a page's compressed
+/// copy and zstd's context, which grows with the level; the open pages are counted with
+/// the rows, as they are written).
 #[allow(clippy::too_many_arguments)]
 pub fn fixed_bytes(
     positions: &[DVec3],
@@ -81,13 +77,13 @@ pub fn fixed_bytes(
     bvh: Option<&ClosestBvh>,
     tree: &Octree,
     index: &PlaneIndex,
-    columns: usize,
+    (columns, zstd_level): (usize, i32),
 ) -> u64 {
     let v = 24 * positions.len() as u64;
     let t = 12 * triangles.len() as u64 + normals.bytes();
     // A BVH holds a node and a reordered triangle per triangle, about 64 bytes each.
     let b = bvh.map_or(0, |_| 64 * triangles.len() as u64);
-    v + t + b + tree.bytes() + index.bytes() + WRITER_BYTES_PER_COLUMN * columns as u64
+    v + t + b + tree.bytes() + index.bytes() + writer_bytes(zstd_level) * columns as u64
 }
 
 /// Decides how a shape with `fixed` bytes and the planes of `index` is labelled within

@@ -25,9 +25,32 @@ use parquet::file::statistics::{Statistics, ValueStatistics};
 use parquet::file::writer::{SerializedPageWriter, SerializedRowGroupWriter, TrackedWrite};
 use parquet::schema::types::ColumnDescPtr;
 use std::io::Write;
+use std::sync::OnceLock;
 
 /// Rows per data page (half a megabyte of plain `INT32` values).
 pub const PAGE_ROWS: usize = 1 << 17;
+
+/// Bytes one column writer holds besides its rows at zstd `level`: a page's compressed
+/// copy (at most a page of plain values, half a MiB) and zstd's context as it is after
+/// compressing a full page at that level. The context grows with the level (0.6 MB at 1,
+/// 1.3 MB at the default 3, 9.7 MB from 18 up, with the zstd of this build), so it is
+/// measured, once per level per process (a page of zeros, a few milliseconds at most),
+/// rather than written down. A level zstd refuses counts as 16 MiB, more than any level
+/// takes.
+pub fn writer_bytes(level: i32) -> u64 {
+    static MEASURED: [OnceLock<u64>; 23] = [const { OnceLock::new() }; 23];
+    let level = level.clamp(1, 22);
+    *MEASURED[level as usize].get_or_init(|| {
+        let page = vec![0u8; 4 * PAGE_ROWS];
+        let context = zstd::bulk::Compressor::new(level).and_then(|mut c| {
+            c.compress(&page)?;
+            Ok(c.context_mut().sizeof() as u64)
+        });
+        // zstd's largest context is under 10 MB.
+        let context = context.unwrap_or(16 << 20);
+        page.len() as u64 + context
+    })
+}
 
 /// What a points column holds, and so how its pages encode it.
 #[derive(Clone, Debug)]
@@ -522,5 +545,30 @@ mod tests {
         w.push_small(&[0, 3, 10, 10]).unwrap();
         let (close, _) = w.close().unwrap();
         assert_eq!(close.rows_written, 4);
+    }
+
+    #[test]
+    fn writer_bytes_cover_a_writers_context_and_grow_with_the_level() {
+        let schema =
+            parse_message_type("message m { required int32 i (INTEGER(16, false)); }").unwrap();
+        let descr = SchemaDescriptor::new(Arc::new(schema)).column(0);
+        // Lattice-like values over two pages, as a shape's `i` column has them.
+        let values: Vec<u16> = (0..PAGE_ROWS as u32 * 2)
+            .map(|r| (r.wrapping_mul(2_654_435_761) >> 22) as u16)
+            .collect();
+        for level in [1, 3, 9, 19, 22] {
+            let mut w =
+                ChunkWriter::new(descr.clone(), Kind::Lattice, level, PageSink::memory()).unwrap();
+            w.push_lattice(&values).unwrap();
+            let context = w.compressor.context_mut().sizeof() as u64;
+            let held = context + (4 * PAGE_ROWS) as u64;
+            assert!(writer_bytes(level) >= held, "level {level}: {held} B held");
+        }
+        assert!(writer_bytes(19) > 4 * writer_bytes(3));
+        assert!(
+            writer_bytes(3) < 2 << 20,
+            "the default level's writer: {}",
+            writer_bytes(3)
+        );
     }
 }
