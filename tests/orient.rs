@@ -849,3 +849,180 @@ fn at_most_one_percent_of_the_faces_of_the_fixtures_are_unseen() {
         m.triangles.len()
     );
 }
+
+/// A rectangle sheet with corner `o` and sides `u`, `v`, as an n x n grid.
+fn sheet(o: DVec3, u: DVec3, v: DVec3, n: u32) -> Mesh {
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let p = o + u * (i as f64 / n as f64) + v * (j as f64 / n as f64);
+            m.positions.push([p.x as f32, p.y as f32, p.z as f32]);
+        }
+    }
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    for j in 0..n {
+        for i in 0..n {
+            m.triangles.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+            m.triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    m
+}
+
+/// The mesh with its faces in a shuffled order.
+fn shuffled(mesh: &Mesh, seed: u64) -> Mesh {
+    let mut rng = Rng(seed);
+    let mut m = mesh.clone();
+    for i in (1..m.triangles.len()).rev() {
+        let j = (rng.next() % (i as u64 + 1)) as usize;
+        m.triangles.swap(i, j);
+    }
+    m
+}
+
+/// A uniform number in `[a, b)`.
+fn range(rng: &mut Rng, a: f64, b: f64) -> f64 {
+    a + (b - a) * rng.unit()
+}
+
+/// A random room: its shell of sheets and its furniture boxes, with its size.
+struct Room {
+    mesh: Mesh,
+    size: DVec3,
+    boxes: Vec<(DVec3, DVec3)>,
+}
+
+/// A random box room of size 3-8 x 2.4-3.2 x 3-8 (Y up) with its floor, ceiling and walls
+/// as separate 6 x 6 sheets, 3D-FRONT style (no ceiling in about 3 rooms in 10, one wall
+/// missing in 3 in 10), and 2-7 furniture boxes (closed, subdivided twice, not
+/// overlapping), most on the floor and some against a wall.
+fn random_room(seed: u64) -> Room {
+    let mut rng = Rng(seed);
+    let size = DVec3::new(
+        range(&mut rng, 3.0, 8.0),
+        range(&mut rng, 2.4, 3.2),
+        range(&mut rng, 3.0, 8.0),
+    );
+    let mut mesh = Mesh::default();
+    let n = 6;
+    let (x, y, z) = (DVec3::X * size.x, DVec3::Y * size.y, DVec3::Z * size.z);
+    let no_ceiling = rng.unit() < 0.3;
+    let missing_wall = if rng.unit() < 0.3 {
+        (rng.next() % 4) as usize
+    } else {
+        9
+    };
+    mesh.append(&sheet(DVec3::ZERO, x, z, n));
+    if !no_ceiling {
+        mesh.append(&sheet(y, x, z, n));
+    }
+    let walls = [
+        (DVec3::ZERO, x, y),
+        (z, x, y),
+        (DVec3::ZERO, z, y),
+        (x, z, y),
+    ];
+    for (w, (o, u, v)) in walls.iter().enumerate() {
+        if w != missing_wall {
+            mesh.append(&sheet(*o, *u, *v, n));
+        }
+    }
+    let mut boxes = Vec::new();
+    let k = 2 + rng.next() % 6;
+    for _ in 0..k {
+        let s = DVec3::new(
+            range(&mut rng, 0.3, 1.5),
+            range(&mut rng, 0.3, 1.8),
+            range(&mut rng, 0.3, 1.5),
+        );
+        let lo = DVec3::new(
+            range(&mut rng, 0.0, size.x - s.x),
+            if rng.unit() < 0.7 {
+                0.0
+            } else {
+                range(&mut rng, 0.0, 1.0)
+            },
+            range(&mut rng, 0.0, size.z - s.z),
+        );
+        // Some against a wall.
+        let lo = if rng.unit() < 0.3 {
+            DVec3::new(0.0, lo.y, lo.z)
+        } else {
+            lo
+        };
+        let hi = lo + s;
+        if boxes
+            .iter()
+            .any(|&(a, b): &(DVec3, DVec3)| lo.cmplt(b).all() && a.cmplt(hi).all())
+        {
+            continue;
+        }
+        let c = procedural::cuboid(lo.as_vec3().to_array(), hi.as_vec3().to_array());
+        mesh.append(&procedural::subdivide(&c, 2));
+        boxes.push((lo, hi));
+    }
+    Room { mesh, size, boxes }
+}
+
+/// Of room `r`'s signed corners in `l` (labelled at `depth`): the room air's (two cells
+/// from every box) and their share outside, and the boxes' (half a cell in, two cells from
+/// the room's shell, where a box face coplanar with the floor or a wall leaves the side to
+/// the rules' tie) and their share inside.
+fn room_shares(l: &Labelled, r: &Room, depth: u8) -> ((usize, f64), (usize, f64)) {
+    let t = &l.normalised.transform;
+    let h = 1.0 / (1u64 << depth) as f64 / t.scale;
+    let (mut air, mut air_out, mut solid, mut solid_in) = (0usize, 0usize, 0usize, 0usize);
+    for row in 0..l.labels.len() {
+        if l.labels.label[row] == NULL {
+            continue;
+        }
+        let c = corner(&l.labels, row);
+        let s = (lattice_point(c[0], c[1], c[2], depth) - DVec3::from(t.offset)) / t.scale;
+        let to_shell = s.min(r.size - s).min_element();
+        if to_shell <= 0.5 * h {
+            continue;
+        }
+        // The corner's signed distance to the nearest box's boundary (Chebyshev).
+        let to_box = r
+            .boxes
+            .iter()
+            .map(|&(lo, hi)| (lo - s).max(s - hi).max_element())
+            .fold(f64::INFINITY, f64::min);
+        if to_box < -0.5 * h && to_shell > 2.0 * h {
+            solid += 1;
+            solid_in += usize::from(l.labels.label[row] == INSIDE);
+        } else if to_box >= 2.0 * h {
+            air += 1;
+            air_out += usize::from(l.labels.label[row] == OUTSIDE);
+        }
+    }
+    let share = |k: usize, n: usize| k as f64 / n.max(1) as f64;
+    ((air, share(air_out, air)), (solid, share(solid_in, solid)))
+}
+
+#[test]
+fn random_rooms_as_flipped_soups_keep_their_air_outside_and_their_furniture_inside() {
+    // 24 rooms never seen before, each as a shuffled soup with 40% of its faces flipped,
+    // oriented as a scene: the room air's corners must be outside and the boxes' inside.
+    let depth = 7u8;
+    for seed in 0..24u64 {
+        let r = random_room(seed);
+        let input = shuffled(&flip_some(&soup(&r.mesh), 0.4, 0, seed + 1000).0, seed);
+        let params = Params {
+            depth,
+            orientation: OrientParams {
+                mode: OrientMode::Visibility,
+                scene: true,
+                ..OrientParams::default()
+            },
+            ..Params::default()
+        };
+        let l = label_mesh(&input, &params, "room").expect("labels");
+        let ((air, out), (solid, inside)) = room_shares(&l, &r, depth);
+        assert!(air > 1000 && solid > 100, "seed {seed}: {air} {solid}");
+        assert!(
+            out > 0.99 && inside > 0.99,
+            "seed {seed}: {out:.4} of {air} air corners outside, {inside:.4} of {solid} box corners inside"
+        );
+    }
+}
