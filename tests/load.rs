@@ -967,3 +967,49 @@ fn a_big_file_read_in_pieces_gives_the_plain_read_mesh_and_digest() {
     assert!(l.mesh == plain.mesh, "careful path");
     assert_eq!(l.mesh.triangles.len(), n - 2);
 }
+
+#[test]
+fn quoted_content_in_errors_is_escaped_and_cut() {
+    // A corrupt file's "line" can be megabytes, or hold a terminal's escape sequences: the
+    // error names the file and the line, quotes at most 80 characters of it with control
+    // characters escaped, and says how long it was.
+    let dir = tempfile::tempdir().unwrap();
+    let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    let cases = [
+        (
+            "escape.obj",
+            format!("{tri}v 0 \u{1b}[31m1 0\nf 1 2 3\n"),
+            "line 4: cannot read vertex position 'v 0 \\u{1b}[31m1 0'",
+        ),
+        (
+            "long_vertex.obj",
+            format!("{tri}v {}\nf 1 2 3\n", "a1".repeat(500_000)),
+            "line 4: cannot read vertex position 'v a1a1",
+        ),
+        (
+            "long_reference.obj",
+            format!("{tri}f 1 2 {}\n", "x".repeat(1_000_000)),
+            "face 1 (line 4): cannot read vertex reference 'xxxx",
+        ),
+    ];
+    for (name, text, says) in cases {
+        let path = write(dir.path(), name, &text);
+        let Err(e) = load_path(&path) else {
+            panic!("{name} must be refused")
+        };
+        let e = e.to_string();
+        assert!(e.contains(name) && e.contains(says), "{name}: {e}");
+        assert!(!e.chars().any(char::is_control), "{name}: {e:?}");
+        assert!(e.len() < 400, "{name}: {} bytes", e.len());
+        if text.len() > 100_000 {
+            let line = text.lines().nth(3).unwrap();
+            let word = line.split_whitespace().last().unwrap();
+            let len = if says.contains("reference") {
+                word.len()
+            } else {
+                line.len()
+            };
+            assert!(e.ends_with(&format!("… ({len} bytes)'")), "{name}: {e}");
+        }
+    }
+}

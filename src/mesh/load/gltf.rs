@@ -19,6 +19,7 @@ use glam::{DMat3, DMat4, DQuat, DVec3};
 use json::accessor::{ComponentType, GenericComponentType, Type};
 use json::mesh::{Mode, Semantic};
 
+use super::quote::quote;
 use super::{LoadError, Loaded, index_base};
 use crate::mesh::{FaceData, Material, Mesh, TextureRef, corner_normal_sum};
 use std::sync::Arc;
@@ -693,7 +694,7 @@ impl<'a> Reader<'a> {
         let Some(dir) = self.dir.filter(|_| !uri.contains("://")) else {
             return warn(
                 self,
-                format!("image '{uri}' is not a file next to the document"),
+                format!("image '{}' is not a file next to the document", quote(uri)),
             );
         };
         let decoded = percent_decode(uri);
@@ -938,7 +939,8 @@ impl<'a> Reader<'a> {
         }
         if uri.contains("://") {
             return Err(self.err(format!(
-                "buffer {index}: URI '{uri}' is not a relative file path (only data: URIs and relative files are supported)"
+                "buffer {index}: URI '{}' is not a relative file path (only data: URIs and relative files are supported)",
+                quote(uri)
             )));
         }
         let Some(dir) = self.dir else {

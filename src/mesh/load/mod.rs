@@ -9,6 +9,7 @@ mod gltf;
 mod obj;
 mod obj_fast;
 mod ply;
+pub mod quote;
 
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -126,7 +127,8 @@ pub enum LoadError {
     },
     /// In-memory input ([`load_bytes`]) refers to an external file.
     #[error(
-        "{path}: refers to external file '{uri}', which cannot be resolved for in-memory input"
+        "{path}: refers to external file '{}', which cannot be resolved for in-memory input",
+        quote::quote(.uri)
     )]
     ExternalReference {
         /// The name given to [`load_bytes`].

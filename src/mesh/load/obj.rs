@@ -17,6 +17,7 @@ use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::quote::quote;
 use super::{LoadError, Loaded, index_base};
 use crate::mesh::{Material, Mesh, TextureRef, corner_normal_sum};
 
@@ -363,7 +364,7 @@ impl Sanitiser<'_> {
                 self.name,
                 format!(
                     "line {line_no}: cannot read vertex position '{}'",
-                    raw.trim()
+                    quote(raw.trim())
                 ),
             ));
         }
@@ -416,8 +417,9 @@ impl Sanitiser<'_> {
             return Err(LoadError::invalid(
                 self.name,
                 format!(
-                    "face {face_no} (line {line_no}) uses vertex {v} (line {at}: '{t}'), \
-                     whose position is not finite (NaN, infinite, or beyond the 32-bit float range)"
+                    "face {face_no} (line {line_no}) uses vertex {v} (line {at}: '{}'), \
+                     whose position is not finite (NaN, infinite, or beyond the 32-bit float range)",
+                    quote(t)
                 ),
             ));
         }
@@ -491,8 +493,9 @@ impl Sanitiser<'_> {
             None => {
                 self.bad_uvs.get_or_insert_with(|| {
                     format!(
-                        "face {} (line {line_no}): texture reference '{vt}' is invalid",
-                        self.face_no
+                        "face {} (line {line_no}): texture reference '{}' is invalid",
+                        self.face_no,
+                        quote(vt)
                     )
                 });
                 u32::MAX
@@ -548,8 +551,9 @@ impl Sanitiser<'_> {
             None => {
                 self.bad_normals.get_or_insert_with(|| {
                     format!(
-                        "face {} (line {line_no}): normal reference '{vn}' is invalid",
-                        self.face_no
+                        "face {} (line {line_no}): normal reference '{}' is invalid",
+                        self.face_no,
+                        quote(vn)
                     )
                 });
                 u32::MAX
@@ -585,7 +589,10 @@ impl Sanitiser<'_> {
         let idx: i64 = v.parse().map_err(|_| {
             LoadError::invalid(
                 name,
-                format!("face {face_no} (line {line_no}): cannot read vertex reference '{tok}'"),
+                format!(
+                    "face {face_no} (line {line_no}): cannot read vertex reference '{}'",
+                    quote(tok)
+                ),
             )
         })?;
         // Positive references are 1-based into all vertices of the file; negative
@@ -677,8 +684,9 @@ fn face_materials(
             None => {
                 if !mtl.is_empty() {
                     warnings.push(format!(
-                        "{}: material '{n}' is not in its .mtl, the neutral material is used",
-                        file.display()
+                        "{}: material '{}' is not in its .mtl, the neutral material is used",
+                        file.display(),
+                        quote(n)
                     ));
                 }
                 Material {

@@ -9,6 +9,7 @@ use std::path::Path;
 use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{ElementDef, Property, PropertyAccess, PropertyAccessResult, PropertyType};
 
+use super::quote::quote;
 use super::{LoadError, Loaded, index_base};
 use crate::mesh::{Mesh, corner_normal_sum};
 
@@ -139,7 +140,8 @@ pub(super) fn load(bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
     for (element, def) in &header.elements {
         let read_error = |e: ply_rs_bw::parser::ParseError| {
             bad(format!(
-                "cannot read element '{element}' ({} declared in the header): {e}",
+                "cannot read element '{}' ({} declared in the header): {e}",
+                quote(element),
                 def.count
             ))
         };
@@ -178,7 +180,7 @@ pub(super) fn load(bytes: &[u8], name: &Path) -> Result<Loaded, LoadError> {
             return Err(bad(format!(
                 "face {}: the '{}' list has a floating-point type, expected integers",
                 f + 1,
-                face_list.unwrap_or("vertex_indices")
+                quote(face_list.unwrap_or("vertex_indices"))
             )));
         }
         let mut idx = Vec::with_capacity(face.indices.len());
