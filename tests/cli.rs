@@ -279,3 +279,83 @@ fn glob_inputs_and_pipeline_file() {
         "the flag overrides the file"
     );
 }
+
+#[test]
+fn boxes_that_are_not_finite_or_not_positive_are_refused_naming_the_flag() {
+    // An infinite box used to reach the run: its shapes failed as "empty or inverted" and
+    // the run then failed on its own manifest, where JSON wrote the infinity as null.
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("topology/disk.obj");
+    let out = dir.path().join("x");
+    for (value, says) in [
+        ("inf", "inf is not a finite number"),
+        ("nan", "NaN is not a finite number"),
+        ("-inf,0,0,1,1,1", "-inf is not a finite number"),
+        ("0", "the half-size 0 must be greater than 0"),
+        ("-2", "the half-size -2 must be greater than 0"),
+        ("1e308", "its sides overflow"),
+        ("-1e308,0,0,1e308,1,1", "its sides overflow"),
+        ("0,0,0,1,0,1", "each max must be greater than its min"),
+    ] {
+        let flag = format!("--box={value}");
+        let o = run(
+            &[
+                "-i",
+                input.to_str().unwrap(),
+                &flag,
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert_eq!(o.status.code(), Some(2), "{value}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--box") && err.contains(says),
+            "{value}: {err}"
+        );
+        assert!(!out.exists(), "{value}: nothing is written");
+    }
+    let p = dir.path().join("p.toml");
+    fs::write(
+        &p,
+        "[normalise]\nmode = \"box\"\nbox = [-1e308, 0.0, 0.0, 1e308, 1.0, 1.0]\n",
+    )
+    .unwrap();
+    let o = run(
+        &[
+            "--pipeline",
+            p.to_str().unwrap(),
+            "-i",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("its sides overflow"),
+        "{}",
+        text(&o)
+    );
+    assert!(!out.exists());
+    let o = run(
+        &[
+            "-i",
+            input.to_str().unwrap(),
+            "--box=1e300",
+            "--depth",
+            "4",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "a huge finite box is a box: {}",
+        text(&o)
+    );
+}

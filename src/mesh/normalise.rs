@@ -150,7 +150,7 @@ pub fn box_transform(min: [f64; 3], max: [f64; 3]) -> Result<Transform, Normalis
     let extent = (hi - lo).max_element();
     if extent.is_nan() || extent <= 0.0 || !extent.is_finite() || (hi - lo).min_element() < 0.0 {
         return Err(NormaliseError::Parameter(format!(
-            "box {min:?}..{max:?} is empty or inverted"
+            "box {min:?}..{max:?} is empty, inverted or not finite"
         )));
     }
     let scale = 1.0 / extent;

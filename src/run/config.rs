@@ -299,28 +299,31 @@ pub fn parse_memory(s: &str, what: &str) -> Result<u64, ConfigError> {
 }
 
 /// Parses `--box`: six numbers `xmin,ymin,zmin,xmax,ymax,zmax`, or one number `s`
-/// for the box `[-s, s]^3`.
+/// for the box `[-s, s]^3`. Every number must be finite and every side positive and
+/// finite (a side of `1e308 - -1e308` overflows): an infinite box cannot be written into
+/// the manifest (JSON has no infinity) nor map a mesh into the cube.
 pub fn parse_box(values: &[f64]) -> Result<Normalisation, ConfigError> {
-    match values {
-        [s] if *s > 0.0 => Ok(Normalisation::Box {
-            min: [-s; 3],
-            max: [*s; 3],
-        }),
-        [a, b, c, d, e, f] => {
-            if !(d > a && e > b && f > c) {
-                return Err(ConfigError::Invalid(format!(
-                    "box {values:?}: each max must be greater than its min"
-                )));
-            }
-            Ok(Normalisation::Box {
-                min: [*a, *b, *c],
-                max: [*d, *e, *f],
-            })
-        }
-        _ => Err(ConfigError::Invalid(format!(
-            "box {values:?}: give six numbers xmin,ymin,zmin,xmax,ymax,zmax or one half-size"
-        ))),
+    let invalid = |why: String| Err(ConfigError::Invalid(format!("box {values:?}: {why}")));
+    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        return invalid(format!("{v} is not a finite number"));
     }
+    let (min, max) = match values {
+        [s] if *s > 0.0 => ([-s; 3], [*s; 3]),
+        [s] => return invalid(format!("the half-size {s} must be greater than 0")),
+        [a, b, c, d, e, f] => ([*a, *b, *c], [*d, *e, *f]),
+        _ => {
+            return invalid(
+                "give six numbers xmin,ymin,zmin,xmax,ymax,zmax or one half-size".into(),
+            );
+        }
+    };
+    if (0..3).any(|i| max[i] <= min[i]) {
+        return invalid("each max must be greater than its min".into());
+    }
+    if (0..3).any(|i| !(max[i] - min[i]).is_finite()) {
+        return invalid("its sides overflow (max - min is not a finite number)".into());
+    }
+    Ok(Normalisation::Box { min, max })
 }
 
 /// The value of a list-valued flag: **one** command-line argument holding the items
