@@ -359,3 +359,38 @@ fn boxes_that_are_not_finite_or_not_positive_are_refused_naming_the_flag() {
         text(&o)
     );
 }
+
+#[test]
+fn view_distances_that_are_not_numbers_or_negative_are_refused() {
+    // NaN and negative distances used to fall back to the fitted one (0): NaN then reached
+    // the manifest as null and the run failed on it, and -3 silently meant "fit".
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("topology/disk.obj");
+    let out = dir.path().join("x");
+    for (value, says) in [
+        ("nan", "view distance NaN is not 0 (fit the cube)"),
+        ("-3", "view distance -3.0 is not 0 (fit the cube)"),
+        ("1e308", "view distance 1e308 is outside (0.9, 5.5]"),
+    ] {
+        let flag = format!("--view-distance={value}");
+        let o = run(
+            &[
+                "-i",
+                input.to_str().unwrap(),
+                "--views",
+                "2",
+                &flag,
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert_eq!(o.status.code(), Some(2), "{value}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(says), "{value}: {err}");
+        assert!(
+            !out.join("manifest.json").exists(),
+            "{value}: nothing is written"
+        );
+    }
+}

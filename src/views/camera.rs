@@ -157,10 +157,17 @@ impl CameraSpec {
                 return Err(format!("view {name} {f} is outside [1, 150] degrees"));
             }
         }
+        // 0 asks for the fitted distance; NaN or a negative one must not fall back to it.
+        if !(self.distance.is_finite() && self.distance >= 0.0) {
+            return Err(format!(
+                "view distance {:?} is not 0 (fit the cube) or a distance in (0.9, {MAX_DISTANCE}]",
+                self.distance
+            ));
+        }
         let d = self.distance();
         if !(d.is_finite() && d > 0.9 && d <= MAX_DISTANCE) {
             return Err(format!(
-                "view distance {d:.3} is outside (0.9, {MAX_DISTANCE}] (it must stand outside the \
+                "view distance {d:?} is outside (0.9, {MAX_DISTANCE}] (it must stand outside the \
                  cube's bounding sphere and within the depth maps' range)"
             ));
         }
@@ -283,6 +290,25 @@ pub fn scene_cameras(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_distance_that_is_not_a_number_or_negative_is_refused_not_fitted() {
+        let spec = |distance: f64| CameraSpec {
+            distance,
+            ..CameraSpec::default()
+        };
+        assert!(spec(0.0).validate().is_ok(), "0 fits the cube");
+        assert!(spec(2.0).validate().is_ok());
+        for d in [f64::NAN, -3.0, f64::INFINITY, f64::NEG_INFINITY] {
+            let e = spec(d).validate().expect_err("refused");
+            assert!(
+                e.contains("view distance") && e.contains(&d.to_string()),
+                "{e}"
+            );
+        }
+        let e = spec(1e308).validate().expect_err("too far");
+        assert!(e.contains("view distance 1e308 is outside"), "{e}");
+    }
 
     #[test]
     fn a_point_ahead_projects_to_the_principal_point() {
