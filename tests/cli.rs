@@ -394,3 +394,23 @@ fn view_distances_that_are_not_numbers_or_negative_are_refused() {
         );
     }
 }
+
+#[test]
+fn eval_refuses_sample_counts_and_thresholds_that_measure_nothing() {
+    // `--samples 0` was taken as 1, and a NaN, zero, negative or infinite `--tau` gave an
+    // F-score of 0 or 1 whatever the meshes.
+    let dir = tempfile::tempdir().unwrap();
+    for (flag, says) in [
+        ("--samples=0", "is not a point count >= 1"),
+        ("--tau=nan", "is not a positive distance"),
+        ("--tau=0", "is not a positive distance"),
+        ("--tau=-0.01", "is not a positive distance"),
+        ("--tau=inf", "is not a positive distance"),
+    ] {
+        // Checked before the dataset is read: the folder need not exist.
+        let o = run(&["eval", "no-such-dataset", flag], dir.path());
+        assert_eq!(o.status.code(), Some(2), "{flag}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(says), "{flag}: {err}");
+    }
+}

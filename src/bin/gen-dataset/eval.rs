@@ -21,16 +21,32 @@ pub struct EvalArgs {
     #[arg(long, value_enum, default_value_t = Field::Label)]
     pub field: Field,
     /// Points sampled on each mesh.
-    #[arg(long, value_name = "N", default_value_t = eval::DEFAULT_SAMPLES)]
+    #[arg(long, value_name = "N", default_value_t = eval::DEFAULT_SAMPLES, value_parser = samples_flag)]
     pub samples: usize,
     /// F-score threshold in cube units [default: 1% of the cube's diagonal].
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", value_parser = tau_flag)]
     pub tau: Option<f64>,
     /// Results file, .json or .parquet [default: OUT/eval.json].
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
     #[command(flatten)]
     pub sources: SourceArgs,
+}
+
+/// `--samples`: a whole number of points, at least 1.
+fn samples_flag(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("{s:?} is not a point count >= 1")),
+    }
+}
+
+/// `--tau`: a distance in cube units, positive and finite.
+fn tau_flag(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!("{s:?} is not a positive distance (cube units)")),
+    }
 }
 
 /// How 3D-FRONT scenes are rebuilt from their recorded scene files.
