@@ -396,7 +396,7 @@ fn view_distances_that_are_not_numbers_or_negative_are_refused() {
 }
 
 #[test]
-fn eval_refuses_sample_counts_and_thresholds_that_measure_nothing() {
+fn eval_and_preview_refuse_sample_counts_and_thresholds_that_measure_nothing() {
     // `--samples 0` was taken as 1, and a NaN, zero, negative or infinite `--tau` gave an
     // F-score of 0 or 1 whatever the meshes.
     let dir = tempfile::tempdir().unwrap();
@@ -413,4 +413,11 @@ fn eval_refuses_sample_counts_and_thresholds_that_measure_nothing() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(says), "{flag}: {err}");
     }
+    // The report's accuracy figures take the same count.
+    let o = run(
+        &["preview", "no-such-dataset", "-o", "p", "--samples", "0"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not a point count >= 1"));
 }

@@ -34,7 +34,7 @@ pub struct EvalArgs {
 }
 
 /// `--samples`: a whole number of points, at least 1.
-fn samples_flag(s: &str) -> Result<usize, String> {
+pub fn samples_flag(s: &str) -> Result<usize, String> {
     match s.parse::<usize>() {
         Ok(n) if n >= 1 => Ok(n),
         _ => Err(format!("{s:?} is not a point count >= 1")),

@@ -38,7 +38,7 @@ pub struct PreviewArgs {
     #[arg(long)]
     pub report: bool,
     /// Points sampled per mesh for the report's accuracy figures.
-    #[arg(long, value_name = "N", default_value_t = 20_000)]
+    #[arg(long, value_name = "N", default_value_t = 20_000, value_parser = crate::eval::samples_flag)]
     pub samples: usize,
 }
 
