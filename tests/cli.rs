@@ -24,6 +24,16 @@ fn points_files(out: &Path) -> Vec<PathBuf> {
     common::shard_files(out, "points")
 }
 
+/// Runs `args` in `dir`, checks that it is a usage error (exit 2) whose message contains
+/// `says`, and returns the message.
+fn refused(dir: &Path, args: &[&str], says: &str) -> String {
+    let o = run(args, dir);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(err.contains(says), "{args:?}: {err}");
+    err
+}
+
 #[test]
 fn help_explains_every_option() {
     let o = run(&["--help"], Path::new("."));
@@ -287,6 +297,7 @@ fn boxes_that_are_not_finite_or_not_positive_are_refused_naming_the_flag() {
     let dir = tempfile::tempdir().unwrap();
     let input = fixture("topology/disk.obj");
     let out = dir.path().join("x");
+    let (i, o) = (input.to_str().unwrap(), out.to_str().unwrap());
     for (value, says) in [
         ("inf", "inf is not a finite number"),
         ("nan", "NaN is not a finite number"),
@@ -298,22 +309,8 @@ fn boxes_that_are_not_finite_or_not_positive_are_refused_naming_the_flag() {
         ("0,0,0,1,0,1", "each max must be greater than its min"),
     ] {
         let flag = format!("--box={value}");
-        let o = run(
-            &[
-                "-i",
-                input.to_str().unwrap(),
-                &flag,
-                "-o",
-                out.to_str().unwrap(),
-            ],
-            dir.path(),
-        );
-        assert_eq!(o.status.code(), Some(2), "{value}: {}", text(&o));
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            err.contains("--box") && err.contains(says),
-            "{value}: {err}"
-        );
+        let err = refused(dir.path(), &["-i", i, &flag, "-o", o], says);
+        assert!(err.contains("--box"), "{value}: {err}");
         assert!(!out.exists(), "{value}: nothing is written");
     }
     let p = dir.path().join("p.toml");
@@ -322,41 +319,18 @@ fn boxes_that_are_not_finite_or_not_positive_are_refused_naming_the_flag() {
         "[normalise]\nmode = \"box\"\nbox = [-1e308, 0.0, 0.0, 1e308, 1.0, 1.0]\n",
     )
     .unwrap();
-    let o = run(
-        &[
-            "--pipeline",
-            p.to_str().unwrap(),
-            "-i",
-            input.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("its sides overflow"),
-        "{}",
-        text(&o)
-    );
+    let pipeline = ["--pipeline", p.to_str().unwrap(), "-i", i, "-o", o];
+    refused(dir.path(), &pipeline, "its sides overflow");
     assert!(!out.exists());
-    let o = run(
-        &[
-            "-i",
-            input.to_str().unwrap(),
-            "--box=1e300",
-            "--depth",
-            "4",
-            "-o",
-            out.to_str().unwrap(),
-        ],
+    let huge = run(
+        &["-i", i, "--box=1e300", "--depth", "4", "-o", o],
         dir.path(),
     );
     assert_eq!(
-        o.status.code(),
+        huge.status.code(),
         Some(0),
         "a huge finite box is a box: {}",
-        text(&o)
+        text(&huge)
     );
 }
 
@@ -367,27 +341,14 @@ fn view_distances_that_are_not_numbers_or_negative_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let input = fixture("topology/disk.obj");
     let out = dir.path().join("x");
+    let (i, o) = (input.to_str().unwrap(), out.to_str().unwrap());
     for (value, says) in [
         ("nan", "view distance NaN is not 0 (fit the cube)"),
         ("-3", "view distance -3.0 is not 0 (fit the cube)"),
         ("1e308", "view distance 1e308 is outside (0.9, 5.5]"),
     ] {
         let flag = format!("--view-distance={value}");
-        let o = run(
-            &[
-                "-i",
-                input.to_str().unwrap(),
-                "--views",
-                "2",
-                &flag,
-                "-o",
-                out.to_str().unwrap(),
-            ],
-            dir.path(),
-        );
-        assert_eq!(o.status.code(), Some(2), "{value}: {}", text(&o));
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(says), "{value}: {err}");
+        refused(dir.path(), &["-i", i, "--views", "2", &flag, "-o", o], says);
         assert!(
             !out.join("manifest.json").exists(),
             "{value}: nothing is written"
@@ -408,16 +369,9 @@ fn eval_and_preview_refuse_sample_counts_and_thresholds_that_measure_nothing() {
         ("--tau=inf", "is not a positive distance"),
     ] {
         // Checked before the dataset is read: the folder need not exist.
-        let o = run(&["eval", "no-such-dataset", flag], dir.path());
-        assert_eq!(o.status.code(), Some(2), "{flag}: {}", text(&o));
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(says), "{flag}: {err}");
+        refused(dir.path(), &["eval", "no-such-dataset", flag], says);
     }
     // The report's accuracy figures take the same count.
-    let o = run(
-        &["preview", "no-such-dataset", "-o", "p", "--samples", "0"],
-        dir.path(),
-    );
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is not a point count >= 1"));
+    let preview = ["preview", "no-such-dataset", "-o", "p", "--samples", "0"];
+    refused(dir.path(), &preview, "is not a point count >= 1");
 }
