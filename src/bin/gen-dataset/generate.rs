@@ -191,7 +191,8 @@ pub struct GenerateArgs {
     /// Worker threads; 0 uses every core [default: 0].
     #[arg(long, short = 'j', value_name = "N")]
     pub threads: Option<usize>,
-    /// Shapes processed or waiting to be written at once; bounds memory [default: threads + 1].
+    /// Shapes processed or waiting to be written at once; bounds memory; 0 uses the default
+    /// [default: threads + 1].
     #[arg(long, value_name = "N")]
     pub in_flight: Option<usize>,
     /// Memory the shapes in flight may use together, e.g. 2G, 500M, 8GiB (decimal units,
