@@ -436,3 +436,87 @@ fn the_column_writers_are_counted_at_the_run_s_zstd_level() {
         "level 19: {high} B, level 3: {default} B"
     );
 }
+
+/// An OBJ height field of `n` by `n` quads (`2 n²` triangles) at `path`.
+fn grid_obj(path: &Path, n: usize) {
+    let mut s = String::with_capacity(60 * n * n);
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
+            s += &format!(
+                "v {x:.5} {y:.5} {:.5}\n",
+                0.1 * (7.0 * x).sin() * (5.0 * y).cos()
+            );
+        }
+    }
+    let at = |i: usize, j: usize| j * (n + 1) + i + 1;
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            s += &format!("f {a} {b} {c}\nf {a} {c} {d}\n");
+        }
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn a_mesh_too_big_for_its_share_at_any_depth_fails_before_cleaning_while_the_others_are_written() {
+    // 204,800 faces and 103,041 vertices: about 29.7 MB to clean, orient, normalise and
+    // build an octree of (135 bytes a face, 20 a vertex), over 24 MB whatever the depth. The disk
+    // needs about 15 MB at depth 5 (its column writers, mostly) and is written.
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("grid.obj");
+    grid_obj(&grid, 320);
+    let out = dir.path().join("out");
+    let o = run(&[
+        "-i",
+        grid.to_str().unwrap(),
+        "-i",
+        fixture("topology/disk.obj").to_str().unwrap(),
+        "--depth",
+        "5",
+        "--in-flight",
+        "1",
+        "--max-memory",
+        "24M",
+        "--progress",
+        "quiet",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let lines = failures(&out);
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    let (f, e) = (&lines[0], lines[0]["error"].as_str().unwrap());
+    assert_eq!(f["stage"], "clean", "{f}");
+    assert!(
+        e.contains("grid.obj")
+            && e.contains("204800 faces")
+            && e.contains("--max-memory 24.00 MB")
+            && e.contains("at any depth"),
+        "{e}"
+    );
+    let need = parse_bytes(between(e, "need about ", " at any depth"));
+    assert!((29_000_000..30_500_000).contains(&need), "{e}");
+    let s = stats(&out);
+    assert_eq!(
+        (&s["shapes_done"], &s["shapes_failed"]),
+        (&1.into(), &1.into()),
+        "{s}"
+    );
+    // The same grid passes the check with room to spare and is labelled.
+    let roomy = dir.path().join("roomy");
+    let o = run(&[
+        "-i",
+        grid.to_str().unwrap(),
+        "--depth",
+        "5",
+        "--max-memory",
+        "200M",
+        "--progress",
+        "quiet",
+        "-o",
+        roomy.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+}

@@ -81,9 +81,59 @@ pub fn fixed_bytes(
 ) -> u64 {
     let v = 24 * positions.len() as u64;
     let t = 12 * triangles.len() as u64 + normals.bytes();
-    // A BVH holds a node and a reordered triangle per triangle, about 64 bytes each.
-    let b = bvh.map_or(0, |_| 64 * triangles.len() as u64);
+    let b = bvh.map_or(0, |_| BVH_BYTES_PER_FACE * triangles.len() as u64);
     v + t + b + tree.bytes() + index.bytes() + writer_bytes(zstd_level) * columns as u64
+}
+
+/// Bytes a closest-point BVH holds per triangle: a node and a reordered triangle, about 64.
+pub const BVH_BYTES_PER_FACE: u64 = 64;
+
+/// Bytes per loaded vertex that the stages from cleaning to the octree hold at their peak
+/// ([`mesh_bytes`]).
+pub const MESH_BYTES_PER_VERTEX: u64 = 20;
+
+/// Bytes per face that the stages from cleaning to the octree hold at their peak, besides
+/// the face data ([`mesh_bytes`]).
+pub const MESH_BYTES_PER_FACE: u64 = 135;
+
+/// What cleaning, orienting, normalising and the octree's build hold at their peak for a
+/// loaded mesh, whatever the depth (the octree's leaves are bounded as it builds, the rows
+/// from the octree): [`MESH_BYTES_PER_VERTEX`] a vertex as loaded (cleaning holds the
+/// loaded and the welded mesh), [`MESH_BYTES_PER_FACE`] a face (the welded mesh, its
+/// adjacency and ray tree, its pseudo-normals and the octree's triangle bounds), and the
+/// face data (authored normals, UVs, materials), kept to the end. The two rates bound the
+/// peak RSS of whole runs at depth 9 (the process's own few MB included) on the
+/// CesiumMilkTruck subdivided 5 times (1.9 M vertices, 3.7 M faces: 509-540 MB over runs,
+/// 539 MB counted), the same faces as a soup (11.1 M vertices as loaded: 673 MB while
+/// cleaning, 724 MB counted) and blub subdivided 5 times (6.0 M vertices, 11.9 M faces:
+/// 1.44-1.48 GB, 1.73 GB counted); docs/PERFORMANCE.md, "Issue 16 at its close".
+/// With `global` (closest points on the whole mesh), the BVH built beside the pseudo-normals
+/// adds [`BVH_BYTES_PER_FACE`] a face.
+pub fn mesh_bytes(mesh: &crate::mesh::Mesh, global: bool) -> u64 {
+    let f = &mesh.faces;
+    let bvh = if global { BVH_BYTES_PER_FACE } else { 0 };
+    let face_data = 12 * f.normals.capacity() + 24 * f.uvs.capacity() + 4 * f.material.capacity();
+    MESH_BYTES_PER_VERTEX * mesh.positions.len() as u64
+        + (MESH_BYTES_PER_FACE + bvh) * mesh.triangles.len() as u64
+        + face_data as u64
+}
+
+/// Whether a loaded mesh can be cleaned, oriented, normalised and given an octree within
+/// `limit` ([`mesh_bytes`], `global` for closest points on the whole mesh); else the message
+/// naming what it needs and the limit.
+pub fn mesh_fit(mesh: &crate::mesh::Mesh, global: bool, limit: &MemoryShare) -> Result<(), String> {
+    let need = mesh_bytes(mesh, global);
+    if need <= limit.bytes() {
+        return Ok(());
+    }
+    Err(format!(
+        "the mesh ({} vertices, {} faces) does not fit in {limit}: cleaning, orienting, \
+         normalising and building its octree need about {} at any depth; raise --max-memory \
+         or lower --in-flight",
+        mesh.positions.len(),
+        mesh.triangles.len(),
+        human_bytes(need)
+    ))
 }
 
 /// Decides how a shape with `fixed` bytes and the planes of `index` is labelled within
@@ -125,6 +175,35 @@ mod tests {
         assert_eq!(mem_available(text), Some(22665836 * 1024));
         assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
         assert!(default_max_memory() > 0);
+    }
+
+    #[test]
+    fn a_mesh_is_counted_by_its_vertices_faces_and_face_data() {
+        let mut mesh = crate::mesh::Mesh {
+            positions: vec![[0.0; 3]; 1000],
+            triangles: vec![[0, 1, 2]; 2000],
+            ..Default::default()
+        };
+        let bare = MESH_BYTES_PER_VERTEX * 1000 + MESH_BYTES_PER_FACE * 2000;
+        assert_eq!(mesh_bytes(&mesh, false), bare);
+        assert_eq!(mesh_bytes(&mesh, true), bare + BVH_BYTES_PER_FACE * 2000);
+        mesh.faces.uvs = Vec::with_capacity(2000);
+        mesh.faces.material = vec![0; 2000];
+        assert!(mesh_bytes(&mesh, false) >= bare + 28 * 2000);
+        let share = |b: u64| MemoryShare {
+            max_memory: b,
+            in_flight: 2,
+        };
+        let need = mesh_bytes(&mesh, false);
+        assert_eq!(mesh_fit(&mesh, false, &share(2 * need)), Ok(()));
+        assert!(mesh_fit(&mesh, true, &share(2 * need)).is_err());
+        let e = mesh_fit(&mesh, false, &share(2 * need - 2)).unwrap_err();
+        assert!(
+            e.contains("1000 vertices, 2000 faces")
+                && e.contains("--max-memory")
+                && e.contains("2 shapes in flight"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -87,6 +87,15 @@ pub enum ProcessError {
         /// What is needed and the limit.
         message: String,
     },
+    /// The loaded mesh is too big to clean, orient, normalise and build an octree of within
+    /// its share of `--max-memory`, at any depth.
+    #[error("{file}: {message}")]
+    MeshMemory {
+        /// Source of the shape.
+        file: String,
+        /// What is needed and the limit.
+        message: String,
+    },
     /// The rows of a per-shape table could not be assembled (a bug).
     #[error("{file}: building the per-shape tables: {message}")]
     Tables {
@@ -116,6 +125,8 @@ impl ProcessError {
             // The normalisation put the shape outside the cube.
             ProcessError::NoSurface { .. } => Stage::Normalise,
             ProcessError::Memory { .. } => Stage::Label,
+            // Cleaning is the first stage that would pass the limit.
+            ProcessError::MeshMemory { .. } => Stage::Clean,
             ProcessError::Tables { .. } | ProcessError::Encode { .. } => Stage::Write,
             ProcessError::Views { .. } => Stage::Views,
         }
@@ -536,6 +547,14 @@ pub fn process_within(
     } else {
         params
     };
+    if let Some(share) = limit {
+        memory::mesh_fit(&mesh, params.closest == Closest::Global, share).map_err(|message| {
+            ProcessError::MeshMemory {
+                file: file.clone(),
+                message,
+            }
+        })?;
+    }
     let (cleaned, times) = clean_mesh(&mesh, &file)?;
     drop(mesh);
     let (l, bvh) = octree_cleaned(cleaned, times, params, &file, limit)?;
