@@ -101,14 +101,16 @@ pub const MESH_BYTES_PER_FACE: u64 = 135;
 /// from the octree): [`MESH_BYTES_PER_VERTEX`] a vertex as loaded (cleaning holds the
 /// loaded and the welded mesh), [`MESH_BYTES_PER_FACE`] a face (the welded mesh, its
 /// adjacency and ray tree, its pseudo-normals and the octree's triangle bounds), and the
-/// face data (authored normals, UVs, materials), kept to the end. The two rates bound the
-/// peak RSS of whole runs at depth 9 (the process's own few MB included) on the
-/// CesiumMilkTruck subdivided 5 times (1.9 M vertices, 3.7 M faces: 509-540 MB over runs,
-/// 539 MB counted), the same faces as a soup (11.1 M vertices as loaded: 673 MB while
-/// cleaning, 724 MB counted) and blub subdivided 5 times (6.0 M vertices, 11.9 M faces:
-/// 1.44-1.48 GB, 1.73 GB counted); docs/PERFORMANCE.md, "Issue 16 at its close".
-/// With `global` (closest points on the whole mesh), the BVH built beside the pseudo-normals
-/// adds [`BVH_BYTES_PER_FACE`] a face.
+/// face data (authored normals, UVs, materials), kept to the end. With `global` (closest
+/// points on the whole mesh), the BVH built beside the pseudo-normals adds
+/// [`BVH_BYTES_PER_FACE`] a face.
+///
+/// The two rates are fitted to the peak RSS of whole runs at depth 9 (the process's own few
+/// MB included): the CesiumMilkTruck subdivided 5 times (1.9 M vertices, 3.7 M faces:
+/// 509-540 MB over runs, 539 MB counted), the same faces as a soup (11.1 M vertices as
+/// loaded: 673 MB while cleaning, 724 MB counted) and blub subdivided 5 times (6.0 M
+/// vertices, 11.9 M faces: 1.42-1.48 GB, 1.73 GB counted); docs/PERFORMANCE.md, "Issue 16
+/// at its close".
 pub fn mesh_bytes(mesh: &crate::mesh::Mesh, global: bool) -> u64 {
     let f = &mesh.faces;
     let bvh = if global { BVH_BYTES_PER_FACE } else { 0 };
