@@ -332,7 +332,9 @@ fn octree_cleaned(
     let t3 = Instant::now();
     times.normalise = (t3 - t2).as_secs_f64();
 
-    let mesh_bytes = memory::fixed_bytes(
+    // What the normalised mesh, its pseudo-normals and the BVH hold (not the loaded mesh's
+    // peak, which `memory::mesh_fit` checked before cleaning).
+    let normalised_bytes = memory::fixed_bytes(
         &norm.positions,
         &norm.triangles,
         &normals,
@@ -344,7 +346,9 @@ fn octree_cleaned(
     // The build holds more than its leaves for a while (parts being joined, thread-local
     // vectors, allocator slack): about 1.2x at depth 13 on a 100k-face scan, so its leaves
     // may take 3/4 of what the mesh leaves of the share.
-    let max_tree = limit.map_or(u64::MAX, |l| l.bytes().saturating_sub(mesh_bytes) / 4 * 3);
+    let max_tree = limit.map_or(u64::MAX, |l| {
+        l.bytes().saturating_sub(normalised_bytes) / 4 * 3
+    });
     let tree = octree::build_within(
         &norm.positions,
         &norm.triangles,
