@@ -19,9 +19,11 @@
 
 use crate::dataset::check_tables::{self, MeshSource};
 use crate::dataset::manifest::{self, Completion, Manifest};
+use crate::dataset::opened::Opened;
 use crate::dataset::params::Params;
 use crate::dataset::read::{self, ShapeRow};
 use crate::dataset::schema::{self, keys};
+use crate::dataset::write::ShardInfo;
 use crate::dataset::write::files::{Layout, is_temp_name};
 use crate::field::label::{INSIDE, Labels, NULL, OUTSIDE};
 use crate::field::lattice::LatticeIndex;
@@ -29,6 +31,7 @@ use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 
 /// Schema versions this checker understands.
 pub const SUPPORTED_SCHEMAS: [&str; 4] = ["1.0.0", "1.1.0", "1.2.0", schema::SCHEMA_VERSION];
@@ -287,7 +290,7 @@ pub fn check_with(root: &Path, meshes: Option<&dyn MeshSource>) -> Result<Report
     };
     rep.manifest = manifest.is_some();
     if let Some(m) = &manifest {
-        check_manifest(root, m, &pairs, &mut rep);
+        check_manifest(m, &pairs, &mut rep);
     }
 
     // Ranks and failures.
@@ -306,19 +309,78 @@ pub fn check_with(root: &Path, meshes: Option<&dyn MeshSource>) -> Result<Report
         Err(e) => rep.push(Kind::Unreadable, Some("failures/"), None, e.to_string()),
     }
 
-    // Shards and rows.
-    let mut seen: HashMap<String, String> = HashMap::new();
-    let mut params_hash: Option<(String, String)> = manifest
-        .as_ref()
-        .map(|m| (m.params_hash.clone(), "manifest.json".to_string()));
-    for name in &pairs {
-        check_pair(root, name, &mut seen, &mut params_hash, &mut rep);
-    }
-    check_tables::check(root, &pairs, manifest.as_ref(), meshes, &mut rep);
+    // Shards and rows, one shard set at a time: its files opened once, dropped after it.
+    check_sets(root, &pairs, manifest.as_ref(), meshes, &mut rep);
     Ok(rep)
 }
 
-fn check_manifest(root: &Path, m: &Manifest, pairs: &[String], rep: &mut Report) {
+/// Every shard set (the committed pairs `pairs` with their per-shape tables, and the
+/// manifest's entries): each set's files are opened, and their footers parsed, once.
+fn check_sets(
+    root: &Path,
+    pairs: &[String],
+    manifest: Option<&Manifest>,
+    meshes: Option<&dyn MeshSource>,
+    rep: &mut Report,
+) {
+    let mut seen: HashMap<String, String> = HashMap::new();
+    let mut params_hash: Option<(String, String)> =
+        manifest.map(|m| (m.params_hash.clone(), "manifest.json".to_string()));
+    let mut first = Some(Opened::new(root));
+    let mut tables = check_tables::Tables::new(
+        root,
+        pairs,
+        manifest,
+        meshes,
+        first.as_ref().expect("just made"),
+        rep,
+    );
+    let mut entries: HashMap<&str, Vec<&ShardInfo>> = HashMap::new();
+    for s in manifest.iter().flat_map(|m| &m.shards) {
+        entries.entry(set_name(s)).or_default().push(s);
+    }
+    let mut totals = [0u64; 5];
+    for name in pairs {
+        let opened = first.take().unwrap_or_else(|| Opened::new(root));
+        for s in entries.get(name.as_str()).into_iter().flatten() {
+            manifest_shard(root, s, &opened, &mut totals, rep);
+            if let Some(t) = &tables {
+                t.manifest_entry(s, &opened, rep);
+            }
+        }
+        let rows = check_pair(name, &opened, &mut seen, &mut params_hash, rep);
+        if let (Some(t), Some(rows)) = (&mut tables, rows) {
+            t.pair(name, &rows, &opened, rep);
+        }
+    }
+    let Some(m) = manifest else {
+        if let Some(t) = tables {
+            t.finish(rep);
+        }
+        return;
+    };
+    let pairs: BTreeSet<&str> = pairs.iter().map(String::as_str).collect();
+    for s in m.shards.iter().filter(|s| !pairs.contains(set_name(s))) {
+        let opened = Opened::new(root);
+        manifest_shard(root, s, &opened, &mut totals, rep);
+        if let Some(t) = &tables {
+            t.manifest_entry(s, &opened, rep);
+        }
+    }
+    manifest_totals(m, totals, rep);
+    if let Some(t) = tables {
+        t.finish(rep);
+    }
+}
+
+/// The name of a manifest entry's shard set (its points file's name).
+fn set_name(s: &ShardInfo) -> &str {
+    s.points.trim_start_matches("points/")
+}
+
+/// What the manifest says of the whole dataset: versions it reads, every committed pair
+/// listed.
+fn check_manifest(m: &Manifest, pairs: &[String], rep: &mut Report) {
     if !SUPPORTED_SCHEMAS.contains(&m.schema_version.as_str()) {
         rep.push(
             Kind::Version,
@@ -338,13 +400,9 @@ fn check_manifest(root: &Path, m: &Manifest, pairs: &[String], rep: &mut Report)
             schema::semantics_problem(Some(&m.label_semantics)),
         );
     }
-    let listed: BTreeSet<String> = m
-        .shards
-        .iter()
-        .map(|s| s.points.trim_start_matches("points/").to_string())
-        .collect();
+    let listed: BTreeSet<&str> = m.shards.iter().map(set_name).collect();
     for name in pairs {
-        if !listed.contains(name) {
+        if !listed.contains(name.as_str()) {
             rep.push(
                 Kind::Unlisted,
                 Some(&format!("points/{name}")),
@@ -353,82 +411,97 @@ fn check_manifest(root: &Path, m: &Manifest, pairs: &[String], rep: &mut Report)
             );
         }
     }
-    let mut totals = [0u64; 5];
-    for s in &m.shards {
-        for (rel, bytes, sha) in [
-            (&s.points, s.points_bytes, &s.points_sha256),
-            (&s.shapes, s.shapes_bytes, &s.shapes_sha256),
-        ] {
-            let path = root.join(rel);
-            if !path.exists() {
-                rep.push(
-                    Kind::MissingFile,
-                    Some(rel),
-                    None,
-                    "is listed in manifest.json but does not exist".into(),
-                );
-                continue;
-            }
-            match manifest::hash_file(&path) {
-                Ok((h, n)) => {
-                    if n != bytes {
-                        rep.push(
-                            Kind::Checksum,
-                            Some(rel),
-                            None,
-                            format!("is {n} bytes, manifest.json says {bytes}"),
-                        );
-                    } else if &h != sha {
-                        rep.push(
-                            Kind::Checksum,
-                            Some(rel),
-                            None,
-                            format!(
-                                "SHA-256 {}… differs from manifest.json's {}…",
-                                &h[..12],
-                                sha.get(..12).unwrap_or(sha)
-                            ),
-                        );
-                    }
-                }
-                Err(e) => rep.push(Kind::Unreadable, Some(rel), None, e.to_string()),
-            }
-        }
-        let ppath = root.join(&s.points);
-        if let Ok(meta) = read::file_meta(&ppath)
-            && meta.rows != s.rows
-        {
+}
+
+/// Manifest entry `s`: its points and shapes files present, of their size and SHA-256, with
+/// the rows and shapes it lists; adds the shapes file's shapes, points and counts to `totals`.
+fn manifest_shard(
+    root: &Path,
+    s: &ShardInfo,
+    opened: &Opened,
+    totals: &mut [u64; 5],
+    rep: &mut Report,
+) {
+    for (rel, bytes, sha) in [
+        (&s.points, s.points_bytes, &s.points_sha256),
+        (&s.shapes, s.shapes_bytes, &s.shapes_sha256),
+    ] {
+        let path = root.join(rel);
+        if !path.exists() {
             rep.push(
-                Kind::RowCount,
-                Some(&s.points),
+                Kind::MissingFile,
+                Some(rel),
                 None,
-                format!("has {} rows, manifest.json says {}", meta.rows, s.rows),
+                "is listed in manifest.json but does not exist".into(),
+            );
+            continue;
+        }
+        match manifest::hash_file(&path) {
+            Ok((h, n)) => {
+                if n != bytes {
+                    rep.push(
+                        Kind::Checksum,
+                        Some(rel),
+                        None,
+                        format!("is {n} bytes, manifest.json says {bytes}"),
+                    );
+                } else if &h != sha {
+                    rep.push(
+                        Kind::Checksum,
+                        Some(rel),
+                        None,
+                        format!(
+                            "SHA-256 {}… differs from manifest.json's {}…",
+                            &h[..12],
+                            sha.get(..12).unwrap_or(sha)
+                        ),
+                    );
+                }
+            }
+            Err(e) => rep.push(Kind::Unreadable, Some(rel), None, e.to_string()),
+        }
+    }
+    if let Ok(shard) = opened.get(&s.points)
+        && shard.meta().rows != s.rows
+    {
+        rep.push(
+            Kind::RowCount,
+            Some(&s.points),
+            None,
+            format!(
+                "has {} rows, manifest.json says {}",
+                shard.meta().rows,
+                s.rows
+            ),
+        );
+    }
+    if let Ok(rows) = opened.shapes(&s.shapes) {
+        let ids: Vec<String> = rows.iter().map(|r| r.shape_id.clone()).collect();
+        if ids != s.shape_ids || rows.len() as u64 != s.shapes_count {
+            rep.push(
+                Kind::Manifest,
+                Some(&s.shapes),
+                None,
+                format!(
+                    "holds {} shapes, manifest.json lists {} ({} ids)",
+                    rows.len(),
+                    s.shapes_count,
+                    s.shape_ids.len()
+                ),
             );
         }
-        if let Ok(rows) = read::read_shapes(&root.join(&s.shapes)) {
-            let ids: Vec<String> = rows.iter().map(|r| r.shape_id.clone()).collect();
-            if ids != s.shape_ids || rows.len() as u64 != s.shapes_count {
-                rep.push(
-                    Kind::Manifest,
-                    Some(&s.shapes),
-                    None,
-                    format!(
-                        "holds {} shapes, manifest.json lists {} ({} ids)",
-                        rows.len(),
-                        s.shapes_count,
-                        s.shape_ids.len()
-                    ),
-                );
-            }
-            totals[0] += rows.len() as u64;
-            for r in rows {
-                totals[1] += r.points;
-                for c in 0..3 {
-                    totals[2 + c] += r.counts[c];
-                }
+        totals[0] += rows.len() as u64;
+        for r in rows.iter() {
+            totals[1] += r.points;
+            for c in 0..3 {
+                totals[2 + c] += r.counts[c];
             }
         }
     }
+}
+
+/// The manifest's totals against the shards' `totals` (shapes, points, inside, outside, null).
+fn manifest_totals(m: &Manifest, totals: [u64; 5], rep: &mut Report) {
     let t = &m.totals;
     let want = [t.shapes, t.points, t.inside, t.outside, t.null];
     if want != totals {
@@ -529,29 +602,32 @@ fn check_ranks(layout: &Layout, m: Option<&Manifest>, pairs: &[String], rep: &mu
     }
 }
 
+/// Committed shard pair `name` (its files in `opened`): metadata, row groups against the
+/// shapes listed, every shape's rows. Returns the shapes file's rows when it is readable (the
+/// per-shape tables are checked against them even when the points shard is not).
 fn check_pair(
-    root: &Path,
     name: &str,
+    opened: &Opened,
     seen: &mut HashMap<String, String>,
     params_hash: &mut Option<(String, String)>,
     rep: &mut Report,
-) {
+) -> Option<Rc<Vec<ShapeRow>>> {
     let prel = format!("points/{name}");
     let srel = format!("shapes/{name}");
-    let (ppath, spath) = (root.join(&prel), root.join(&srel));
     let read_all = || -> Result<_, (&String, String)> {
-        let pmeta = read::file_meta(&ppath).map_err(|e| (&prel, e.to_string()))?;
-        let smeta = read::file_meta(&spath).map_err(|e| (&srel, e.to_string()))?;
-        let rows = read::read_shapes(&spath).map_err(|e| (&srel, e.to_string()))?;
-        Ok((pmeta, smeta, rows))
+        let points = opened.get(&prel).map_err(|e| (&prel, e))?;
+        let smeta = opened.get(&srel).map_err(|e| (&srel, e))?.meta();
+        let rows = opened.shapes(&srel).map_err(|e| (&srel, e))?;
+        Ok((points, smeta, rows))
     };
-    let (pmeta, smeta, rows) = match read_all() {
+    let (points, smeta, rows) = match read_all() {
         Ok(x) => x,
         Err((rel, e)) => {
             rep.push(Kind::Unreadable, Some(rel), None, e);
-            return;
+            return opened.shapes(&srel).ok();
         }
     };
+    let pmeta = points.meta();
     rep.shards += 1;
     let depth = check_metadata(&prel, &pmeta, "points", params_hash, rep);
     check_metadata(&srel, &smeta, "shapes", params_hash, rep);
@@ -576,14 +652,15 @@ fn check_pair(
     let pair = Pair {
         prel: &prel,
         srel: &srel,
-        ppath: &ppath,
+        points: &points,
         pmeta: &pmeta,
         depth,
         allow_empty,
     };
-    for row in &rows {
+    for row in rows.iter() {
         pair.check_shape(row, seen, rep);
     }
+    Some(rows)
 }
 
 /// A shard's metadata: table name, schema and label-semantics versions, one parameters
@@ -662,7 +739,8 @@ fn check_metadata(
 struct Pair<'a> {
     prel: &'a String,
     srel: &'a String,
-    ppath: &'a Path,
+    /// The points shard, open.
+    points: &'a read::Shard,
     pmeta: &'a read::FileMeta,
     /// The points shard's depth, when its metadata gives a valid one.
     depth: Option<u8>,
@@ -725,7 +803,7 @@ impl Pair<'_> {
                 format!("depth {} differs from the shard's {d}", row.depth),
             );
         }
-        let pts = match read::read_points(self.ppath, row.row_group as usize) {
+        let pts = match self.points.points(row.row_group as usize) {
             Ok(p) => p,
             Err(e) => {
                 rep.push(Kind::Unreadable, Some(prel), Some(id), e.to_string());

@@ -28,9 +28,11 @@
 
 use crate::dataset::check::{Kind, Report, SUPPORTED_SCHEMAS, Tally};
 use crate::dataset::manifest::{self, Manifest};
+use crate::dataset::opened::Opened;
 use crate::dataset::params::Params;
 use crate::dataset::read::{self, SampleRows, ShapeRow, SurfaceRows};
 use crate::dataset::schema::keys;
+use crate::dataset::write::ShardInfo;
 use crate::dataset::write::files::is_temp_name;
 use crate::dataset::write::tables::{TABLES, for_params};
 use crate::field::label::{INSIDE, NULL, OUTSIDE};
@@ -64,57 +66,103 @@ impl Geometry {
 }
 
 /// The parameters of the dataset: the manifest's, else the first readable shapes shard's.
-fn dataset_params(root: &Path, pairs: &[String], manifest: Option<&Manifest>) -> Option<Params> {
+/// `first` holds the first pair's files (the check reads them next, so this opens nothing
+/// twice).
+fn dataset_params(pairs: &[String], manifest: Option<&Manifest>, first: &Opened) -> Option<Params> {
     if let Some(m) = manifest {
         return Some(m.params.clone());
     }
-    pairs.iter().find_map(|name| {
-        let meta = read::file_meta(&root.join("shapes").join(name)).ok()?;
+    pairs.iter().enumerate().find_map(|(n, name)| {
+        let rel = format!("shapes/{name}");
+        let meta = if n == 0 {
+            first.get(&rel).ok()?.meta()
+        } else {
+            read::file_meta(&first.root().join(&rel)).ok()?
+        };
         serde_json::from_str(meta.kv.get(keys::PARAMS)?).ok()
     })
 }
 
-/// Checks the per-shape tables of the dataset at `root` (committed shard pairs `pairs`).
-pub(crate) fn check(
-    root: &Path,
-    pairs: &[String],
-    manifest: Option<&Manifest>,
-    meshes: Option<&dyn MeshSource>,
-    rep: &mut Report,
-) {
-    let present: Vec<&str> = TABLES
-        .iter()
-        .copied()
-        .filter(|t| root.join(t).is_dir())
-        .collect();
-    let params = dataset_params(root, pairs, manifest);
-    let expected: Vec<&'static str> = params
-        .as_ref()
-        .map(|p| for_params(p).iter().map(|t| t.name).collect())
-        .unwrap_or_default();
-    if present.is_empty() && expected.is_empty() {
-        return;
-    }
-    let Some(params) = params else {
-        rep.notes
-            .push("per-shape tables not checked: no readable parameters".into());
-        return;
-    };
-    list_files(root, pairs, &present, &expected, rep);
-    if let Some(m) = manifest {
-        check_manifest(root, m, &expected, rep);
-    }
-    let mut unmeasured: Vec<String> = Vec::new();
-    for name in pairs {
-        let Ok(rows) = read::read_shapes(&root.join("shapes").join(name)) else {
-            continue; // reported with the pair
-        };
-        let files: Vec<(&str, String)> = expected
+/// The per-shape tables' check of one dataset, shard set by shard set: [`Tables::new`] checks
+/// what spans the dataset, [`Tables::manifest_entry`] and [`Tables::pair`] one shard set each
+/// (its files opened once, through the set's [`Opened`]), [`Tables::finish`] adds the notes.
+pub(crate) struct Tables<'a> {
+    root: &'a Path,
+    params: Params,
+    expected: Vec<&'static str>,
+    meshes: Option<&'a dyn MeshSource>,
+    /// Shapes whose mesh could not be rebuilt: why.
+    unmeasured: Vec<String>,
+}
+
+impl<'a> Tables<'a> {
+    /// The tables' files and the manifest's table totals, for the dataset at `root`
+    /// (committed shard pairs `pairs`, the first one's files in `first`); `None` when there
+    /// are no tables to check.
+    pub(crate) fn new(
+        root: &'a Path,
+        pairs: &[String],
+        manifest: Option<&Manifest>,
+        meshes: Option<&'a dyn MeshSource>,
+        first: &Opened,
+        rep: &mut Report,
+    ) -> Option<Self> {
+        let present: Vec<&str> = TABLES
             .iter()
-            .filter_map(|&t| file_ok(root, name, t, &params, rows.len(), rep).map(|r| (t, r)))
+            .copied()
+            .filter(|t| root.join(t).is_dir())
             .collect();
-        for row in &rows {
-            let geometry = meshes.and_then(|m| match m.mesh(row, &params) {
+        let params = dataset_params(pairs, manifest, first);
+        let expected: Vec<&'static str> = params
+            .as_ref()
+            .map(|p| for_params(p).iter().map(|t| t.name).collect())
+            .unwrap_or_default();
+        if present.is_empty() && expected.is_empty() {
+            return None;
+        }
+        let Some(params) = params else {
+            rep.notes
+                .push("per-shape tables not checked: no readable parameters".into());
+            return None;
+        };
+        list_files(root, pairs, &present, &expected, rep);
+        if let Some(m) = manifest {
+            check_manifest_totals(m, &expected, rep);
+        }
+        Some(Tables {
+            root,
+            params,
+            expected,
+            meshes,
+            unmeasured: Vec::new(),
+        })
+    }
+
+    /// The manifest's entries for shard `s`'s tables: present, sizes, checksums, rows.
+    pub(crate) fn manifest_entry(&self, s: &ShardInfo, opened: &Opened, rep: &mut Report) {
+        check_manifest_files(self.root, s, opened, rep);
+    }
+
+    /// The tables of committed shard pair `name`, whose shapes file lists `rows`.
+    pub(crate) fn pair(
+        &mut self,
+        name: &str,
+        rows: &[ShapeRow],
+        opened: &Opened,
+        rep: &mut Report,
+    ) {
+        let (root, params) = (self.root, &self.params);
+        let files: Vec<(&str, String, std::rc::Rc<read::Shard>)> = self
+            .expected
+            .iter()
+            .filter_map(|&t| {
+                let rel = file_ok(root, name, t, params, rows.len(), opened, rep)?;
+                let shard = opened.get(&rel).ok()?;
+                Some((t, rel, shard))
+            })
+            .collect();
+        for row in rows {
+            let geometry = self.meshes.and_then(|m| match m.mesh(row, params) {
                 Ok((positions, triangles)) => {
                     let bvh = ClosestBvh::build(&positions, &triangles);
                     Some(Geometry {
@@ -124,28 +172,32 @@ pub(crate) fn check(
                     })
                 }
                 Err(e) => {
-                    unmeasured.push(e);
+                    self.unmeasured.push(e);
                     None
                 }
             });
-            for (table, rel) in &files {
-                check_shape(root, table, rel, row, &params, geometry.as_ref(), rep);
+            for (table, rel, shard) in &files {
+                check_shape(shard, table, rel, row, params, geometry.as_ref(), rep);
             }
         }
     }
-    if meshes.is_none() {
-        rep.notes.push(
-            "per-shape tables checked by their rows only: surface points on the mesh, \
-             unsigned distances and occupancy need the meshes"
-                .into(),
-        );
-    } else if !unmeasured.is_empty() {
-        rep.notes.push(format!(
-            "{} shapes could not be rebuilt from their sources, so their surface points, \
-             distances and occupancy were checked by their rows only; first: {}",
-            unmeasured.len(),
-            unmeasured[0]
-        ));
+
+    /// The notes on what could not be checked.
+    pub(crate) fn finish(self, rep: &mut Report) {
+        if self.meshes.is_none() {
+            rep.notes.push(
+                "per-shape tables checked by their rows only: surface points on the mesh, \
+                 unsigned distances and occupancy need the meshes"
+                    .into(),
+            );
+        } else if !self.unmeasured.is_empty() {
+            rep.notes.push(format!(
+                "{} shapes could not be rebuilt from their sources, so their surface points, \
+                 distances and occupancy were checked by their rows only; first: {}",
+                self.unmeasured.len(),
+                self.unmeasured[0]
+            ));
+        }
     }
 }
 
@@ -198,9 +250,8 @@ fn list_files(
     }
 }
 
-/// The manifest's entries for the tables: listed for every shard, sizes, checksums, rows,
-/// and the totals.
-fn check_manifest(root: &Path, m: &Manifest, expected: &[&str], rep: &mut Report) {
+/// The manifest's tables: listed for every shard as the parameters ask, and the totals.
+fn check_manifest_totals(m: &Manifest, expected: &[&str], rep: &mut Report) {
     let mut totals: BTreeMap<String, u64> = BTreeMap::new();
     for s in &m.shards {
         let listed: Vec<&str> = s.tables.iter().map(|t| t.table.as_str()).collect();
@@ -217,46 +268,6 @@ fn check_manifest(root: &Path, m: &Manifest, expected: &[&str], rep: &mut Report
         }
         for t in &s.tables {
             *totals.entry(t.table.clone()).or_default() += t.rows;
-            let path = root.join(&t.file);
-            if !path.exists() {
-                rep.push(
-                    Kind::MissingFile,
-                    Some(&t.file),
-                    None,
-                    "is listed in manifest.json but does not exist".into(),
-                );
-                continue;
-            }
-            match manifest::hash_file(&path) {
-                Ok((_, n)) if n != t.bytes => rep.push(
-                    Kind::Checksum,
-                    Some(&t.file),
-                    None,
-                    format!("is {n} bytes, manifest.json says {}", t.bytes),
-                ),
-                Ok((h, _)) if h != t.sha256 => rep.push(
-                    Kind::Checksum,
-                    Some(&t.file),
-                    None,
-                    format!(
-                        "SHA-256 {}… differs from manifest.json's {}…",
-                        &h[..12],
-                        t.sha256.get(..12).unwrap_or(&t.sha256)
-                    ),
-                ),
-                Ok(_) => {}
-                Err(e) => rep.push(Kind::Unreadable, Some(&t.file), None, e.to_string()),
-            }
-            if let Ok(meta) = read::file_meta(&path)
-                && meta.rows != t.rows
-            {
-                rep.push(
-                    Kind::RowCount,
-                    Some(&t.file),
-                    None,
-                    format!("has {} rows, manifest.json says {}", meta.rows, t.rows),
-                );
-            }
         }
     }
     if totals != m.totals.tables {
@@ -272,6 +283,53 @@ fn check_manifest(root: &Path, m: &Manifest, expected: &[&str], rep: &mut Report
     }
 }
 
+/// The manifest's table files of shard `s`: present, of their size, SHA-256 and rows.
+fn check_manifest_files(root: &Path, s: &ShardInfo, opened: &Opened, rep: &mut Report) {
+    for t in &s.tables {
+        let path = root.join(&t.file);
+        if !path.exists() {
+            rep.push(
+                Kind::MissingFile,
+                Some(&t.file),
+                None,
+                "is listed in manifest.json but does not exist".into(),
+            );
+            continue;
+        }
+        match manifest::hash_file(&path) {
+            Ok((_, n)) if n != t.bytes => rep.push(
+                Kind::Checksum,
+                Some(&t.file),
+                None,
+                format!("is {n} bytes, manifest.json says {}", t.bytes),
+            ),
+            Ok((h, _)) if h != t.sha256 => rep.push(
+                Kind::Checksum,
+                Some(&t.file),
+                None,
+                format!(
+                    "SHA-256 {}… differs from manifest.json's {}…",
+                    &h[..12],
+                    t.sha256.get(..12).unwrap_or(&t.sha256)
+                ),
+            ),
+            Ok(_) => {}
+            Err(e) => rep.push(Kind::Unreadable, Some(&t.file), None, e.to_string()),
+        }
+        if let Ok(shard) = opened.get(&t.file) {
+            let rows = shard.meta().rows;
+            if rows != t.rows {
+                rep.push(
+                    Kind::RowCount,
+                    Some(&t.file),
+                    None,
+                    format!("has {rows} rows, manifest.json says {}", t.rows),
+                );
+            }
+        }
+    }
+}
+
 /// The shard of `table` next to points shard `name`: present, readable, of this table and
 /// these parameters, one row group per shape. Its path relative to the root when usable.
 fn file_ok(
@@ -280,6 +338,7 @@ fn file_ok(
     table: &str,
     params: &Params,
     shapes: usize,
+    opened: &Opened,
     rep: &mut Report,
 ) -> Option<String> {
     let rel = format!("{table}/{name}");
@@ -293,10 +352,10 @@ fn file_ok(
         );
         return None;
     }
-    let meta = match read::file_meta(&path) {
-        Ok(m) => m,
+    let meta = match opened.get(&rel) {
+        Ok(shard) => shard.meta(),
         Err(e) => {
-            rep.push(Kind::Unreadable, Some(&rel), None, e.to_string());
+            rep.push(Kind::Unreadable, Some(&rel), None, e);
             return None;
         }
     };
@@ -349,7 +408,7 @@ fn file_ok(
 
 /// One shape's row group of one table, by its rules.
 fn check_shape(
-    root: &Path,
+    shard: &read::Shard,
     table: &str,
     rel: &str,
     row: &ShapeRow,
@@ -357,21 +416,20 @@ fn check_shape(
     geometry: Option<&Geometry>,
     rep: &mut Report,
 ) {
-    let path = root.join(rel);
     let rg = row.row_group as usize;
     let mut t = Tally::default();
     let read = match table {
-        "surface" => read::read_surface(&path, rg).map(|rows| {
+        "surface" => shard.surface(rg).map(|rows| {
             surface_rules(&rows, params, geometry, &mut t);
             rows.shape_id
         }),
-        "views" => read::read_views(&path, rg).map(|rows| {
+        "views" => shard.views(rg).map(|rows| {
             let distance = geometry.map(|g| move |p: DVec3| g.distance(p));
             let d = distance.as_ref().map(|f| f as &dyn Fn(DVec3) -> f64);
             crate::dataset::check_views::rules(&rows, params, d, &mut t);
             rows.shape_id
         }),
-        _ => read::read_samples(&path, rg).map(|rows| {
+        _ => shard.samples(rg).map(|rows| {
             samples_rules(&rows, params, geometry, &mut t);
             rows.shape_id
         }),

@@ -13,6 +13,7 @@ pub mod check_tables;
 pub mod check_views;
 pub mod lookup;
 pub mod manifest;
+mod opened;
 pub mod params;
 pub mod read;
 pub mod schema;

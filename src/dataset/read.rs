@@ -6,10 +6,14 @@ use arrow_array::{
     Array, ArrayRef, Float32Array, Float64Array, RecordBatch, StringArray, UInt8Array, UInt16Array,
     UInt32Array, UInt64Array, cast::AsArray, types::Int32Type,
 };
-use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
+use parquet::arrow::arrow_reader::{
+    ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReader,
+    ParquetRecordBatchReaderBuilder,
+};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Errors of reading a shard.
 #[derive(Debug, thiserror::Error)]
@@ -54,15 +58,156 @@ pub enum ReadError {
     },
 }
 
-fn builder(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, ReadError> {
-    let f = File::open(path).map_err(|source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    ParquetRecordBatchReaderBuilder::try_new(f).map_err(|error| ReadError::Parquet {
-        path: path.to_path_buf(),
-        error,
-    })
+/// Footers parsed by this process (see [`footers_read`]).
+static FOOTERS: AtomicU64 = AtomicU64::new(0);
+
+/// How many Parquet footers this process has parsed so far: one per [`Shard::open`] (and per
+/// call of the one-shot readers below, which open a shard each). For tests and benchmarks
+/// that prove a reader of many shapes parses each shard's footer once.
+pub fn footers_read() -> u64 {
+    FOOTERS.load(Ordering::Relaxed)
+}
+
+/// One Parquet shard opened once: its file and its parsed footer, from which any number of
+/// row groups are read without opening or parsing it again. Readers of many shapes (`check`,
+/// `eval`, `status`, `finalize`) keep one per shard while they walk its shapes.
+#[derive(Debug)]
+pub struct Shard {
+    path: PathBuf,
+    file: File,
+    metadata: ArrowReaderMetadata,
+}
+
+impl Shard {
+    /// Opens `path` and parses its footer.
+    pub fn open(path: &Path) -> Result<Self, ReadError> {
+        let file = File::open(path).map_err(|source| ReadError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let metadata =
+            ArrowReaderMetadata::load(&file, ArrowReaderOptions::default()).map_err(|error| {
+                ReadError::Parquet {
+                    path: path.to_path_buf(),
+                    error,
+                }
+            })?;
+        FOOTERS.fetch_add(1, Ordering::Relaxed);
+        Ok(Shard {
+            path: path.to_path_buf(),
+            file,
+            metadata,
+        })
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Row groups in the file.
+    pub fn row_groups(&self) -> usize {
+        self.metadata.metadata().num_row_groups()
+    }
+
+    /// A reader builder over the parsed footer, on a duplicate of the file handle.
+    fn builder(&self) -> Result<ParquetRecordBatchReaderBuilder<File>, ReadError> {
+        let file = self.file.try_clone().map_err(|source| ReadError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
+        Ok(ParquetRecordBatchReaderBuilder::new_with_metadata(
+            file,
+            self.metadata.clone(),
+        ))
+    }
+
+    /// Key-value metadata and row counts.
+    pub fn meta(&self) -> FileMeta {
+        let md = self.metadata.metadata();
+        let kv = md
+            .file_metadata()
+            .key_value_metadata()
+            .map(|v| {
+                v.iter()
+                    .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                    .collect()
+            })
+            .unwrap_or_default();
+        FileMeta {
+            kv,
+            rows: md.file_metadata().num_rows() as u64,
+            row_groups: md
+                .row_groups()
+                .iter()
+                .map(|r| r.num_rows() as u64)
+                .collect(),
+        }
+    }
+
+    /// Every row of the file as one batch (for small tables); `None` when it has none.
+    pub fn all(&self) -> Result<Option<RecordBatch>, ReadError> {
+        let b = self.builder()?;
+        let schema = b.schema().clone();
+        let reader = b.build().map_err(|error| self.parquet(error))?;
+        collect(reader, &schema, &self.path)
+    }
+
+    /// Row group `row_group` as one batch (and nothing else of the file).
+    pub fn row_group(&self, row_group: usize) -> Result<RecordBatch, ReadError> {
+        let count = self.row_groups();
+        if row_group >= count {
+            return Err(ReadError::RowGroup {
+                path: self.path.clone(),
+                row_group,
+                count,
+            });
+        }
+        let b = self.builder()?;
+        let schema = b.schema().clone();
+        let rows = b.metadata().row_group(row_group).num_rows().max(1) as usize;
+        let reader = b
+            .with_row_groups(vec![row_group])
+            .with_batch_size(rows)
+            .build()
+            .map_err(|error| self.parquet(error))?;
+        Ok(collect(reader, &schema, &self.path)?.unwrap_or_else(|| RecordBatch::new_empty(schema)))
+    }
+
+    fn parquet(&self, error: parquet::errors::ParquetError) -> ReadError {
+        ReadError::Parquet {
+            path: self.path.clone(),
+            error,
+        }
+    }
+
+    /// The rows of a shapes shard.
+    pub fn shapes(&self) -> Result<Vec<ShapeRow>, ReadError> {
+        match self.all()? {
+            Some(b) => shape_rows(&b, &self.path),
+            None => Ok(Vec::new()),
+        }
+    }
+
+    /// Row group `row_group` of a points shard.
+    pub fn points(&self, row_group: usize) -> Result<ShapePoints, ReadError> {
+        points_of(&self.row_group(row_group)?, &self.path)
+    }
+
+    /// Row group `row_group` of a surface shard.
+    pub fn surface(&self, row_group: usize) -> Result<SurfaceRows, ReadError> {
+        surface_of(&self.row_group(row_group)?, &self.path)
+    }
+
+    /// Row group `row_group` of a views shard.
+    pub fn views(&self, row_group: usize) -> Result<ViewRows, ReadError> {
+        views_of(&self.row_group(row_group)?, &self.path)
+    }
+
+    /// Row group `row_group` of a samples shard.
+    pub fn samples(&self, row_group: usize) -> Result<SampleRows, ReadError> {
+        samples_of(&self.row_group(row_group)?, &self.path)
+    }
 }
 
 /// Key-value metadata and row counts of a Parquet file.
@@ -78,37 +223,12 @@ pub struct FileMeta {
 
 /// Reads the footer of a Parquet file.
 pub fn file_meta(path: &Path) -> Result<FileMeta, ReadError> {
-    let b = builder(path)?;
-    let md = b.metadata();
-    let kv = md
-        .file_metadata()
-        .key_value_metadata()
-        .map(|v| {
-            v.iter()
-                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
-                .collect()
-        })
-        .unwrap_or_default();
-    Ok(FileMeta {
-        kv,
-        rows: md.file_metadata().num_rows() as u64,
-        row_groups: md
-            .row_groups()
-            .iter()
-            .map(|r| r.num_rows() as u64)
-            .collect(),
-    })
+    Ok(Shard::open(path)?.meta())
 }
 
 /// Reads every row of a Parquet file into one batch (for small tables).
 pub fn read_all(path: &Path) -> Result<Option<RecordBatch>, ReadError> {
-    let b = builder(path)?;
-    let schema = b.schema().clone();
-    let reader = b.build().map_err(|error| ReadError::Parquet {
-        path: path.to_path_buf(),
-        error,
-    })?;
-    collect(reader, &schema, path)
+    Shard::open(path)?.all()
 }
 
 /// Every batch `reader` yields, as one batch; `None` when it yields none.
@@ -182,7 +302,11 @@ pub struct ShapePoints {
 
 /// Reads row group `row_group` of a points shard (and nothing else of the file).
 pub fn read_points(path: &Path, row_group: usize) -> Result<ShapePoints, ReadError> {
-    let batch = read_row_group(path, row_group)?;
+    Shard::open(path)?.points(row_group)
+}
+
+/// One shape's points from its row group's batch.
+fn points_of(batch: &RecordBatch, path: &Path) -> Result<ShapePoints, ReadError> {
     let mut out = ShapePoints::default();
     if batch.num_rows() == 0 {
         return Ok(out);
@@ -199,13 +323,13 @@ pub fn read_points(path: &Path, row_group: usize) -> Result<ShapePoints, ReadErr
         out.shape_id = values.value(ids.keys().value(0) as usize).to_string();
     }
     let u16s = |n: &str| -> Result<Vec<u16>, ReadError> {
-        Ok(column::<UInt16Array>(&batch, n, path)?.values().to_vec())
+        Ok(column::<UInt16Array>(batch, n, path)?.values().to_vec())
     };
     let u8s = |n: &str| -> Result<Vec<u8>, ReadError> {
-        Ok(column::<UInt8Array>(&batch, n, path)?.values().to_vec())
+        Ok(column::<UInt8Array>(batch, n, path)?.values().to_vec())
     };
     let f32s = |n: &str| -> Result<Vec<f32>, ReadError> {
-        Ok(column::<Float32Array>(&batch, n, path)?.values().to_vec())
+        Ok(column::<Float32Array>(batch, n, path)?.values().to_vec())
     };
     out.labels = Labels {
         i: u16s("i")?,
@@ -256,16 +380,18 @@ pub struct ShapeRow {
 
 /// Reads a shapes shard.
 pub fn read_shapes(path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
-    let Some(b) = read_all(path)? else {
-        return Ok(Vec::new());
-    };
-    let s = |n: &str| column::<StringArray>(&b, n, path);
-    let u = |n: &str| column::<UInt64Array>(&b, n, path);
-    let f = |n: &str| column::<Float64Array>(&b, n, path);
+    Shard::open(path)?.shapes()
+}
+
+/// The rows of a shapes table's batch.
+fn shape_rows(b: &RecordBatch, path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
+    let s = |n: &str| column::<StringArray>(b, n, path);
+    let u = |n: &str| column::<UInt64Array>(b, n, path);
+    let f = |n: &str| column::<Float64Array>(b, n, path);
     let (ids, src, shard) = (s("shape_id")?, s("source")?, s("points_shard")?);
     let sha = s("source_sha256")?;
-    let rg = column::<UInt32Array>(&b, "row_group", path)?;
-    let depth = column::<UInt8Array>(&b, "depth", path)?;
+    let rg = column::<UInt32Array>(b, "row_group", path)?;
+    let depth = column::<UInt8Array>(b, "depth", path)?;
     let (scale, ox, oy, oz) = (f("scale")?, f("offset_x")?, f("offset_y")?, f("offset_z")?);
     let (pts, inn, out, nul, sc) = (
         u("points")?,
@@ -293,26 +419,7 @@ pub fn read_shapes(path: &Path) -> Result<Vec<ShapeRow>, ReadError> {
 
 /// Reads row group `row_group` of any shard as one batch (and nothing else of the file).
 pub fn read_row_group(path: &Path, row_group: usize) -> Result<RecordBatch, ReadError> {
-    let b = builder(path)?;
-    let count = b.metadata().num_row_groups();
-    if row_group >= count {
-        return Err(ReadError::RowGroup {
-            path: path.to_path_buf(),
-            row_group,
-            count,
-        });
-    }
-    let schema = b.schema().clone();
-    let rows = b.metadata().row_group(row_group).num_rows().max(1) as usize;
-    let reader = b
-        .with_row_groups(vec![row_group])
-        .with_batch_size(rows)
-        .build()
-        .map_err(|error| ReadError::Parquet {
-            path: path.to_path_buf(),
-            error,
-        })?;
-    Ok(collect(reader, &schema, path)?.unwrap_or_else(|| RecordBatch::new_empty(schema)))
+    Shard::open(path)?.row_group(row_group)
 }
 
 /// The values of a dictionary-encoded string column, one per row.
@@ -358,14 +465,17 @@ pub struct SurfaceRows {
 
 /// Reads row group `row_group` of a surface shard.
 pub fn read_surface(path: &Path, row_group: usize) -> Result<SurfaceRows, ReadError> {
-    let b = read_row_group(path, row_group)?;
-    let f = |n: &str| f32_column(&b, n, path);
+    Shard::open(path)?.surface(row_group)
+}
+
+fn surface_of(b: &RecordBatch, path: &Path) -> Result<SurfaceRows, ReadError> {
+    let f = |n: &str| f32_column(b, n, path);
     Ok(SurfaceRows {
-        shape_id: dictionary_strings(&b, "shape_id", path)?,
-        set: column::<UInt32Array>(&b, "set", path)?.values().to_vec(),
+        shape_id: dictionary_strings(b, "shape_id", path)?,
+        set: column::<UInt32Array>(b, "set", path)?.values().to_vec(),
         xyz: [f("x")?, f("y")?, f("z")?],
         normal: [f("nx")?, f("ny")?, f("nz")?],
-        face: column::<UInt32Array>(&b, "face", path)?.values().to_vec(),
+        face: column::<UInt32Array>(b, "face", path)?.values().to_vec(),
     })
 }
 
@@ -392,15 +502,18 @@ pub struct ViewRows {
 
 /// Reads row group `row_group` of a views shard.
 pub fn read_views(path: &Path, row_group: usize) -> Result<ViewRows, ReadError> {
+    Shard::open(path)?.views(row_group)
+}
+
+fn views_of(b: &RecordBatch, path: &Path) -> Result<ViewRows, ReadError> {
     use arrow_array::{BinaryArray, FixedSizeListArray, Float64Array};
-    let b = read_row_group(path, row_group)?;
-    let u = |n: &str| column::<UInt32Array>(&b, n, path).map(|c| c.values().to_vec());
+    let u = |n: &str| column::<UInt32Array>(b, n, path).map(|c| c.values().to_vec());
     let bin = |n: &str| {
-        column::<BinaryArray>(&b, n, path)
+        column::<BinaryArray>(b, n, path)
             .map(|c| c.iter().map(|v| v.map(<[u8]>::to_vec)).collect::<Vec<_>>())
     };
     let fixed = |n: &str| -> Result<Vec<f64>, ReadError> {
-        let c = column::<FixedSizeListArray>(&b, n, path)?;
+        let c = column::<FixedSizeListArray>(b, n, path)?;
         Ok(c.values()
             .as_any()
             .downcast_ref::<Float64Array>()
@@ -410,7 +523,7 @@ pub fn read_views(path: &Path, row_group: usize) -> Result<ViewRows, ReadError> 
     let (w, h) = (u("width")?, u("height")?);
     let (k, rt) = (fixed("k")?, fixed("rt")?);
     Ok(ViewRows {
-        shape_id: dictionary_strings(&b, "shape_id", path)?,
+        shape_id: dictionary_strings(b, "shape_id", path)?,
         view: u("view")?,
         size: w.iter().zip(&h).map(|(&w, &h)| [w, h]).collect(),
         image: bin("image")?,
@@ -449,16 +562,19 @@ pub struct SampleRows {
 
 /// Reads row group `row_group` of a samples shard.
 pub fn read_samples(path: &Path, row_group: usize) -> Result<SampleRows, ReadError> {
-    let b = read_row_group(path, row_group)?;
-    let f = |n: &str| f32_column(&b, n, path);
-    let sigma = column::<Float32Array>(&b, "sigma", path)?;
-    let occ = column::<UInt8Array>(&b, "occupancy", path)?;
+    Shard::open(path)?.samples(row_group)
+}
+
+fn samples_of(b: &RecordBatch, path: &Path) -> Result<SampleRows, ReadError> {
+    let f = |n: &str| f32_column(b, n, path);
+    let sigma = column::<Float32Array>(b, "sigma", path)?;
+    let occ = column::<UInt8Array>(b, "occupancy", path)?;
     Ok(SampleRows {
-        shape_id: dictionary_strings(&b, "shape_id", path)?,
-        set: dictionary_strings(&b, "set", path)?,
+        shape_id: dictionary_strings(b, "shape_id", path)?,
+        set: dictionary_strings(b, "set", path)?,
         xyz: [f("x")?, f("y")?, f("z")?],
         sigma: sigma.iter().collect(),
-        label: column::<UInt8Array>(&b, "label", path)?.values().to_vec(),
+        label: column::<UInt8Array>(b, "label", path)?.values().to_vec(),
         sdf: f("sdf")?,
         udf: f("udf")?,
         occupancy: occ.iter().collect(),

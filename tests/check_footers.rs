@@ -1,0 +1,86 @@
+//! `check` reads each shard's footer once, however many shapes the shard holds (issue 36: it
+//! used to reopen the points shard and reparse its whole footer for every shape, so a check
+//! was quadratic in shapes per shard). Counted with `read::footers_read`, a process-wide
+//! counter: this file holds one test, so no other test of this binary parses footers beside
+//! it. The time itself is a benchmark (`scripts/bench/check-scale.sh`), never a test.
+
+mod common;
+
+use gen_dataset::dataset::{check, read};
+use std::fs;
+use std::path::Path;
+
+/// `n` small closed boxes of different sizes, one OBJ each, in `dir`.
+fn boxes(dir: &Path, n: usize) {
+    fs::create_dir_all(dir).unwrap();
+    for s in 0..n {
+        let (a, b, c) = (
+            1.0 + (s % 7) as f64 * 0.1,
+            1.0 + (s % 5) as f64 * 0.2,
+            1.0 + (s % 3) as f64 * 0.3,
+        );
+        let mut obj = String::new();
+        for v in 0..8 {
+            let p = [v & 1, (v >> 1) & 1, (v >> 2) & 1];
+            obj += &format!(
+                "v {} {} {}\n",
+                p[0] as f64 * a,
+                p[1] as f64 * b,
+                p[2] as f64 * c
+            );
+        }
+        // Six faces, two outward-wound triangles each (1-based vertex numbers).
+        for f in [
+            [1, 3, 4, 2],
+            [5, 6, 8, 7],
+            [1, 2, 6, 5],
+            [3, 7, 8, 4],
+            [1, 5, 7, 3],
+            [2, 4, 8, 6],
+        ] {
+            obj += &format!(
+                "f {} {} {}\nf {} {} {}\n",
+                f[0], f[1], f[2], f[0], f[2], f[3]
+            );
+        }
+        fs::write(dir.join(format!("box{s:04}.obj")), obj).unwrap();
+    }
+}
+
+#[test]
+fn check_reads_each_footer_once_however_many_shapes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (input, out) = (tmp.path().join("in"), tmp.path().join("ds"));
+    let shapes = 120;
+    boxes(&input, shapes);
+    let o = common::run(&[
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+        "--depth",
+        "4",
+        "--surface-points",
+        "64",
+        "--samples",
+        "uniform:4,random:50",
+    ]);
+    common::assert_ok(&o);
+    let mut files = 0;
+    for table in ["points", "shapes", "surface", "samples"] {
+        let n = common::shard_files(&out, table).len();
+        assert_eq!(n, 1, "{table}: one shard of {shapes} shapes expected");
+        files += n;
+    }
+
+    let before = read::footers_read();
+    let rep = check::check(&out).unwrap();
+    let parsed = read::footers_read() - before;
+    assert!(rep.is_clean(), "{:?}", rep.problems);
+    assert_eq!(rep.shapes, shapes);
+    assert!(rep.manifest, "the run writes manifest.json");
+    assert_eq!(
+        parsed, files as u64,
+        "check parsed {parsed} footers for {files} shard files of {shapes} shapes"
+    );
+}
