@@ -7,20 +7,29 @@
 #
 # (podman and buildah take the same arguments.) It is not built by this repository's CI: no
 # image registry is reachable from those machines. tests/container.rs checks the file's
-# structure and scripts/ci/lint-containerfile.sh lints it with hadolint.
+# structure, assembles each stage's COPY context as a builder does and resolves the builder's with
+# `cargo metadata --locked --offline`, pip-installs the reader's; scripts/ci/lint-containerfile.sh
+# lints it with hadolint.
 
 # 1. The release binary, built with the toolchain the project uses (Rust 1.95) and its
-#    Cargo.lock.
+#    Cargo.lock. What cargo reads: the workspace's manifests and lock, the sources, the benches
+#    its [[bench]] entries name, the demo meshes src/ includes (assets/), and the workspace
+#    member python/native (the Python extension; cargo loads every member's manifest even to
+#    build the binary alone, which does not compile that member).
 FROM docker.io/library/rust:1.95-slim-trixie AS builder
 WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY benches ./benches
 COPY assets ./assets
+COPY python/native ./python/native
 RUN cargo build --release --locked --bin gen-dataset \
  && install -D -m 0755 target/release/gen-dataset /out/gen-dataset
 
-# 2. The Python reader in a virtual environment (numpy and pyarrow wheels from PyPI).
+# 2. The Python reader in a virtual environment (numpy and pyarrow wheels from PyPI). There is
+#    no Rust toolchain in this stage, so setuptools-rust (python/pyproject.toml's build backend)
+#    says "can't find Rust compiler" and leaves out the optional extension gen_dataset._native:
+#    the image has the reader alone, and gen_dataset.label() there says how to build it.
 FROM docker.io/library/debian:trixie-slim AS reader
 # Package versions are not pinned (DL3008): Debian replaces them in point releases, so pins
 # break the build; the base image's release fixes what is installed.
@@ -39,14 +48,16 @@ FROM docker.io/library/debian:trixie-slim AS runtime
 RUN apt-get update \
  && apt-get install -y --no-install-recommends python3 \
  && rm -rf /var/lib/apt/lists/* \
- && useradd --system --uid 10001 --create-home --home-dir /home/gen-dataset gen-dataset
+ && groupadd --system --gid 10001 gen-dataset \
+ && useradd --system --uid 10001 --gid 10001 --create-home --home-dir /home/gen-dataset gen-dataset
 COPY --from=builder /out/gen-dataset /usr/local/bin/gen-dataset
 COPY --from=reader /opt/venv /opt/venv
 ENV PATH=/opt/venv/bin:$PATH
 LABEL org.opencontainers.image.title="gen-dataset" \
       org.opencontainers.image.description="3PSDF training data (inside/outside/null labels, signed distances) from triangle meshes, and its Python reader" \
       org.opencontainers.image.version="0.1.0"
-USER 10001
+# uid and gid 10001: the manifests' securityContext (runAsUser, runAsGroup, fsGroup) names them.
+USER 10001:10001
 WORKDIR /home/gen-dataset
 ENTRYPOINT ["gen-dataset"]
 CMD ["--help"]
