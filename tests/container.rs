@@ -1,7 +1,9 @@
 //! The container recipe (`Containerfile`), read as a builder reads it: its stages, what each
-//! copies and runs, the image the Kubernetes manifests name. The image is not built here (no
-//! registry is reachable and docker cannot build on these machines); hadolint lints the file
-//! in `.ci/run` (`scripts/ci/lint-containerfile.sh`), and here too when it is on PATH.
+//! copies and runs, each stage's COPY context assembled and resolved (cargo offline for the
+//! builder, pip without Rust for the reader), the image and the user the Kubernetes manifests
+//! name. The image is not built here (no registry is reachable and docker cannot build on these
+//! machines); hadolint lints the file in `.ci/run` (`scripts/ci/lint-containerfile.sh`), and here
+//! too when it is on PATH.
 
 mod common;
 
@@ -687,6 +689,44 @@ fn the_manifests_and_the_docs_name_the_image_the_recipe_builds() {
         slurm.contains(image.as_str()),
         "docs/DISTRIBUTED.md names {image}"
     );
+}
+
+#[test]
+fn every_pod_runs_as_the_images_user_with_its_group_on_the_volume() {
+    let stages = containerfile();
+    let user = stages
+        .last()
+        .unwrap()
+        .all("USER")
+        .last()
+        .unwrap()
+        .to_string();
+    let (uid, gid) = user.split_once(':').expect("USER uid:gid");
+    let mut pods = 0;
+    for e in fs::read_dir(root().join("scripts/k8s")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "yaml") {
+            continue;
+        }
+        let text = fs::read_to_string(&p).unwrap();
+        if !text.contains("containers:") {
+            continue;
+        }
+        pods += 1;
+        let fields: Vec<String> = text
+            .lines()
+            .map(|l| l.split('#').next().unwrap().trim().to_string())
+            .collect();
+        for want in [
+            "runAsNonRoot: true".to_string(),
+            format!("runAsUser: {uid}"),
+            format!("runAsGroup: {gid}"),
+            format!("fsGroup: {gid}"),
+        ] {
+            assert!(fields.contains(&want), "{}: no {want}", p.display());
+        }
+    }
+    assert!(pods >= 4, "the plan, rank, finalize and debug pods");
 }
 
 #[test]
