@@ -1,7 +1,7 @@
 """Training loaders without torch: per-shape point draws, dealt over ranks and workers, by epoch.
 
 ``gen_dataset.torch`` wraps these as PyTorch datasets; JAX, TensorFlow or a plain loop can use
-them directly. Three parts:
+them directly. Its parts:
 
 - :class:`ShapeCache`: a reader's decoded shapes (a DataLoader worker's), bounded in bytes,
   least recently used first out, so a shape read once serves many draws;
@@ -14,7 +14,8 @@ them directly. Three parts:
 An item is one draw of ``points`` points from one shape: the requested fields (numpy), plus
 ``shape_index`` (the global index), ``shape_id``, ``category`` (``shape.category_index``) and
 ``draw``. Its points depend only on ``(seed, epoch, shape.index, draw)``: not on the
-rank, the worker, their numbers, the subset or the cache.
+rank, the worker, their numbers, the subset or the cache. A shape that ``even="pad"`` repeats
+within an epoch yields other draws (numbered from ``draws`` on), never a copy of an item.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 from .arrays import ShapeArrays, check_fields
 from .dataset import Dataset, PathLike
 from .sampling import Balance, label_weights
-from .split import EVEN, deal, distributed_rank
+from .split import EVEN, copies, deal, distributed_rank
 
 #: Default bound of a reader's cache: 512 MiB (the depth-9 demo sphere, 3.3 M rows, takes
 #: 63 MB with its label pools: 19 bytes a row).
@@ -153,26 +154,20 @@ class EpochClock:
             self._shared[:] = state["values"]
 
 
-class _Items:
-    """What the map-style and iterable loaders share: the dataset view, draws, the epoch."""
+class _Base:
+    """What every item source shares: the dataset view, the seed, draws per shape, the epoch.
 
-    name = "PointItems"
+    A subclass draws one item with :meth:`item`; :class:`_MapItems` and :class:`_Stream` deal
+    the items out (map-style, or over ranks x workers)."""
 
-    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
-                 balance: Balance = "label", seed: int = 0, fields: Sequence[str] = ITEM_FIELDS,
-                 sdf_fill: Optional[float] = None, draws: int = 1,
-                 cache_bytes: int = CACHE_BYTES):
+    name = "items"
+
+    def _setup(self, dataset: Union[Dataset, PathLike], seed: int, draws: int) -> None:
         self.dataset = dataset if isinstance(dataset, Dataset) else Dataset(dataset)
-        self.points = int(points)
-        label_weights(balance)                            # ValueError for a bad one, now
-        self.balance = balance
         self.seed = int(seed)
-        self.fields = check_fields(fields)
-        self.sdf_fill = sdf_fill
         if int(draws) < 1:
             raise ValueError(f"draws={draws}: must be >= 1")
         self.draws = int(draws)
-        self.cache = ShapeCache(self.dataset, cache_bytes, self.fields, balance)
         self.clock = EpochClock()
 
     def set_epoch(self, epoch: int) -> None:
@@ -183,6 +178,28 @@ class _Items:
     def epoch(self) -> int:
         """The epoch last set."""
         return self.clock.epoch
+
+    def item(self, position: int, draw: int = 0, epoch: Optional[int] = None) -> Dict[str, Any]:
+        """Draw ``draw`` of the shape at ``position`` of the view, in ``epoch`` (default: now)."""
+        raise NotImplementedError
+
+
+class _Items(_Base):
+    """Draws of points from the points table (the octree's labelled corners)."""
+
+    name = "PointItems"
+
+    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
+                 balance: Balance = "label", seed: int = 0, fields: Sequence[str] = ITEM_FIELDS,
+                 sdf_fill: Optional[float] = None, draws: int = 1,
+                 cache_bytes: int = CACHE_BYTES):
+        self._setup(dataset, seed, draws)
+        self.points = int(points)
+        label_weights(balance)                            # ValueError for a bad one, now
+        self.balance = balance
+        self.fields = check_fields(fields)
+        self.sdf_fill = sdf_fill
+        self.cache = ShapeCache(self.dataset, cache_bytes, self.fields, balance)
 
     def item(self, position: int, draw: int = 0, epoch: Optional[int] = None) -> Dict[str, Any]:
         """Draw ``draw`` of the shape at ``position`` of the view, in ``epoch`` (default: now)."""
@@ -198,15 +215,13 @@ class _Items:
         return out
 
 
-class PointItems(_Items):
-    """Map-style: ``len(items)`` is shapes x ``draws``; ``items[i]`` is draw ``i // n`` of
-    shape ``i % n`` (``n`` shapes in the view), in the epoch last set.
+class _MapItems:
+    """Map-style access to an item source: ``len`` is shapes x ``draws``; item ``i`` is draw
+    ``i // n`` of shape ``i % n`` (``n`` shapes in the view)."""
 
-    For ``DistributedSampler`` (which deals the indices over ranks, shuffles them with its
-    own ``set_epoch``, and pads) and any other sampler. Call :meth:`set_epoch` too each
-    epoch, or every epoch draws the same points for an index. The cache helps when a
-    worker's shapes fit in ``cache_bytes`` (random access otherwise reads a shape per item).
-    """
+    dataset: Dataset
+    draws: int
+    item: Any
 
     def __len__(self) -> int:
         return len(self.dataset) * self.draws
@@ -218,26 +233,30 @@ class PointItems(_Items):
         return self.item(i % n, i // n)
 
 
-class PointStream(_Items):
-    """Iterable: a rank's readers (DataLoader workers) each yield their own items per epoch.
+class PointItems(_MapItems, _Items):
+    """Map-style: ``len(items)`` is shapes x ``draws``; ``items[i]`` is draw ``i // n`` of
+    shape ``i % n`` (``n`` shapes in the view), in the epoch last set.
 
-    Shapes are dealt out with :func:`gen_dataset.split.deal` over ``world_size x workers``
-    readers; ``even`` (default ``"pad"``) gives every reader, so every rank, the same number
-    of items. A reader yields ``draws`` draws of each of its shapes: it reads ``window``
-    shapes, then yields their draws round by round (the shapes shuffled in each round), so
-    each shape is read once per epoch if ``window`` of them fit in the cache, and
-    consecutive items are different shapes.
+    For ``DistributedSampler`` (which deals the indices over ranks, shuffles them with its
+    own ``set_epoch``, and pads) and any other sampler. Call :meth:`set_epoch` too each
+    epoch, or every epoch draws the same points for an index. The cache helps when a
+    worker's shapes fit in ``cache_bytes`` (random access otherwise reads a shape per item).
     """
 
-    name = "PointStream"
 
-    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
-                 balance: Balance = "label", seed: int = 0, shuffle: bool = True,
-                 partition: str = "auto", even: Optional[str] = "pad",
-                 rank: Optional[int] = None, world_size: Optional[int] = None,
-                 fields: Sequence[str] = ITEM_FIELDS, sdf_fill: Optional[float] = None,
-                 draws: int = 1, window: int = 8, cache_bytes: int = CACHE_BYTES):
-        super().__init__(dataset, points, balance, seed, fields, sdf_fill, draws, cache_bytes)
+class _Stream:
+    """Iterable access to an item source: its shapes dealt over ``world_size x workers``
+    readers per epoch (see :class:`PointStream`)."""
+
+    dataset: Dataset
+    draws: int
+    seed: int
+    clock: EpochClock
+    name: str
+    item: Any
+
+    def _deal_setup(self, shuffle: bool, partition: str, even: Optional[str],
+                    rank: Optional[int], world_size: Optional[int], window: int) -> None:
         if even not in EVEN:
             raise ValueError(f"even={even!r}: use 'pad', 'drop' or None")
         self.shuffle = shuffle
@@ -252,20 +271,30 @@ class PointStream(_Items):
         if not 0 <= self.rank < self.world_size:
             raise ValueError(f"rank {self.rank} is not in 0..{self.world_size}")
 
+    def _mine(self, worker: int, workers: int, epoch: int) -> List[Tuple[int, int]]:
+        """(position, copy) of one worker's shapes: ``copy`` counts the earlier entries of the
+        same shape in the whole deal (repeats that ``even="pad"`` added)."""
+        parts = deal(self.dataset.shapes, self.world_size * workers, seed=self.seed,
+                     epoch=epoch, shuffle=self.shuffle, partition=self.partition,
+                     even=self.even)
+        reader = self.rank * workers + worker
+        return list(zip(parts[reader], copies(parts)[reader]))
+
     def shapes_of(self, worker: int = 0, workers: int = 1,
                   epoch: Optional[int] = None) -> List[int]:
         """Positions of the shapes one worker of this rank reads in ``epoch`` (default: now)."""
         epoch = self.clock.epoch if epoch is None else int(epoch)
-        parts = deal(self.dataset.shapes, self.world_size * workers, seed=self.seed,
-                     epoch=epoch, shuffle=self.shuffle, partition=self.partition,
-                     even=self.even)
-        return parts[self.rank * workers + worker]
+        return [p for p, _ in self._mine(worker, workers, epoch)]
 
     def schedule(self, worker: int = 0, workers: int = 1,
                  epoch: Optional[int] = None) -> List[Tuple[int, int]]:
-        """(position, draw) of every item one worker yields in ``epoch``, in order."""
+        """(position, draw) of every item one worker yields in ``epoch``, in order.
+
+        A shape's ``c``-th repeat in the deal (``even="pad"``) yields draws ``c * draws`` to
+        ``c * draws + draws - 1``: other points than its first entry's, so no item of an
+        epoch is the copy of another."""
         epoch = self.clock.epoch if epoch is None else int(epoch)
-        mine = self.shapes_of(worker, workers, epoch)
+        mine = self._mine(worker, workers, epoch)
         out: List[Tuple[int, int]] = []
         reader = self.rank * workers + worker
         groups = -(-len(mine) // self.window)              # near-equal groups of <= window
@@ -276,9 +305,9 @@ class PointStream(_Items):
                 if self.shuffle and d:
                     rng = np.random.default_rng([self.seed, epoch, reader, g, d])
                     group = [group[n] for n in rng.permutation(len(group))]
-                if out and len(group) > 1 and group[0] == out[-1][0]:
+                if out and len(group) > 1 and group[0][0] == out[-1][0]:
                     group = group[1:] + group[:1]          # not the same shape twice in a row
-                out.extend((p, d) for p in group)
+                out.extend((p, c * self.draws + d) for p, c in group)
         return out
 
     def items(self, worker: int = 0, workers: int = 1) -> Iterator[Dict[str, Any]]:
@@ -292,3 +321,28 @@ class PointStream(_Items):
         so a worker's last batch is short unless its count is a multiple of ``batch_size``)."""
         counts = [len(self.schedule(w, workers)) for w in range(workers)]
         return sum(c // batch_size if drop_last else -(-c // batch_size) for c in counts)
+
+
+class PointStream(_Stream, _Items):
+    """Iterable: a rank's readers (DataLoader workers) each yield their own items per epoch.
+
+    Shapes are dealt out with :func:`gen_dataset.split.deal` over ``world_size x workers``
+    readers; ``even`` (default ``"pad"``) gives every reader, so every rank, the same number
+    of items; a shape it repeats yields other draws (draw numbers from ``draws`` on), not
+    copies. A reader yields ``draws`` draws of each of its shapes: it reads ``window``
+    shapes, then yields their draws round by round (the shapes shuffled in each round), so
+    each shape is read once per epoch if ``window`` of them fit in the cache, and
+    consecutive items are different shapes.
+    """
+
+    name = "PointStream"
+
+    def __init__(self, dataset: Union[Dataset, PathLike], points: int = 16384,
+                 balance: Balance = "label", seed: int = 0, shuffle: bool = True,
+                 partition: str = "auto", even: Optional[str] = "pad",
+                 rank: Optional[int] = None, world_size: Optional[int] = None,
+                 fields: Sequence[str] = ITEM_FIELDS, sdf_fill: Optional[float] = None,
+                 draws: int = 1, window: int = 8, cache_bytes: int = CACHE_BYTES):
+        super().__init__(dataset, points, balance, seed, fields, sdf_fill, draws, cache_bytes)
+        self._deal_setup(shuffle, partition, even, rank, world_size, window)
+

@@ -113,6 +113,21 @@ def deal(shapes: Sequence[Shape], readers: int, seed: int = 0, epoch: int = 0,
     return parts
 
 
+def copies(parts: Sequence[Sequence[int]]) -> List[List[int]]:
+    """For each entry of :func:`deal`'s ``parts``: how many times its shape came before it,
+    counting reader by reader in order (0 for every shape's first entry, 1 for the first
+    repeat ``even="pad"`` adds, ...). Every reader computes the same numbers."""
+    seen: Dict[int, int] = {}
+    out: List[List[int]] = []
+    for part in parts:
+        row = []
+        for n in part:
+            row.append(seen.get(n, 0))
+            seen[n] = row[-1] + 1
+        out.append(row)
+    return out
+
+
 def assign(shapes: Sequence[Shape], reader: int, readers: int, seed: int = 0, epoch: int = 0,
            shuffle: bool = True, partition: str = "auto", even: Optional[str] = None) -> List[int]:
     """Positions (into ``shapes``) that reader ``reader`` of ``readers`` yields in one epoch:

@@ -37,7 +37,8 @@ class ShapePoints(IterableDataset):
     Shapes are dealt out over ``world_size`` ranks x DataLoader workers without overlap (whole
     shards when there are at least as many shards as readers, single shapes otherwise;
     ``partition`` forces one). ``even="pad"`` (default) gives every reader the same number of
-    items by repeating a few shapes, ``"drop"`` leaves the extra shapes out, ``None`` yields
+    items by repeating a few shapes (a repeat yields the shape's next draws, numbered from
+    ``draws`` on, not a copy), ``"drop"`` leaves the extra shapes out, ``None`` yields
     each exactly once with unequal counts. ``rank`` / ``world_size`` default to the
     initialised ``torch.distributed`` group, else RANK / WORLD_SIZE.
 
@@ -99,8 +100,9 @@ class ShapePointsMap(ItemsMap):
 
 class ShapeSampler(DistributedSampler):
     """A ``DistributedSampler`` over a :class:`ShapePointsMap` (or any dataset with
-    ``set_epoch``: :class:`SingleView`, :class:`PointCloudCompletion`) whose ``set_epoch``
-    also sets the dataset's epoch (Lightning and most loops call only the sampler's)."""
+    ``set_epoch``: :class:`SingleView`,
+    :class:`PointCloudCompletion`) whose ``set_epoch`` also sets the dataset's epoch
+    (Lightning and most loops call only the sampler's)."""
 
     def __init__(self, dataset: ShapePointsMap, **kwargs: Any):
         super().__init__(dataset, **kwargs)

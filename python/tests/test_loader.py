@@ -253,3 +253,23 @@ def test_a_clock_pickled_outside_a_worker_start_is_a_copy():
     assert d.epoch == 3 and d.generation == 1
     d.set_epoch(4)
     assert c.epoch == 3
+
+
+def test_a_shape_padded_onto_two_workers_yields_other_draws_not_copies(single):
+    # regression (issue 37): with one shape and two workers, even="pad" gave both workers the
+    # same (shape, draw) with identical points
+    ds = gd.open(single)
+    one = ds.subset(ids=ds.shapes.ids[:1])
+    st = PointStream(one, points=64, seed=4, rank=0, world_size=1, even="pad", draws=2)
+    got = [it for w in range(WORKERS) for it in worker_copy(st).items(w, WORKERS)]
+    assert len(got) == 2 * WORKERS                           # equal counts: the pad stays
+    keys = [(it["shape_id"], it["draw"]) for it in got]
+    assert len(set(keys)) == len(keys), f"a (shape, draw) twice: {keys}"
+    assert {d for _, d in keys} >= {0, 1}                    # the epoch's own draws are there
+    points = {it["xyz"].tobytes() for it in got}
+    assert len(points) == len(got), "identical points in two items"
+    # 7 shapes over 2 ranks x 2 workers: the padded repeat is another draw of its shape
+    pad = stream_epoch(single, 0, even="pad")
+    keys = [(it["shape_id"], it["draw"]) for items in pad.values() for it in items]
+    assert len(keys) == 8 and len(set(keys)) == 8
+    assert sorted(d for _, d in keys) == [0] * 7 + [1]
