@@ -29,7 +29,7 @@ def completion_item(ds: Dataset, shape: Union[int, str, Shape], cloud: Optional[
 
     Keys: ``cloud`` (n, 3) float32, ``xyz`` (m, 3) float32, ``label`` (m,) int64, ``sdf``,
     ``udf`` (m,) float32, ``occupancy`` (m,) float32 or None, ``grid`` (r, r, r) uint8 when asked
-    for, ``shape_id``, ``shape_index``.
+    for, ``shape_id``, ``shape_index`` (the global index, ``shape.index``, in a subset too).
     """
     s = ds.shape(shape)
     c = surface(ds, s, cloud)
@@ -48,7 +48,7 @@ def completion_item(ds: Dataset, shape: Union[int, str, Shape], cloud: Optional[
         "udf": q["udf"][idx],
         "occupancy": None if q["occupancy"] is None else q["occupancy"][idx].astype(np.float32),
         "shape_id": s.shape_id,
-        "shape_index": ds.shapes.index(s),
+        "shape_index": s.index,
     }
     if voxels is not None:
         item["grid"] = voxelize(c["xyz"], res=int(voxels))

@@ -18,8 +18,10 @@ class PointCloudCompletion(TorchDataset):
     ``xyz`` (points, 3) float32, ``label`` (points,) int64, ``sdf`` and ``udf`` (points,) float32,
     ``cloud`` (cloud, 3) float32, ``grid`` (voxels,)*3 float32 when asked for; ``occupancy``
     (points,) float32 for closed shapes and omitted for open ones (so default batching works on
-    datasets of closed shapes; use a ``collate_fn`` for mixed ones). The query rows depend only
-    on ``(seed, epoch, i)``: call :meth:`set_epoch` before each epoch.
+    datasets of closed shapes; use a ``collate_fn`` for mixed ones). ``shape_index`` is the global index
+    (``shape.index``), also in a subset. The query rows depend only on ``(seed, epoch,
+    shape.index)``, so a shape gets the same rows in a subset as in the whole dataset: call
+    :meth:`set_epoch` before each epoch.
     """
 
     def __init__(self, dataset: Union[Dataset, PathLike], cloud: Optional[int] = None,
@@ -38,8 +40,9 @@ class PointCloudCompletion(TorchDataset):
         return len(self.dataset)
 
     def __getitem__(self, i: int) -> Dict[str, Any]:
-        item = completion_item(self.dataset, i, cloud=self.cloud, queries=self.queries,
-                               points=self.points, seed=[self.seed, self.epoch, i],
+        shape = self.dataset.shapes[i]
+        item = completion_item(self.dataset, shape, cloud=self.cloud, queries=self.queries,
+                               points=self.points, seed=[self.seed, self.epoch, shape.index],
                                voxels=self.voxels)
         out: Dict[str, Any] = {"shape_id": item["shape_id"], "shape_index": item["shape_index"]}
         for k in ("cloud", "xyz", "label", "sdf", "udf", "occupancy", "grid"):

@@ -129,6 +129,18 @@ def test_completion_items_have_the_promised_shapes(tables):
     assert full["xyz"].shape == (512, 3)
 
 
+def test_completion_items_of_a_subset_carry_the_global_index(tables):
+    # regression (issue 37): shape_index was the position in the subset, so a latent table
+    # indexed by it mixed the shapes of train and val
+    ds = gd.open(tables)
+    view = ds.subset(ids=ds.shapes.ids[2:5])
+    for n, shape in enumerate(view):
+        item = completion_item(view, n, cloud=300, queries="uniform", points=32)
+        assert item["shape_id"] == shape.shape_id
+        assert item["shape_index"] == shape.index == ds.shapes.index(shape)
+        assert item["shape_index"] != n
+
+
 def test_the_torch_wrapper_maps_items_without_torch(tables, monkeypatch):
     """The completion dataset's own logic, with a stand-in for torch (the real one is tested
     in test_torch_completion.py when installed)."""
@@ -160,4 +172,11 @@ def test_the_torch_wrapper_maps_items_without_torch(tables, monkeypatch):
     moved = ds[0]["xyz"][1]
     ds.set_epoch(0)
     assert not np.array_equal(moved, ds[0]["xyz"][1])
+    # a subset: the global index (regression, issue 37), and the same rows as the full set's
+    view = opened.subset(ids=opened.shapes.ids[3:])
+    sub = tc.PointCloudCompletion(view, cloud=300, queries=NDF, points=100, seed=2)
+    for i, shape in enumerate(view):
+        item = sub[i]
+        assert item["shape_index"] == shape.index != i
+        assert np.array_equal(item["xyz"][1], ds[shape.index]["xyz"][1])
     monkeypatch.delitem(sys.modules, "gen_dataset.torch_completion", raising=False)
