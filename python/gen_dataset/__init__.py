@@ -11,6 +11,8 @@
 workers, epochs, a per-worker cache); ``gen_dataset.torch`` wraps them as PyTorch datasets.
 ``ds.surface`` / ``ds.samples`` read the per-shape tables, ``voxelize`` makes IF-Net input
 grids and ``gen_dataset.torch.PointCloudCompletion`` yields point-cloud completion items;
+``gen_dataset.loader.SampleItems`` / ``SampleStream`` (torch: ``gen_dataset.torch.ShapeSamples``)
+yield query points of chosen sample sets with their targets, ``collate_samples`` batches them;
 ``ds.views`` reads rendered views and cameras, and ``gen_dataset.single_view`` (torch:
 ``gen_dataset.torch.SingleView``) yields single-view items (a view, its camera, query points).
 ``label(vertices, faces, depth)`` labels a mesh in memory with the generator's Rust code

@@ -9,7 +9,10 @@ them directly. Its parts:
   not) see ``set_epoch`` calls made in the main process, and a warning when a reader starts
   the same epoch twice without ``set_epoch``;
 - :class:`PointItems` (map-style: ``len`` and ``[i]``, for ``DistributedSampler``) and
-  :class:`PointStream` (iterable: :meth:`PointStream.items` of one reader of a rank).
+  :class:`PointStream` (iterable: :meth:`PointStream.items` of one reader of a rank);
+- :class:`SampleItems` and :class:`SampleStream` (in :mod:`gen_dataset.sample_items`, exported
+  here): the same over the samples table's query points and their targets, with
+  :func:`collate_samples` to batch them.
 
 An item is one draw of ``points`` points from one shape: the requested fields (numpy), plus
 ``shape_index`` (the global index), ``shape_id``, ``category`` (``shape.category_index``) and
@@ -24,13 +27,14 @@ import multiprocessing
 import multiprocessing.context
 import warnings
 from collections import OrderedDict
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from .arrays import ShapeArrays, check_fields
 from .dataset import Dataset, PathLike
 from .sampling import Balance, label_weights
+from .shapes import Shape
 from .split import EVEN, copies, deal, distributed_rank
 
 #: Default bound of a reader's cache: 512 MiB (the depth-9 demo sphere, 3.3 M rows, takes
@@ -48,15 +52,19 @@ class ShapeCache:
     """One reader's decoded shapes (:class:`~gen_dataset.arrays.ShapeArrays`), bounded in bytes.
 
     A shape larger than the whole budget is read every time and never kept. Copies (pickled
-    into a DataLoader worker) start empty: each worker has its own cache.
+    into a DataLoader worker) start empty: each worker has its own cache. ``read`` (a
+    picklable callable taking a Shape and returning an object with ``shape`` and ``nbytes``)
+    caches something else than the points rows, e.g. the samples table's rows.
     """
 
     def __init__(self, dataset: Dataset, max_bytes: int = CACHE_BYTES,
-                 fields: Sequence[str] = ITEM_FIELDS, balance: Balance = None):
+                 fields: Sequence[str] = ITEM_FIELDS, balance: Balance = None,
+                 read: Optional[Callable[[Shape], Any]] = None):
         self.dataset = dataset
         self.max_bytes = int(max_bytes)
         self.fields = check_fields(fields)
         self.balance = balance
+        self.read = read
         self._items: "OrderedDict[int, ShapeArrays]" = OrderedDict()
         #: Bytes held now.
         self.nbytes = 0
@@ -73,7 +81,10 @@ class ShapeCache:
             self.hits += 1
             return a
         self.misses += 1
-        a = self.dataset.arrays(shape, self.fields).prepare(self.balance)
+        if self.read is not None:
+            a = self.read(shape)
+        else:
+            a = self.dataset.arrays(shape, self.fields).prepare(self.balance)
         size = a.nbytes
         if size <= self.max_bytes:
             while self._items and self.nbytes + size > self.max_bytes:
@@ -346,3 +357,16 @@ class PointStream(_Stream, _Items):
         super().__init__(dataset, points, balance, seed, fields, sdf_fill, draws, cache_bytes)
         self._deal_setup(shuffle, partition, even, rank, world_size, window)
 
+
+#: Names of :mod:`gen_dataset.sample_items` this module exports too (the samples table's
+#: items: the same dealing and seeding, other rows), imported when first asked for.
+SAMPLE_EXPORTS = ("SampleItems", "SampleStream", "collate_samples", "SAMPLE_FIELDS",
+                  "SAMPLE_ITEM_FIELDS")
+
+
+def __getattr__(name: str) -> Any:
+    if name in SAMPLE_EXPORTS:
+        from . import sample_items
+
+        return getattr(sample_items, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,7 +7,7 @@ as its points shard, in the table's folder. See ``schemas/README.md`` for the co
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
 import pyarrow as pa
@@ -114,19 +114,42 @@ def samples(ds: Dataset, shape: Union[int, str, Shape], kind: Optional[str] = No
     closed shape, None for an open one; ``sigma`` (n,) float32 for near-surface sets (the
     offset's standard deviation), None otherwise; ``set`` the set's full name.
     """
-    s = ds.shape(shape)
     name = resolve_set(ds, kind)
-    t = _row_group(ds, s, "samples")
-    t = t.filter(pc.equal(t.column("set").cast(pa.string()), pa.scalar(name)))
+    return sample_rows(ds, shape, [name])[name]
+
+
+#: The columns of the samples table that :func:`sample_rows` reads besides ``set``.
+SAMPLE_COLUMNS = ("x", "y", "z", "label", "sdf", "udf", "occupancy", "sigma")
+
+
+def sample_rows(ds: Dataset, shape: Union[int, str, Shape], sets: Sequence[str],
+                columns: Sequence[str] = SAMPLE_COLUMNS) -> Dict[str, Dict[str, Any]]:
+    """Several query point sets of a shape from one read of its row group: for each full set
+    name of ``sets`` (:func:`resolve_set` gives them), the arrays :func:`samples` returns,
+    of the ``columns`` read (``xyz`` needs x, y and z)."""
+    s = ds.shape(shape)
+    cols = list(dict.fromkeys(["set", *columns]))
+    t = _row_group(ds, s, "samples", cols + ["shape_id"])
+    names = t.column("set").cast(pa.string())
+    out: Dict[str, Dict[str, Any]] = {}
+    for name in sets:
+        part = t.filter(pc.equal(names, pa.scalar(name)))
+        out[name] = _set_arrays(part, name)
+    return out
+
+
+def _set_arrays(t: pa.Table, name: str) -> Dict[str, Any]:
+    """The numpy arrays of one set's rows (only of the columns ``t`` has)."""
+    have = set(t.column_names)
     col = lambda c: t.column(c).to_numpy(zero_copy_only=False)  # noqa: E731
-    occ = t.column("occupancy")
-    sig = t.column("sigma")
-    return {
-        "set": name,
-        "xyz": np.stack([col("x"), col("y"), col("z")], axis=-1).astype(np.float32),
-        "label": col("label").astype(np.uint8),
-        "sdf": col("sdf").astype(np.float32),
-        "udf": col("udf").astype(np.float32),
-        "occupancy": None if occ.null_count == len(occ) else col("occupancy").astype(np.uint8),
-        "sigma": None if sig.null_count == len(sig) else col("sigma").astype(np.float32),
-    }
+    out: Dict[str, Any] = {"set": name}
+    if {"x", "y", "z"} <= have:
+        out["xyz"] = np.stack([col("x"), col("y"), col("z")], axis=-1).astype(np.float32)
+    for c, dtype in (("label", np.uint8), ("sdf", np.float32), ("udf", np.float32)):
+        if c in have:
+            out[c] = col(c).astype(dtype)
+    for c, dtype in (("occupancy", np.uint8), ("sigma", np.float32)):
+        if c in have:
+            a = t.column(c)
+            out[c] = None if a.null_count == len(a) else col(c).astype(dtype)
+    return out

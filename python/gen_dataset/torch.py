@@ -14,6 +14,9 @@ into (B, n, 3) batches: N points per shape per step, as 3PSDF trains.
 - :class:`ShapePointsMap` (map-style, ``len`` and ``[i]``): for ``DistributedSampler``,
   Lightning, or any sampler; :class:`ShapeSampler` is a ``DistributedSampler`` whose
   ``set_epoch`` also sets the dataset's.
+- :class:`ShapeSamples` (iterable) and :class:`ShapeSamplesMap` (map-style): query points of
+  the samples table with their targets, dealt and seeded as the two above, and
+  :func:`collate_samples`, which batches them and masks what a shape lacks.
 - :class:`PointCloudCompletion` (point-cloud completion) and :class:`SingleView` (single-view
   reconstruction: a rendered view, its camera and query points) are map-style too.
 """
@@ -100,7 +103,7 @@ class ShapePointsMap(ItemsMap):
 
 class ShapeSampler(DistributedSampler):
     """A ``DistributedSampler`` over a :class:`ShapePointsMap` (or any dataset with
-    ``set_epoch``: :class:`SingleView`,
+    ``set_epoch``: :class:`ShapeSamplesMap`, :class:`SingleView`,
     :class:`PointCloudCompletion`) whose ``set_epoch`` also sets the dataset's epoch
     (Lightning and most loops call only the sampler's)."""
 
@@ -115,5 +118,7 @@ class ShapeSampler(DistributedSampler):
 
 # Point-cloud completion (surface clouds, query samples): a map-style dataset.
 from .torch_completion import PointCloudCompletion  # noqa: E402,F401
+# The samples table's query points and their targets (NDF, IF-Net, OccNet, DeepSDF).
+from .torch_samples import ShapeSamples, ShapeSamplesMap, collate_samples  # noqa: E402,F401
 # Single-view reconstruction (rendered views, cameras, query points): a map-style dataset.
 from .torch_single_view import SingleView  # noqa: E402,F401

@@ -18,7 +18,8 @@ class PointCloudCompletion(TorchDataset):
     ``xyz`` (points, 3) float32, ``label`` (points,) int64, ``sdf`` and ``udf`` (points,) float32,
     ``cloud`` (cloud, 3) float32, ``grid`` (voxels,)*3 float32 when asked for; ``occupancy``
     (points,) float32 for closed shapes and omitted for open ones (so default batching works on
-    datasets of closed shapes; use a ``collate_fn`` for mixed ones). ``shape_index`` is the global index
+    datasets of closed shapes; for mixed ones pass ``collate_fn=gen_dataset.torch.collate_samples``,
+    which fills it with NaN and adds ``occupancy_valid``). ``shape_index`` is the global index
     (``shape.index``), also in a subset. The query rows depend only on ``(seed, epoch,
     shape.index)``, so a shape gets the same rows in a subset as in the whole dataset: call
     :meth:`set_epoch` before each epoch.

@@ -75,3 +75,14 @@ def svr(tmp_path_factory) -> Path:
     """Demo set, depth 5, 4 views of 64 pixels with every map (single-view items)."""
     return generate(tmp_path_factory.mktemp("svr") / "out", "--depth", str(DEPTH),
                     "--views", "4", "--view-size", "64", "--view-maps", "rgb,depth,normal")
+
+
+#: The sample sets of the `samples` fixture: a grid, uniform random points, near-surface points.
+SAMPLE_SETS = ("uniform:6", "random:300", "near-surface:600:0.02/0.003")
+
+
+@pytest.fixture(scope="session")
+def samples(tmp_path_factory) -> Path:
+    """Demo set (open and closed shapes), depth 4, with three sample sets and a surface cloud."""
+    return generate(tmp_path_factory.mktemp("samples") / "out", "--depth", "4",
+                    "--surface-points", "200", "--samples", ",".join(SAMPLE_SETS))
