@@ -14,6 +14,9 @@ into (B, n, 3) batches: N points per shape per step, as 3PSDF trains.
 - :class:`ShapePointsMap` (map-style, ``len`` and ``[i]``): for ``DistributedSampler``,
   Lightning, or any sampler; :class:`ShapeSampler` is a ``DistributedSampler`` whose
   ``set_epoch`` also sets the dataset's.
+- :class:`ShapeSamples` (iterable) and :class:`ShapeSamplesMap` (map-style): query points of
+  the samples table with their targets, dealt and seeded as the two above, and
+  :func:`collate_samples`, which batches them and masks what a shape lacks.
 - :class:`PointCloudCompletion` (point-cloud completion) and :class:`SingleView` (single-view
   reconstruction: a rendered view, its camera and query points) are map-style too.
 """
@@ -37,7 +40,8 @@ class ShapePoints(IterableDataset):
     Shapes are dealt out over ``world_size`` ranks x DataLoader workers without overlap (whole
     shards when there are at least as many shards as readers, single shapes otherwise;
     ``partition`` forces one). ``even="pad"`` (default) gives every reader the same number of
-    items by repeating a few shapes, ``"drop"`` leaves the extra shapes out, ``None`` yields
+    items by repeating a few shapes (a repeat yields the shape's next draws, numbered from
+    ``draws`` on, not a copy), ``"drop"`` leaves the extra shapes out, ``None`` yields
     each exactly once with unequal counts. ``rank`` / ``world_size`` default to the
     initialised ``torch.distributed`` group, else RANK / WORLD_SIZE.
 
@@ -99,8 +103,9 @@ class ShapePointsMap(ItemsMap):
 
 class ShapeSampler(DistributedSampler):
     """A ``DistributedSampler`` over a :class:`ShapePointsMap` (or any dataset with
-    ``set_epoch``: :class:`SingleView`, :class:`PointCloudCompletion`) whose ``set_epoch``
-    also sets the dataset's epoch (Lightning and most loops call only the sampler's)."""
+    ``set_epoch``: :class:`ShapeSamplesMap`, :class:`SingleView`,
+    :class:`PointCloudCompletion`) whose ``set_epoch`` also sets the dataset's epoch
+    (Lightning and most loops call only the sampler's)."""
 
     def __init__(self, dataset: ShapePointsMap, **kwargs: Any):
         super().__init__(dataset, **kwargs)
@@ -113,5 +118,7 @@ class ShapeSampler(DistributedSampler):
 
 # Point-cloud completion (surface clouds, query samples): a map-style dataset.
 from .torch_completion import PointCloudCompletion  # noqa: E402,F401
+# The samples table's query points and their targets (NDF, IF-Net, OccNet, DeepSDF).
+from .torch_samples import ShapeSamples, ShapeSamplesMap, collate_samples  # noqa: E402,F401
 # Single-view reconstruction (rendered views, cameras, query points): a map-style dataset.
 from .torch_single_view import SingleView  # noqa: E402,F401
