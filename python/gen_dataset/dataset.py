@@ -264,14 +264,15 @@ class Dataset:
 
     # -- reading row groups ---------------------------------------------------------------
 
-    def _open(self, rel: str) -> pq.ParquetFile:
+    def _open(self, rel: str, table: str = "points") -> pq.ParquetFile:
+        """The shard ``rel`` with its footer parsed, kept open for the next reads (up to 8)."""
         f = self._files.get(rel)
         if f is None:
             path = self.path(rel)
             try:
                 f = pq.ParquetFile(path)
             except (OSError, pa.ArrowException) as e:
-                raise DatasetError(f"{path}: not a readable points shard: {e}") from e
+                raise DatasetError(f"{path}: not a readable {table} shard: {e}") from e
             if len(self._files) >= 8:
                 self._files.pop(next(iter(self._files)))
             self._files[rel] = f
@@ -290,7 +291,7 @@ class Dataset:
         column the file lacks is a :class:`DatasetError` naming the file and the column; the
         rows are checked to be ``shape``'s (and ``rows`` of them, when given).
         """
-        f = self._open(rel)
+        f = self._open(rel, table)
         path = self.path(rel)
         if row_group >= f.num_row_groups:
             raise DatasetError(f"{path}: shape {shape.shape_id!r} is in row group {row_group}, "

@@ -37,19 +37,22 @@ def sample_sets(ds: Dataset) -> List[str]:
 
 
 def _row_group(ds: Dataset, shape: Shape, table: str, columns: Optional[List[str]] = None) -> pa.Table:
-    path = table_file(ds, shape, table)
+    rel = f"{table}/{shape.points_shard.split('/')[-1]}"
+    path = ds.path(rel)
     if not os.path.exists(path):
         raise DatasetError(
             f"{path}: no {table} shard for shape {shape.shape_id!r} (was the dataset generated "
             f"with {dict(surface='--surface-points', views='--views').get(table, '--samples')}?)"
         )
+    # The dataset keeps the file open with its footer parsed: reading many shapes of one
+    # shard parses the footer once (reopening it per shape was quadratic in shapes per shard).
+    f = ds._open(rel, table)
+    if shape.row_group >= f.num_row_groups:
+        raise DatasetError(
+            f"{path}: shape {shape.shape_id!r} is in row group {shape.row_group}, the file "
+            f"has {f.num_row_groups}"
+        )
     try:
-        f = pq.ParquetFile(path)
-        if shape.row_group >= f.num_row_groups:
-            raise DatasetError(
-                f"{path}: shape {shape.shape_id!r} is in row group {shape.row_group}, the file "
-                f"has {f.num_row_groups}"
-            )
         t = f.read_row_group(shape.row_group, columns=columns)
     except (OSError, pa.ArrowException) as e:
         raise DatasetError(f"{path}: not a readable {table} shard: {e}") from e

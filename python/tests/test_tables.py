@@ -1,5 +1,7 @@
 """The per-shape tables (surface/, samples/), the IF-Net voxeliser and completion items."""
 
+import os
+
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -56,6 +58,29 @@ def test_the_loader_reads_both_tables(tables):
     raw = pq.ParquetFile(table_file(ds, shape, "surface")).read_row_group(shape.row_group)
     assert raw.num_rows == 1300
     assert ds.verify() == []
+
+
+def test_each_shard_is_opened_once_however_many_shapes(tables, monkeypatch):
+    """Reading every shape's surface and samples parses each table's footer once (it used to
+    reopen the file for every shape: quadratic in shapes per shard)."""
+    opened = []
+    real = pq.ParquetFile
+
+    def counting(path, *args, **kwargs):
+        opened.append(str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(pq, "ParquetFile", counting)
+    ds = gd.open(tables)
+    assert len(ds) > 2
+    for shape in ds:
+        ds.surface(shape, 300)
+        ds.samples(shape, "uniform")
+        ds.samples(shape, "random:500")
+        ds.read(shape, ["label"])
+    files = sorted(set(opened))
+    assert len(files) == len(opened), f"opened {len(opened)} times: {files}"
+    assert {f.split(os.sep)[-2] for f in files} == {"shapes", "points", "surface", "samples"}
 
 
 def test_sets_are_named_or_refused(tables):
