@@ -52,6 +52,9 @@ pub mod keys {
     /// Which table the file holds: `points`, `shapes`, or a per-shape table (`surface`,
     /// `samples`).
     pub const TABLE: &str = "gen_dataset.table";
+    /// The absolute folder the run that wrote the shard started in: relative `source`
+    /// paths of the shapes table are relative to it.
+    pub const SOURCE_ROOT: &str = "gen_dataset.source_root";
     /// Number of ranks of the run that wrote the shard, when more than 1 (absent: 1).
     pub const WORLD: &str = "gen_dataset.world";
 }

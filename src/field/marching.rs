@@ -3,7 +3,9 @@
 //! Only the surface cells are meshed (every one of them has eight signed corners); a
 //! cube of eight signed corners that is an empty leaf makes no faces. Which finest cells
 //! are surface cells comes from the `surface` column (schema 1.1.0), or from a list of
-//! cells the caller rebuilt from the source (older datasets).
+//! cells the caller rebuilt from the source (older datasets); for predicted labels, which
+//! have no `surface` column, every finest cell of eight signed, mixed corners is meshed
+//! ([`Cells::Signed`], the 3PSDF rule).
 //!
 //! The case table is generated, not copied: on each cube face the crossings are joined
 //! into segments (an ambiguous face, two inside corners on a diagonal, always separates
@@ -216,6 +218,13 @@ pub enum Cells<'a> {
     Column,
     /// Minimum corners of the surface cells (e.g. from a rebuilt octree).
     List(&'a [[u16; 3]]),
+    /// Every finest cell whose eight corners are rows, all signed (the 3PSDF rule for
+    /// predicted labels: a cell with a null or missing corner makes no faces). On the
+    /// rows of a shape's octree these are its finest leaves; on a dense grid, every cell.
+    Signed,
+    /// The given cells (minimum corners), each meshed when its eight corners are rows,
+    /// all signed: predicted labels on a shape's own surface cells.
+    SignedList(&'a [[u16; 3]]),
 }
 
 /// A surface cell that makes faces: its case and the rows of its eight corners.
@@ -258,7 +267,7 @@ pub fn extract(
             }
             let planes: Vec<Result<Vec<Cube>, MarchError>> = (0..n)
                 .into_par_iter()
-                .map(|k| plane_cubes(labels, &index, k, shape))
+                .map(|k| plane_cubes(labels, &index, k, shape, true))
                 .collect();
             let mut all = Vec::new();
             for p in planes {
@@ -266,6 +275,24 @@ pub fn extract(
             }
             all
         }
+        Cells::Signed => {
+            let planes: Vec<Result<Vec<Cube>, MarchError>> = (0..n)
+                .into_par_iter()
+                .map(|k| plane_cubes(labels, &index, k, shape, false))
+                .collect();
+            let mut all = Vec::new();
+            for p in planes {
+                all.extend(p?);
+            }
+            all
+        }
+        Cells::SignedList(list) => list
+            .par_iter()
+            .filter_map(|c| {
+                let [i, j, k] = c.map(u32::from);
+                signed_cube(labels, index.cell_corners(i, j, k).ok()?)
+            })
+            .collect(),
         Cells::List(list) => {
             let found: Vec<Result<Option<Cube>, MarchError>> = list
                 .par_iter()
@@ -374,19 +401,22 @@ fn cube_of(
     }))
 }
 
-/// The face-making surface cells with minimum corner on plane `k`, from the `surface`
-/// column: each lattice line of the plane is walked together with its three neighbours.
+/// The face-making cells with minimum corner on plane `k`: with `surface`, the surface
+/// cells of the `surface` column (a missing or null corner is an error); without, every
+/// cell whose eight corners are rows, all signed (others are skipped). Each lattice line
+/// of the plane is walked together with its three neighbours.
 fn plane_cubes(
     labels: &Labels,
     index: &LatticeIndex<'_>,
     k: u32,
     shape: &str,
+    surface: bool,
 ) -> Result<Vec<Cube>, MarchError> {
     let n = index.resolution();
     let mut out = Vec::new();
     for j in 0..n {
         let (s0, e0) = index.line(j, k);
-        if !(s0..e0).any(|r| labels.surface[r] & 1 != 0) {
+        if surface && !(s0..e0).any(|r| labels.surface[r] & 1 != 0) {
             continue;
         }
         let lines = [
@@ -396,36 +426,71 @@ fn plane_cubes(
         ];
         let mut cursor = lines.map(|l| l.0);
         for r in s0..e0 {
-            if labels.surface[r] & 1 == 0 {
+            if surface && labels.surface[r] & 1 == 0 {
                 continue;
             }
             let i = labels.i[r] as u32;
             let cell = [i, j, k];
-            let mut rs = [0usize; 8];
-            rs[0] = r;
-            if r + 1 >= e0 || labels.i[r + 1] as u32 != i + 1 {
-                return Err(corner_error(shape, cell, 1));
+            match cell_rows(labels, r, e0, &lines, &mut cursor) {
+                Ok(rs) if surface => out.extend(cube_of(labels, cell, rs, shape)?),
+                Ok(rs) => out.extend(signed_cube(labels, rs)),
+                Err(corner) if surface => return Err(corner_error(shape, cell, corner)),
+                Err(_) => {}
             }
-            rs[1] = r + 1;
-            for (l, &(_, end)) in lines.iter().enumerate() {
-                let c = &mut cursor[l];
-                while *c < end && (labels.i[*c] as u32) < i {
-                    *c += 1;
-                }
-                let base = 2 * (l + 1);
-                if *c >= end || labels.i[*c] as u32 != i {
-                    return Err(corner_error(shape, cell, base));
-                }
-                if *c + 1 >= end || labels.i[*c + 1] as u32 != i + 1 {
-                    return Err(corner_error(shape, cell, base + 1));
-                }
-                rs[base] = *c;
-                rs[base + 1] = *c + 1;
-            }
-            out.extend(cube_of(labels, cell, rs, shape)?);
         }
     }
     Ok(out)
+}
+
+/// The rows of the eight corners of the cell whose minimum corner is row `r` (its line
+/// ends at `e0`; `lines` are the three neighbouring lines, `cursor` walks them), or the
+/// first corner without a row.
+fn cell_rows(
+    labels: &Labels,
+    r: usize,
+    e0: usize,
+    lines: &[(usize, usize); 3],
+    cursor: &mut [usize; 3],
+) -> Result<[usize; 8], usize> {
+    let i = labels.i[r] as u32;
+    let mut rs = [0usize; 8];
+    rs[0] = r;
+    if r + 1 >= e0 || labels.i[r + 1] as u32 != i + 1 {
+        return Err(1);
+    }
+    rs[1] = r + 1;
+    for (l, &(_, end)) in lines.iter().enumerate() {
+        let c = &mut cursor[l];
+        while *c < end && (labels.i[*c] as u32) < i {
+            *c += 1;
+        }
+        let base = 2 * (l + 1);
+        if *c >= end || labels.i[*c] as u32 != i {
+            return Err(base);
+        }
+        if *c + 1 >= end || labels.i[*c + 1] as u32 != i + 1 {
+            return Err(base + 1);
+        }
+        rs[base] = *c;
+        rs[base + 1] = *c + 1;
+    }
+    Ok(rs)
+}
+
+/// The cube of corner rows `rs` when all eight are signed and mixed.
+fn signed_cube(labels: &Labels, rs: [usize; 8]) -> Option<Cube> {
+    let mut case = 0u8;
+    for (c, &r) in rs.iter().enumerate() {
+        match labels.label[r] {
+            NULL => return None,
+            INSIDE => case |= 1 << c,
+            _ => {}
+        }
+    }
+    (case != 0 && case != 255).then(|| Cube {
+        case,
+        rows: rs.map(|r| r as u32),
+    })
 }
 
 #[cfg(test)]

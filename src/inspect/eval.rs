@@ -2,6 +2,8 @@
 //!
 //! Both meshes are sampled uniformly by area (a fixed seed, so results repeat). Every
 //! figure is in cube units (the cube `[-0.5, 0.5]^3` every shape is normalised into):
+//! - Chamfer-L1: `(mean d(a, B) + mean d(b, A)) / 2`, `d` the exact (Euclidean) distance
+//!   to the other surface (OccNet's convention);
 //! - Chamfer-L2, exact: `(mean d(a, B)^2 + mean d(b, A)^2) / 2` over the samples `a` of the
 //!   mesh and `b` of the reference, `d` the exact distance to the other *surface* (BVH);
 //! - Chamfer-L2, sampled: the same with `d` the distance to the nearest *sample* of the
@@ -17,7 +19,7 @@ use crate::dataset::read::ShapeRow;
 use crate::field::marching::Field;
 use crate::geometry::bvh::ClosestBvh;
 use crate::geometry::vertices;
-use crate::inspect::reconstruct::{ReconstructError, reconstruct};
+use crate::inspect::reconstruct::{ReconstructError, reconstruct_with};
 use crate::run::rebuild::{self, RebuildError};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -84,8 +86,8 @@ pub fn evaluate_shape(
     )
 }
 
-/// [`evaluate_shape`] with `(samples, tau)` and the `sources` 3D-FRONT scenes are rebuilt
-/// with.
+/// [`evaluate_shape`] with `(samples, tau)` and the `sources` shapes are rebuilt with
+/// (3D-FRONT models, `--sources`; the dataset folder defaults to `root`).
 pub fn evaluate_shape_with(
     root: &Path,
     row: &ShapeRow,
@@ -93,25 +95,41 @@ pub fn evaluate_shape_with(
     (samples, tau): (usize, f64),
     sources: &rebuild::Sources,
 ) -> Result<ShapeEval, EvalError> {
-    let rec = reconstruct(root, row, field)?;
-    let input = rebuild::rebuild_with(row, &rec.params, sources)?;
+    let sources = sources.with_dataset(root);
+    let rec = reconstruct_with(root, row, field, &sources)?;
+    let mut e = evaluate_mesh(row, &rec.params, &rec.mesh, (samples, tau), &sources)?;
+    e.field = field;
+    e.mesh_seconds = rec.mesh_seconds;
+    Ok(e)
+}
+
+/// Compares `mesh` (cube coordinates, e.g. from predicted labels) of shape `row` with its
+/// cleaned, normalised input rebuilt from its source with `params` and `sources`.
+pub fn evaluate_mesh(
+    row: &ShapeRow,
+    params: &crate::dataset::params::Params,
+    mesh: &crate::mesh::Mesh,
+    (samples, tau): (usize, f64),
+    sources: &rebuild::Sources,
+) -> Result<ShapeEval, EvalError> {
+    let input = rebuild::rebuild_with(row, params, sources)?;
     let empty = |which| EvalError::Empty {
         shape: row.shape_id.clone(),
         which,
     };
-    let mesh = Surface::from_mesh(&rec.mesh).ok_or_else(|| empty("reconstructed"))?;
+    let surface = Surface::from_mesh(mesh).ok_or_else(|| empty("reconstructed"))?;
     let input_faces = input.triangles.len();
     let reference = Surface::new(input.positions, input.triangles).ok_or_else(|| empty("input"))?;
-    let metrics = compare(&mesh, &reference, samples, tau);
+    let metrics = compare(&surface, &reference, samples, tau);
     Ok(ShapeEval {
         shape_id: row.shape_id.clone(),
         source: row.source.clone(),
         depth: row.depth,
-        field,
-        faces: rec.mesh.triangles.len(),
+        field: Field::Label,
+        faces: mesh.triangles.len(),
         input_faces,
         metrics,
-        mesh_seconds: rec.mesh_seconds,
+        mesh_seconds: 0.0,
     })
 }
 
@@ -124,6 +142,8 @@ pub const DEFAULT_SAMPLES: usize = 100_000;
 /// The figures comparing a mesh with a reference.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Metrics {
+    /// Exact Chamfer-L1: mean unsquared distance, both directions averaged (cube units).
+    pub chamfer_l1: f64,
     /// Exact Chamfer-L2 (cube units squared).
     pub chamfer_l2: f64,
     /// Mean squared exact distance from the mesh's samples to the reference.
@@ -311,6 +331,7 @@ pub fn compare(mesh: &Surface, reference: &Surface, samples: usize, tau: f64) ->
     let mean = |v: &[(f64, f64)], f: &dyn Fn(&(f64, f64)) -> f64| {
         v.iter().map(f).sum::<f64>() / v.len() as f64
     };
+    let chamfer_l1 = 0.5 * (mean(&da, &|x| x.0) + mean(&db, &|x| x.0));
     let accuracy_l2 = mean(&da, &|x| x.0 * x.0);
     let completeness_l2 = mean(&db, &|x| x.0 * x.0);
     let precision = mean(&da, &|x| if x.0 <= tau { 1.0 } else { 0.0 });
@@ -336,6 +357,7 @@ pub fn compare(mesh: &Surface, reference: &Surface, samples: usize, tau: f64) ->
     };
     let (sa, sb) = rayon::join(|| nn(&a, &gb), || nn(&b, &ga));
     Metrics {
+        chamfer_l1,
         chamfer_l2: 0.5 * (accuracy_l2 + completeness_l2),
         accuracy_l2,
         completeness_l2,

@@ -46,13 +46,24 @@ pub fn reconstruct(
     row: &ShapeRow,
     field: Field,
 ) -> Result<Reconstruction, ReconstructError> {
+    reconstruct_with(root, row, field, &rebuild::Sources::for_dataset(root, None))
+}
+
+/// [`reconstruct`] with the `sources` a schema 1.0.0 shape's surface cells are rebuilt
+/// from.
+pub fn reconstruct_with(
+    root: &Path,
+    row: &ShapeRow,
+    field: Field,
+    sources: &rebuild::Sources,
+) -> Result<Reconstruction, ReconstructError> {
     let t0 = std::time::Instant::now();
     let params = lookup::params(&root.join(&row.points_shard))?;
     let points = lookup::read_shape_points(root, row)?;
     let read_seconds = t0.elapsed().as_secs_f64();
     let t0 = std::time::Instant::now();
     let mesh = if points.labels.surface.is_empty() && !points.labels.is_empty() {
-        let norm = rebuild::rebuild(row, &params)?;
+        let norm = rebuild::rebuild_with(row, &params, sources)?;
         let cells = rebuild::surface_cells(row, &norm, &params)?;
         marching::extract(
             &points.labels,

@@ -373,7 +373,8 @@ fn discard_uncommitted(layout: &Layout, rank: u32) {
 }
 
 /// The key-value metadata written into every shard; `world` (the number of ranks) only
-/// when it is more than 1, so a single-process dataset's bytes do not depend on it.
+/// when it is more than 1, so a single-process dataset's bytes do not depend on it; the
+/// run's working folder as `source_root`, which relative sources are relative to.
 pub fn shard_metadata(params: &Params, world: u32) -> Vec<(String, String)> {
     let mut kv = vec![
         (keys::SCHEMA_VERSION.into(), schema::SCHEMA_VERSION.into()),
@@ -393,6 +394,9 @@ pub fn shard_metadata(params: &Params, world: u32) -> Vec<(String, String)> {
     ];
     if world > 1 {
         kv.push((keys::WORLD.into(), world.to_string()));
+    }
+    if let Ok(cwd) = std::env::current_dir() {
+        kv.push((keys::SOURCE_ROOT.into(), cwd.display().to_string()));
     }
     kv
 }

@@ -1,8 +1,11 @@
 //! Rebuilds a shape's cleaned, normalised input from the `source` its shapes row records.
 //!
 //! `demo:NAME` and `procedural:NAME` come from the built-in demo set; anything else is a
-//! file path as it was given to the run (relative paths resolve against the current
-//! folder); a 3D-FRONT scene (`SCENE.json` or `SCENE.json#ROOM`) is assembled again with the
+//! file path as it was given to the run. A relative path resolves, from any folder,
+//! against the folder the run started in, which every shard records absolutely as
+//! `gen_dataset.source_root` (its `source` column keeps the path as given); when the
+//! meshes moved, [`Sources::moved`] (`--sources DIR`) is tried first, with the path and
+//! with each of its tails (`meshes/a.obj`, then `a.obj`). A 3D-FRONT scene (`SCENE.json` or `SCENE.json#ROOM`) is assembled again with the
 //! 3D-FUTURE model folder of [`Sources`]. The source's SHA-256 and the normalisation transform are compared with the
 //! shapes row, so a moved or edited source is reported instead of silently used.
 
@@ -16,8 +19,11 @@ use crate::run::process::load_job;
 use crate::run::source::demo;
 use crate::run::source::front3d::SceneJob;
 use crate::run::source::{Origin, ShapeJob};
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use crate::dataset::read;
+use crate::dataset::schema::keys;
+use std::collections::HashMap;
+use std::path::{Component, Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 /// What rebuilding needs besides the shapes row: for 3D-FRONT scenes the 3D-FUTURE model
 /// folder (default: a `3D-FUTURE-model` folder next to the scenes' folder, as the dataset
@@ -28,9 +34,90 @@ pub struct Sources {
     pub models: Option<PathBuf>,
     /// The run's `mesh_types` (all when empty).
     pub mesh_types: Vec<String>,
+    /// The dataset folder, whose shards record the folder relative sources resolve
+    /// against (`gen_dataset.source_root`); without it they resolve against the current
+    /// folder only.
+    pub dataset: Option<PathBuf>,
+    /// Where the meshes are now when they moved (`--sources DIR`), tried first.
+    pub moved: Option<PathBuf>,
+    /// Source roots read so far, by points shard.
+    roots: Arc<Mutex<HashMap<String, Option<PathBuf>>>>,
 }
 
 impl Sources {
+    /// Sources of the dataset at `dataset`, with the meshes moved to `moved` if given.
+    pub fn for_dataset(dataset: &Path, moved: Option<PathBuf>) -> Self {
+        Self {
+            dataset: Some(dataset.to_path_buf()),
+            moved,
+            ..Self::default()
+        }
+    }
+
+    /// This with the dataset folder set to `dataset` when none is.
+    pub fn with_dataset(&self, dataset: &Path) -> Self {
+        let mut s = self.clone();
+        s.dataset.get_or_insert_with(|| dataset.to_path_buf());
+        s
+    }
+
+    /// The absolute folder `row`'s run started in (`gen_dataset.source_root` of its
+    /// points shard), when the dataset is known and records one.
+    pub fn source_root(&self, row: &ShapeRow) -> Option<PathBuf> {
+        let dataset = self.dataset.as_ref()?;
+        let mut roots = self.roots.lock().unwrap_or_else(|e| e.into_inner());
+        roots
+            .entry(row.points_shard.clone())
+            .or_insert_with(|| {
+                let meta = read::file_meta(&dataset.join(&row.points_shard)).ok()?;
+                meta.kv.get(keys::SOURCE_ROOT).map(PathBuf::from)
+            })
+            .clone()
+    }
+
+    /// Where recorded path `path` of `row` is now: the first that exists of `--sources`
+    /// joined with the path and each of its tails, the path itself when absolute, the
+    /// source root joined with it, and the path from the current folder. `Err` lists
+    /// every path tried.
+    pub fn resolve(&self, row: &ShapeRow, path: &str) -> Result<PathBuf, Vec<PathBuf>> {
+        let p = Path::new(path);
+        let mut tried = Vec::new();
+        if let Some(dir) = &self.moved {
+            let parts: Vec<_> = p
+                .components()
+                .filter(|c| matches!(c, Component::Normal(_)))
+                .collect();
+            for start in 0..parts.len() {
+                tried.push(dir.join(parts[start..].iter().collect::<PathBuf>()));
+            }
+        }
+        if p.is_absolute() {
+            tried.push(p.to_path_buf());
+        } else {
+            if let Some(root) = self.source_root(row) {
+                tried.push(root.join(p));
+            }
+            tried.push(p.to_path_buf());
+        }
+        match tried.iter().find(|t| t.exists()) {
+            Some(t) => Ok(t.clone()),
+            None => Err(tried),
+        }
+    }
+
+    fn resolved(&self, row: &ShapeRow, path: &str) -> Result<PathBuf, RebuildError> {
+        self.resolve(row, path)
+            .map_err(|tried| RebuildError::NotFound {
+                shape: row.shape_id.clone(),
+                source_name: path.to_string(),
+                tried: tried
+                    .iter()
+                    .map(|t| t.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+
     /// The model folder for scene file `json`: the one given, else `../3D-FUTURE-model`
     /// beside the scenes' folder when it exists.
     fn models_for(&self, json: &Path) -> Option<PathBuf> {
@@ -52,6 +139,18 @@ pub enum RebuildError {
         shape: String,
         /// Recorded source.
         source_name: String,
+    },
+    /// The source file is not where the dataset says, nor under `--sources`.
+    #[error(
+        "shape {shape}: source {source_name} not found (tried {tried}); give --sources DIR (Python: sources=DIR) when the meshes moved"
+    )]
+    NotFound {
+        /// Shape id.
+        shape: String,
+        /// Recorded source.
+        source_name: String,
+        /// The paths tried, in order.
+        tried: String,
     },
     /// Loading failed.
     #[error("shape {shape}: {source}")]
@@ -127,11 +226,15 @@ pub fn job_for(row: &ShapeRow, sources: &Sources) -> Result<ShapeJob, RebuildErr
     }
     // Several files of one shape (an MGN subject) are recorded joined by ';'.
     let origin = if src.contains(';') {
-        Origin::Files(src.split(';').map(PathBuf::from).collect())
+        Origin::Files(
+            src.split(';')
+                .map(|p| sources.resolved(row, p))
+                .collect::<Result<_, _>>()?,
+        )
     } else if src.ends_with(".json") || src.contains(".json#") {
         scene_origin(row, sources)?
     } else {
-        Origin::File(PathBuf::from(src))
+        Origin::File(sources.resolved(row, src)?)
     };
     Ok(ShapeJob {
         id: row.shape_id.clone(),
@@ -144,12 +247,10 @@ pub fn job_for(row: &ShapeRow, sources: &Sources) -> Result<ShapeJob, RebuildErr
 /// A 3D-FRONT scene or room (`SCENE.json[#ROOM]`) assembled with `sources`' model folder.
 fn scene_origin(row: &ShapeRow, sources: &Sources) -> Result<Origin, RebuildError> {
     let (json, room) = match row.source.split_once(".json#") {
-        Some((stem, room)) => (
-            PathBuf::from(format!("{stem}.json")),
-            Some(room.to_string()),
-        ),
-        None => (PathBuf::from(&row.source), None),
+        Some((stem, room)) => (format!("{stem}.json"), Some(room.to_string())),
+        None => (row.source.clone(), None),
     };
+    let json = sources.resolved(row, &json)?;
     let models = sources
         .models_for(&json)
         .ok_or_else(|| RebuildError::Load {

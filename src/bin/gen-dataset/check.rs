@@ -28,7 +28,10 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     let rep = if a.rows_only {
         check::check(&a.out)?
     } else {
-        check::check_with(&a.out, Some(&rebuild::Rebuilder(a.sources.sources())))?
+        check::check_with(
+            &a.out,
+            Some(&rebuild::Rebuilder(a.sources.sources().with_dataset(&a.out))),
+        )?
     };
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&rep)?);

@@ -5,6 +5,7 @@ use clap::Args;
 use gen_dataset::dataset::{lookup, read::ShapeRow};
 use gen_dataset::field::marching::Field;
 use gen_dataset::inspect::eval::{self, ShapeEval};
+use gen_dataset::inspect::predictions::{self, CellChoice};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -29,6 +30,21 @@ pub struct EvalArgs {
     /// Results file, .json or .parquet [default: OUT/eval.json].
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Score predicted labels instead of the dataset's: a Parquet file of `i, j, k, label`
+    /// (or `logits`; optional `sdf`) for the one shape given with --shape, or a folder of
+    /// such files named SHAPE.parquet (the shape id with `/` and other characters replaced
+    /// by `_`; shapes without a file are skipped).
+    #[arg(long, value_name = "FILE|DIR")]
+    pub predictions: Option<PathBuf>,
+    /// The predictions' lattice is [0, N]^3 (a dense grid of any resolution) [default: the
+    /// shape's, 2^depth].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=65535))]
+    pub resolution: Option<u32>,
+    /// With --predictions: mesh every cell whose eight corners are predicted, signed and
+    /// mixed (`signed`, the 3PSDF rule), or only the shape's own surface cells (`surface`,
+    /// those `mesh` uses for the dataset's labels).
+    #[arg(long, value_enum, default_value_t = CellChoice::Signed)]
+    pub cells: CellChoice,
     #[command(flatten)]
     pub sources: SourceArgs,
 }
@@ -59,15 +75,21 @@ pub struct SourceArgs {
     /// 3D-FRONT: the architecture types the run kept (its mesh_types) [default: all].
     #[arg(long, value_name = "TYPE", value_delimiter = ',')]
     pub mesh_types: Vec<String>,
+    /// Where the source meshes are now, when they moved since the run: a recorded source
+    /// `meshes/a.obj` is looked for as DIR/meshes/a.obj, then DIR/a.obj [default: where
+    /// the dataset records them].
+    #[arg(long, value_name = "DIR")]
+    pub sources: Option<PathBuf>,
 }
 
 impl SourceArgs {
     /// The rebuild sources these flags give.
     pub fn sources(&self) -> gen_dataset::run::rebuild::Sources {
-        gen_dataset::run::rebuild::Sources {
-            models: self.models.clone(),
-            mesh_types: self.mesh_types.clone(),
-        }
+        let mut s = gen_dataset::run::rebuild::Sources::default();
+        s.models = self.models.clone();
+        s.mesh_types = self.mesh_types.clone();
+        s.moved = self.sources.clone();
+        s
     }
 }
 
@@ -81,6 +103,64 @@ pub fn select(out: &Path, ids: &[String]) -> anyhow::Result<Vec<ShapeRow>> {
         .collect()
 }
 
+/// The shapes to evaluate with their prediction files (`None`: the dataset's labels).
+fn prediction_files(
+    a: &EvalArgs,
+    rows: Vec<ShapeRow>,
+) -> anyhow::Result<Vec<(ShapeRow, Option<PathBuf>)>> {
+    let Some(p) = &a.predictions else {
+        return Ok(rows.into_iter().map(|r| (r, None)).collect());
+    };
+    if !p.is_dir() {
+        anyhow::ensure!(
+            rows.len() == 1,
+            "--predictions {}: a prediction file is for one shape: give --shape ID (or a folder of SHAPE.parquet files)",
+            p.display()
+        );
+        return Ok(rows.into_iter().map(|r| (r, Some(p.clone()))).collect());
+    }
+    let explicit = !a.shape.is_empty();
+    let mut out = Vec::new();
+    for r in rows {
+        let f = predictions::file_in(p, &r.shape_id);
+        if f.is_file() {
+            out.push((r, Some(f)));
+        } else {
+            anyhow::ensure!(
+                !explicit,
+                "--predictions {}: no file {} for shape {}",
+                p.display(),
+                f.display(),
+                r.shape_id
+            );
+        }
+    }
+    anyhow::ensure!(
+        !out.is_empty(),
+        "--predictions {}: no SHAPE.parquet file of any shape of the dataset",
+        p.display()
+    );
+    Ok(out)
+}
+
+/// Meshes the predictions `path` of `row` and scores the mesh against the source.
+fn evaluate_predictions(
+    a: &EvalArgs,
+    row: &ShapeRow,
+    path: &Path,
+    st: (usize, f64),
+    sources: &gen_dataset::run::rebuild::Sources,
+) -> anyhow::Result<ShapeEval> {
+    let params = lookup::params(&a.out.join(&row.points_shard))?;
+    let t0 = std::time::Instant::now();
+    let mesh = predictions::mesh_file((&a.out, row), path, a.resolution, a.field, a.cells)?;
+    let mesh_seconds = t0.elapsed().as_secs_f64();
+    let mut e = eval::evaluate_mesh(row, &params, &mesh, st, sources)?;
+    e.field = a.field;
+    e.mesh_seconds = mesh_seconds;
+    Ok(e)
+}
+
 /// Runs the eval verb: exit 1 when a shape could not be evaluated.
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let rows = select(&a.out, &a.shape)?;
@@ -88,25 +168,33 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let mut results: Vec<ShapeEval> = Vec::new();
     let mut failed = 0;
     outln!(
-        "{:<28} {:>5} {:>9} {:>11} {:>11} {:>8} {:>7}",
+        "{:<28} {:>5} {:>9} {:>11} {:>11} {:>11} {:>8} {:>7}",
         "shape",
         "depth",
         "faces",
+        "Chamfer-L1",
         "Chamfer-L2",
         "sampled",
         "F@tau",
         "NC"
     );
-    let sources = a.sources.sources();
-    for row in &rows {
-        match eval::evaluate_shape_with(&a.out, row, a.field, (a.samples, tau), &sources) {
+    let sources = a.sources.sources().with_dataset(&a.out);
+    let jobs = prediction_files(&a, rows)?;
+    for (row, pred) in &jobs {
+        let done = match pred {
+            None => eval::evaluate_shape_with(&a.out, row, a.field, (a.samples, tau), &sources)
+                .map_err(anyhow::Error::from),
+            Some(p) => evaluate_predictions(&a, row, p, (a.samples, tau), &sources),
+        };
+        match done {
             Ok(e) => {
                 let m = &e.metrics;
                 outln!(
-                    "{:<28} {:>5} {:>9} {:>11.3e} {:>11.3e} {:>8.4} {:>7.4}",
+                    "{:<28} {:>5} {:>9} {:>11.3e} {:>11.3e} {:>11.3e} {:>8.4} {:>7.4}",
                     e.shape_id,
                     e.depth,
                     e.faces,
+                    m.chamfer_l1,
                     m.chamfer_l2,
                     m.chamfer_l2_sampled,
                     m.fscore,
@@ -120,7 +208,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    outln!("tau = {tau:.5} (cube units); Chamfer-L2 in cube units squared");
+    outln!(
+        "tau = {tau:.5} (cube units); Chamfer-L1 in cube units, Chamfer-L2 in cube units squared"
+    );
     let path = a.output.unwrap_or_else(|| a.out.join("eval.json"));
     write_results(&path, &results).with_context(|| format!("writing {}", path.display()))?;
     outln!("results: {}", path.display());
@@ -166,6 +256,7 @@ fn write_results(path: &Path, results: &[ShapeEval]) -> anyhow::Result<()> {
                 results.iter().map(|e| e.faces as u64).collect::<Vec<_>>(),
             )),
         ),
+        ("chamfer_l1", f(&|e| e.metrics.chamfer_l1)),
         ("chamfer_l2", f(&|e| e.metrics.chamfer_l2)),
         ("accuracy_l2", f(&|e| e.metrics.accuracy_l2)),
         ("completeness_l2", f(&|e| e.metrics.completeness_l2)),

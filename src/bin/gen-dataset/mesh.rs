@@ -4,6 +4,7 @@ use anyhow::Context;
 use clap::Args;
 use gen_dataset::dataset::lookup;
 use gen_dataset::field::marching::Field;
+use gen_dataset::inspect::predictions::{self, CellChoice};
 use gen_dataset::inspect::reconstruct;
 use gen_dataset::mesh::{export, topology};
 use std::path::PathBuf;
@@ -33,6 +34,22 @@ pub struct MeshArgs {
     /// Also print the mesh's topology (components, boundary loops, Euler characteristic).
     #[arg(long)]
     pub stats: bool,
+    /// Mesh predicted labels instead of the dataset's: a Parquet file of `i, j, k, label`
+    /// (or `logits`, three per row; optional `sdf`) on the shape's lattice. Every cell whose
+    /// eight corners are given, signed and mixed is meshed; a null corner makes none.
+    #[arg(long, value_name = "FILE")]
+    pub predictions: Option<PathBuf>,
+    /// With --predictions: their lattice is [0, N]^3 (a dense grid of any resolution)
+    /// [default: the shape's, 2^depth].
+    #[arg(long, value_name = "N", requires = "predictions", value_parser = clap::value_parser!(u32).range(1..=65535))]
+    pub resolution: Option<u32>,
+    /// With --predictions: mesh every cell whose eight corners are predicted, signed and
+    /// mixed (`signed`, the 3PSDF rule), or only the shape's own surface cells (`surface`,
+    /// those `mesh` uses for the dataset's labels).
+    #[arg(long, value_enum, default_value_t = CellChoice::Signed)]
+    pub cells: CellChoice,
+    #[command(flatten)]
+    pub sources: crate::eval::SourceArgs,
 }
 
 /// A file name for a shape id.
@@ -52,11 +69,22 @@ pub fn safe_name(id: &str) -> String {
 pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
     let row = lookup::find_shape(&a.out, &a.shape)?;
-    let rec = reconstruct::reconstruct(&a.out, &row, a.field)?;
+    let (built, read_seconds, mesh_seconds) = match &a.predictions {
+        None => {
+            let sources = a.sources.sources().with_dataset(&a.out);
+            let rec = reconstruct::reconstruct_with(&a.out, &row, a.field, &sources)?;
+            (rec.mesh, rec.read_seconds, rec.mesh_seconds)
+        }
+        Some(p) => {
+            let t = Instant::now();
+            let m = predictions::mesh_file((&a.out, &row), p, a.resolution, a.field, a.cells)?;
+            (m, 0.0, t.elapsed().as_secs_f64())
+        }
+    };
     let mesh = if a.original {
-        reconstruct::to_source_frame(&rec.mesh, &row)
+        reconstruct::to_source_frame(&built, &row)
     } else {
-        rec.mesh.clone()
+        built
     };
     let path = a
         .output
@@ -90,8 +118,8 @@ pub fn run(a: MeshArgs) -> anyhow::Result<ExitCode> {
     }
     outln!(
         "seconds: read {:.3}, marching cubes {:.3}, write {:.3}, total {:.3}",
-        rec.read_seconds,
-        rec.mesh_seconds,
+        read_seconds,
+        mesh_seconds,
         write_seconds,
         t0.elapsed().as_secs_f64()
     );
