@@ -137,7 +137,10 @@ fn swapped_labels_score_lower_than_the_truth() {
         let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
         assert!(f(&t, "fscore") >= 0.99, "{id}: truth {t}");
         assert!(f(&n, "fscore") < f(&t, "fscore"), "{id}: {n} vs {t}");
-        assert!(f(&n, "chamfer_l2") > f(&t, "chamfer_l2"), "{id}: {n} vs {t}");
+        assert!(
+            f(&n, "chamfer_l2") > f(&t, "chamfer_l2"),
+            "{id}: {n} vs {t}"
+        );
         assert!(f(&t, "chamfer_l1") > 0.0 && f(&t, "chamfer_l1") < 0.01);
         // The truth as predictions scores as the dataset's own labels.
         assert_eq!(f(&t, "fscore"), f(&g, "fscore"), "{id}");
@@ -171,7 +174,10 @@ fn relative_dataset(dir: &Path) -> std::path::PathBuf {
     );
     assert!(o.status.success(), "{}", text(&o));
     let rows = common::shape_rows(&work.join("ds"));
-    assert!(rows.iter().all(|r| r.source.starts_with("meshes/")), "{rows:?}");
+    assert!(
+        rows.iter().all(|r| r.source.starts_with("meshes/")),
+        "{rows:?}"
+    );
     work.join("ds")
 }
 

@@ -16,7 +16,10 @@ yield query points of chosen sample sets with their targets, ``collate_samples``
 ``ds.views`` reads rendered views and cameras, and ``gen_dataset.single_view`` (torch:
 ``gen_dataset.torch.SingleView``) yields single-view items (a view, its camera, query points).
 ``label(vertices, faces, depth)`` labels a mesh in memory with the generator's Rust code
-(the optional native module; see ``gen_dataset.inmemory``).
+(the optional native module; see ``gen_dataset.inmemory``). ``reconstruct(ds, shape,
+labels)`` meshes predicted labels and ``evaluate(ds, shape, vertices, faces)`` scores a mesh
+against the shape's source (native module; see ``gen_dataset.predictions``);
+``ds.source_path(shape)`` finds a shape's source from any folder.
 """
 
 from .arrays import FIELDS, ShapeArrays
@@ -31,6 +34,7 @@ from .dataset import (
 )
 from .errors import DatasetError, MeshError
 from .inmemory import has_native, label, load_mesh
+from .predictions import evaluate, reconstruct
 from .sampling import sample, sample_indices
 from .completion import completion_item
 from .shapes import Shape, Shapes
@@ -68,4 +72,6 @@ __all__ = [
     "has_native",
     "label",
     "load_mesh",
+    "reconstruct",
+    "evaluate",
 ]

@@ -72,8 +72,10 @@ class Dataset:
     ``"id" in ds`` and iteration are those of ``ds.shapes``.
     """
 
-    def __init__(self, root: PathLike):
+    def __init__(self, root: PathLike, sources: Optional[PathLike] = None):
         self.root = os.fspath(root)
+        #: Where the source meshes are now when they moved (``sources=DIR``), or None.
+        self.sources: Optional[str] = None if sources is None else os.fspath(sources)
         if not os.path.isdir(self.root):
             raise DatasetError(f"{self.root}: not a directory")
         self.manifest, pairs = _shard_pairs(self.root)
@@ -437,6 +439,44 @@ class Dataset:
                     problems.append(f"{path}: SHA-256 differs from the manifest")
         return problems
 
+    # -- sources --------------------------------------------------------------------------
+
+    def source_root(self, shape: Key) -> Optional[str]:
+        """The absolute folder the run that wrote ``shape`` started in
+        (``gen_dataset.source_root`` of its points shard): relative sources are relative to
+        it. None for datasets written before it was recorded."""
+        s = self.shape(shape)
+        return _kv(self._open(s.points_shard).metadata).get("gen_dataset.source_root")
+
+    def source_path(self, shape: Key) -> str:
+        """Where ``shape``'s source file is now, as ``gen-dataset eval`` finds it: under
+        ``sources`` (the recorded path, then each of its tails), the path itself when
+        absolute, else under :meth:`source_root`, else from the current folder. ``demo:`` and
+        ``procedural:`` sources are returned as they are (``load_mesh`` takes them); so are
+        several files (``;``) and 3D-FRONT rooms (``#``). A :class:`DatasetError` lists the
+        paths tried when none exists."""
+        s = self.shape(shape)
+        src = s.source
+        if src.startswith(("demo:", "procedural:")) or ";" in src or "#" in src:
+            return src
+        tried = []
+        parts = [p for p in src.replace("\\", "/").split("/") if p not in ("", ".", "..")]
+        if self.sources is not None:
+            tried += [os.path.join(self.sources, *parts[n:]) for n in range(len(parts))]
+        if os.path.isabs(src):
+            tried.append(src)
+        else:
+            root = self.source_root(s)
+            if root is not None:
+                tried.append(os.path.join(root, src))
+            tried.append(src)
+        for t in tried:
+            if os.path.exists(t):
+                return os.path.abspath(t)
+        raise DatasetError(f"shape {s.shape_id!r}: source {src} not found (tried "
+                           f"{', '.join(tried)}); open the dataset with sources=DIR when the "
+                           "meshes moved")
+
     # -- pickling (DataLoader workers) ------------------------------------------------------
 
     def __getstate__(self) -> Dict[str, Any]:
@@ -445,6 +485,7 @@ class Dataset:
         return state
 
 
-def open_dataset(root: PathLike) -> Dataset:
-    """Opens a dataset folder (see :class:`Dataset`)."""
-    return Dataset(root)
+def open_dataset(root: PathLike, sources: Optional[PathLike] = None) -> Dataset:
+    """Opens a dataset folder (see :class:`Dataset`); ``sources``: where the source meshes
+    are now when they moved since the run (see :meth:`Dataset.source_path`)."""
+    return Dataset(root, sources=sources)

@@ -115,8 +115,13 @@ fn append(out: &mut Predictions, batch: &RecordBatch, path: &Path) -> Result<(),
             row: base + r,
             message,
         };
-        if [a, b, c].iter().any(|&x| !(0..=u16::MAX as i64).contains(&x)) {
-            return Err(bad(format!("lattice point ({a}, {b}, {c}) is outside [0, 65535]")));
+        if [a, b, c]
+            .iter()
+            .any(|&x| !(0..=u16::MAX as i64).contains(&x))
+        {
+            return Err(bad(format!(
+                "lattice point ({a}, {b}, {c}) is outside [0, 65535]"
+            )));
         }
         if !(0..=2).contains(&l) {
             return Err(bad(format!("label {l} is not 0, 1 or 2")));

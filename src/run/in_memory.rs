@@ -140,6 +140,17 @@ fn seconds(t: &StageTimes) -> serde_json::Value {
 /// `--source 3d-front` does (furniture placed, every architecture type, missing models
 /// skipped).
 pub fn load(path: &Path, models: Option<&Path>) -> Result<Mesh, LoadError> {
+    let name = path.to_string_lossy();
+    if name.starts_with("demo:") || name.starts_with("procedural:") {
+        let job = crate::run::source::demo::jobs()
+            .into_iter()
+            .find(|j| j.origin.describe() == name)
+            .ok_or_else(|| LoadError::Invalid {
+                path: path.to_path_buf(),
+                message: "not a built-in demo shape of this version".into(),
+            })?;
+        return Ok(process::load_job(&job)?.0);
+    }
     match models {
         None => Ok(crate::mesh::load::load_path(path)?.mesh),
         Some(models) => {

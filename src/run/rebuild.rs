@@ -10,7 +10,9 @@
 //! shapes row, so a moved or edited source is reported instead of silently used.
 
 use crate::dataset::params::Params;
+use crate::dataset::read;
 use crate::dataset::read::ShapeRow;
+use crate::dataset::schema::keys;
 use crate::field::octree::{self, OctreeError};
 use crate::mesh::clean::{self, CleanError};
 use crate::mesh::load::LoadError;
@@ -19,8 +21,6 @@ use crate::run::process::load_job;
 use crate::run::source::demo;
 use crate::run::source::front3d::SceneJob;
 use crate::run::source::{Origin, ShapeJob};
-use crate::dataset::read;
-use crate::dataset::schema::keys;
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
 use std::sync::{Arc, Mutex};

@@ -435,11 +435,107 @@ fn load_mesh<'py>(
     ))
 }
 
+/// Meshes predicted labels at lattice points `ijk` (n, 3) uint32 on `[0, resolution]^3`;
+/// `surface` (m, 3) uint16 restricts the cells to the shape's surface cells. Returns
+/// `(vertices, faces)` in cube coordinates.
+#[pyfunction]
+#[pyo3(signature = (ijk, label, sdf, resolution, field, surface=None))]
+#[allow(clippy::type_complexity)]
+fn reconstruct<'py>(
+    py: Python<'py>,
+    ijk: PyReadonlyArray2<'py, u32>,
+    label: numpy::PyReadonlyArray1<'py, u8>,
+    sdf: Option<numpy::PyReadonlyArray1<'py, f32>>,
+    resolution: u32,
+    field: String,
+    surface: Option<PyReadonlyArray2<'py, u16>>,
+) -> PyResult<(
+    Bound<'py, numpy::PyArray2<f32>>,
+    Bound<'py, numpy::PyArray2<u32>>,
+)> {
+    use gen_dataset::inspect::predictions::{self, Predictions};
+    let field = match field.as_str() {
+        "label" => gen_dataset::field::marching::Field::Label,
+        "sdf" => gen_dataset::field::marching::Field::Sdf,
+        f => {
+            return Err(PyValueError::new_err(format!(
+                "field {f:?} is not label or sdf"
+            )));
+        }
+    };
+    let p = Predictions {
+        ijk: rows(&ijk, "ijk")?,
+        label: label.as_slice()?.to_vec(),
+        sdf: match &sdf {
+            Some(s) => Some(s.as_slice()?.to_vec()),
+            None => None,
+        },
+    };
+    let surface = match &surface {
+        Some(s) => Some(rows(s, "surface")?),
+        None => None,
+    };
+    let mesh = py
+        .detach(|| {
+            run(None, || {
+                predictions::mesh(
+                    &p,
+                    resolution,
+                    field,
+                    ("the predictions", surface.as_deref()),
+                    std::path::Path::new("<arrays>"),
+                )
+                .map_err(|e| Failure::Mesh(e.to_string()))
+            })
+        })
+        .map_err(|f| f.into_err(py))?;
+    Ok((array3(py, &mesh.positions), array3(py, &mesh.triangles)))
+}
+
+/// Scores a mesh (cube coordinates) of shape `shape_id` of the dataset at `root` against
+/// its source rebuilt as the run read it; the figures as JSON (`inspect::eval::ShapeEval`).
+#[pyfunction]
+#[pyo3(signature = (root, shape_id, vertices, faces, samples, tau, sources=None, models=None))]
+#[allow(clippy::too_many_arguments)]
+fn evaluate<'py>(
+    py: Python<'py>,
+    root: PathBuf,
+    shape_id: String,
+    vertices: PyReadonlyArray2<'py, f32>,
+    faces: PyReadonlyArray2<'py, u32>,
+    samples: usize,
+    tau: f64,
+    sources: Option<PathBuf>,
+    models: Option<PathBuf>,
+) -> PyResult<String> {
+    use gen_dataset::dataset::lookup;
+    use gen_dataset::inspect::eval;
+    let mesh = Mesh {
+        positions: rows(&vertices, "vertices")?,
+        triangles: rows(&faces, "faces")?,
+        ..Mesh::default()
+    };
+    let work = || {
+        let fail = |e: String| Failure::Mesh(e);
+        let row = lookup::find_shape(&root, &shape_id).map_err(|e| fail(e.to_string()))?;
+        let params =
+            lookup::params(&root.join(&row.points_shard)).map_err(|e| fail(e.to_string()))?;
+        let mut src = gen_dataset::run::rebuild::Sources::for_dataset(&root, sources.clone());
+        src.models = models.clone();
+        let e = eval::evaluate_mesh(&row, &params, &mesh, (samples, tau), &src)
+            .map_err(|e| fail(e.to_string()))?;
+        serde_json::to_string(&e).map_err(|e| fail(e.to_string()))
+    };
+    py.detach(|| run(None, work)).map_err(|f| f.into_err(py))
+}
+
 /// The module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(label, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(reconstruct, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -30,7 +30,9 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     } else {
         check::check_with(
             &a.out,
-            Some(&rebuild::Rebuilder(a.sources.sources().with_dataset(&a.out))),
+            Some(&rebuild::Rebuilder(
+                a.sources.sources().with_dataset(&a.out),
+            )),
         )?
     };
     if a.json {
