@@ -21,8 +21,7 @@ if not gd.has_native():
 
 
 def cli(*args, cwd=None):
-    r = subprocess.run([gen_bin(), "--progress", "quiet", *map(str, args)] if args[0] == "run"
-                       else [gen_bin(), *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    r = subprocess.run([gen_bin(), *map(str, args)], capture_output=True, text=True, cwd=cwd)
     assert r.returncode == 0, f"{args} failed:\n{r.stdout}\n{r.stderr}"
     return r.stdout
 
@@ -89,7 +88,7 @@ def test_dense_grid_of_any_resolution(demo6):
     v, f = gd.reconstruct(ds, "sphere", labels, ijk=g, resolution=n)
     r = np.linalg.norm(v, axis=1)
     assert len(f) > 1000 and np.all(np.abs(r - 0.3) < 1.0 / n)
-    assert v[:, 0].max() < 0.2
+    assert v[:, 0].max() <= 0.2 + 1e-6  # nothing past the null half-space x > 0.2
 
 
 def test_sources_resolve_from_another_folder_and_moved(tmp_path, monkeypatch):
