@@ -1,14 +1,19 @@
 //! `check` reads each shard's footer once, however many shapes the shard holds (issue 36: it
 //! used to reopen the points shard and reparse its whole footer for every shape, so a check
 //! was quadratic in shapes per shard). Counted with `read::footers_read`, a process-wide
-//! counter: this file holds one test, so no other test of this binary parses footers beside
-//! it. The time itself is a benchmark (`scripts/bench/check-scale.sh`), never a test.
+//! counter: the tests of this file take one lock, so no other test of this binary parses
+//! footers beside the one counting. The time itself is a benchmark
+//! (`scripts/bench/check-scale.sh`), never a test.
 
 mod common;
 
-use gen_dataset::dataset::{check, read};
+use gen_dataset::dataset::{check, lookup, read};
 use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Held by each test while it counts footers.
+static COUNTING: Mutex<()> = Mutex::new(());
 
 /// `n` small closed boxes of different sizes, one OBJ each, in `dir`.
 fn boxes(dir: &Path, n: usize) {
@@ -47,11 +52,9 @@ fn boxes(dir: &Path, n: usize) {
     }
 }
 
-#[test]
-fn check_reads_each_footer_once_however_many_shapes() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (input, out) = (tmp.path().join("in"), tmp.path().join("ds"));
-    let shapes = 120;
+/// `shapes` boxes labelled at depth 4 with a surface cloud and two sample sets into `tmp/ds`.
+fn dataset(tmp: &Path, shapes: usize) -> PathBuf {
+    let (input, out) = (tmp.join("in"), tmp.join("ds"));
     boxes(&input, shapes);
     let o = common::run(&[
         "--input",
@@ -66,6 +69,14 @@ fn check_reads_each_footer_once_however_many_shapes() {
         "uniform:4,random:50",
     ]);
     common::assert_ok(&o);
+    out
+}
+
+#[test]
+fn check_reads_each_footer_once_however_many_shapes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let shapes = 120;
+    let out = dataset(tmp.path(), shapes);
     let mut files = 0;
     for table in ["points", "shapes", "surface", "samples"] {
         let n = common::shard_files(&out, table).len();
@@ -73,6 +84,7 @@ fn check_reads_each_footer_once_however_many_shapes() {
         files += n;
     }
 
+    let _counting = COUNTING.lock().unwrap_or_else(|p| p.into_inner());
     let before = read::footers_read();
     let rep = check::check(&out).unwrap();
     let parsed = read::footers_read() - before;
@@ -83,4 +95,34 @@ fn check_reads_each_footer_once_however_many_shapes() {
         parsed, files as u64,
         "check parsed {parsed} footers for {files} shard files of {shapes} shapes"
     );
+}
+
+/// `eval`, `mesh` and `preview` read a shape through `dataset::lookup`: a walk over every shape
+/// of a shard parses its footer once, and a rewritten shard is opened again.
+#[test]
+fn a_walk_over_a_shards_shapes_reads_its_footer_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = dataset(tmp.path(), 60);
+    let rows = lookup::shapes(&out).unwrap();
+    assert_eq!(rows.len(), 60);
+    let _counting = COUNTING.lock().unwrap_or_else(|p| p.into_inner());
+    let before = read::footers_read();
+    for row in &rows {
+        lookup::params(&out.join(&row.points_shard)).unwrap();
+        let pts = lookup::read_shape_points(&out, row).unwrap();
+        assert_eq!(pts.labels.len() as u64, row.points);
+    }
+    assert_eq!(
+        read::footers_read() - before,
+        1,
+        "one points shard, one footer"
+    );
+    // Rewritten in place (a rerun with --overwrite): the cached footer is not used for it.
+    let shard = out.join(&rows[0].points_shard);
+    let bytes = fs::read(&shard).unwrap();
+    fs::write(&shard, b"PAR1 not a parquet file any more").unwrap();
+    assert!(lookup::read_shape_points(&out, &rows[0]).is_err());
+    fs::write(&shard, bytes).unwrap();
+    let again = lookup::read_shape_points(&out, &rows[0]).unwrap();
+    assert_eq!(again.labels.len() as u64, rows[0].points);
 }

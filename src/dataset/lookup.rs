@@ -1,10 +1,11 @@
 //! Finds a written dataset's shapes and reads one shape back: its row, parameters and points.
 
 use crate::dataset::params::Params;
-use crate::dataset::read::{self, ReadError, ShapePoints, ShapeRow};
+use crate::dataset::read::{self, ReadError, ShapePoints, ShapeRow, Shard};
 use crate::dataset::schema::keys;
 use crate::dataset::write::files::is_temp_name;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 /// Errors of opening a dataset or a shape in it.
 #[derive(Debug, thiserror::Error)]
@@ -87,9 +88,57 @@ pub fn find_shape(root: &Path, id: &str) -> Result<ShapeRow, DatasetError> {
         })
 }
 
+/// The points shard last read through this module, kept open: a walk over a shard's shapes
+/// (`eval`, `mesh`, `preview` of many shapes) parses its footer once, not once per shape. It is
+/// reopened when another file is asked for, or when this one's size or modification time
+/// changed (a rerun rewrote it).
+static LAST: Mutex<Option<(PathBuf, FileStamp, Arc<Shard>)>> = Mutex::new(None);
+
+/// What tells a rewritten file from the one opened: its size and modification time.
+type FileStamp = (u64, Option<std::time::SystemTime>);
+
+/// The open points shard at `path`, from [`LAST`] when it is the same file.
+fn shard(path: &Path) -> Result<Arc<Shard>, DatasetError> {
+    let stamp = std::fs::metadata(path)
+        .map(|m| (m.len(), m.modified().ok()))
+        .map_err(|source| ReadError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let mut last = LAST.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some((p, s, shard)) = last.as_ref()
+        && p == path
+        && *s == stamp
+    {
+        return Ok(shard.clone());
+    }
+    let shard = Arc::new(Shard::open(path)?);
+    *last = Some((path.to_path_buf(), stamp, shard.clone()));
+    Ok(shard)
+}
+
+/// The rows of shapes `ids`, in the order asked, from one read of the shapes tables.
+pub fn find_shapes(root: &Path, ids: &[String]) -> Result<Vec<ShapeRow>, DatasetError> {
+    let all = shapes(root)?;
+    let by_id: std::collections::HashMap<&str, &ShapeRow> =
+        all.iter().map(|r| (r.shape_id.as_str(), r)).collect();
+    ids.iter()
+        .map(|id| {
+            by_id
+                .get(id.as_str())
+                .map(|r| (*r).clone())
+                .ok_or_else(|| DatasetError::NoShape {
+                    root: root.into(),
+                    id: id.clone(),
+                    count: all.len(),
+                })
+        })
+        .collect()
+}
+
 /// The row-affecting parameters a points shard was written with.
 pub fn params(points: &Path) -> Result<Params, DatasetError> {
-    let meta = read::file_meta(points)?;
+    let meta = shard(points)?.meta();
     let text = meta
         .kv
         .get(keys::PARAMS)
@@ -108,7 +157,7 @@ pub fn params(points: &Path) -> Result<Params, DatasetError> {
 /// The points of `row`'s shape, checked to be that shape's.
 pub fn read_shape_points(root: &Path, row: &ShapeRow) -> Result<ShapePoints, DatasetError> {
     let path = root.join(&row.points_shard);
-    let pts = read::read_points(&path, row.row_group as usize)?;
+    let pts = shard(&path)?.points(row.row_group as usize)?;
     if pts.shape_id != row.shape_id && !pts.labels.is_empty() {
         return Err(DatasetError::WrongShape {
             path,

@@ -98,9 +98,7 @@ pub fn select(out: &Path, ids: &[String]) -> anyhow::Result<Vec<ShapeRow>> {
     if ids.is_empty() {
         return Ok(lookup::shapes(out)?);
     }
-    ids.iter()
-        .map(|id| Ok(lookup::find_shape(out, id)?))
-        .collect()
+    Ok(lookup::find_shapes(out, ids)?)
 }
 
 /// The shapes to evaluate with their prediction files (`None`: the dataset's labels).
