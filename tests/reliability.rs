@@ -446,10 +446,11 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
         }
         None => eprintln!("SKIPPED the tmpfs case: mount is not permitted here"),
     }
-    // 2. A file-size limit (RLIMIT_FSIZE, SIGXFSZ ignored so writes fail with EFBIG): works
-    // for any user.
+    // 2. A file-size limit (RLIMIT_FSIZE): works for any user. No `trap '' XFSZ`: the
+    // binary ignores SIGXFSZ itself, so the write fails with EFBIG instead of the signal
+    // killing the process (exit 153, no message, the lock and a temporary file left).
     let out = dir.path().join("limited");
-    let cmd = "trap '' XFSZ; ulimit -f 256; exec \"$0\" \"$@\"; echo exec failed >&2; exit 99";
+    let cmd = "ulimit -f 256; exec \"$0\" \"$@\"; echo exec failed >&2; exit 99";
     let o = common::output_within(
         Command::new("sh")
             .args(["-c", cmd, env!("CARGO_BIN_EXE_gen-dataset")])
@@ -459,10 +460,16 @@ fn a_full_disk_is_a_clear_error_and_leaves_no_shard_that_looks_complete() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("writing the dataset failed") && err.contains("File too large"),
+        err.contains("writing the dataset failed")
+            && err.contains("File too large")
+            && err.contains(&out.join("points").display().to_string()),
         "{err}"
     );
     assert_nothing_looks_complete(&out);
+    assert!(
+        fs::read_dir(out.join("locks")).unwrap().next().is_none(),
+        "the lock is released"
+    );
     // With room again, a rerun completes.
     let o = bin().args(full_disk_args(&out)).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
@@ -591,15 +598,19 @@ fn full_disk_in_a_rank_of_many_shapes_exits_2_instead_of_hanging() {
         assert!(common::shard_files(&out, "shapes").len() > committed);
         drop(fs);
     }
-    // A file-size limit (RLIMIT_FSIZE with SIGXFSZ ignored: writes fail with EFBIG) below
-    // one shard's size.
+    // A file-size limit (RLIMIT_FSIZE) below one shard's size, with SIGXFSZ at its default
+    // (kill the process) in the shell: the binary ignores it, so writes fail with EFBIG.
     let out = dir.path().join("limited");
     let o = rank_1_of_2(
         &inputs,
         &out,
-        Some("trap '' XFSZ; ulimit -f 200; exec \"$0\" \"$@\"; exit 99"),
+        Some("trap - XFSZ; ulimit -f 200; exec \"$0\" \"$@\"; exit 99"),
     );
     assert_failed_cleanly(&out, &o, "File too large");
+    // Without the limit, the rerun completes the rank.
+    let o = rank_1_of_2(&inputs, &out, None);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(out.join("completions/00001").is_file());
 }
 
 /// Peak resident set of a running child, from /proc (VmHWM only grows, so the last value

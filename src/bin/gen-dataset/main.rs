@@ -69,6 +69,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    ignore_file_size_signal();
     let cli = Cli::parse();
     let result = match cli.command {
         None => generate::generate(cli.generate),
@@ -87,6 +88,20 @@ fn main() -> ExitCode {
             errln!("gen-dataset: error: {}", message(&e));
             ExitCode::from(2)
         }
+    }
+}
+
+/// Ignores SIGXFSZ, so that a write beyond the file-size limit (`ulimit -f`, RLIMIT_FSIZE)
+/// fails with EFBIG ("File too large") and ends the run like any write error (exit 2, a
+/// message naming the file, temporary files removed, the lock released) instead of killing
+/// the process with no message (exit 153 from a shell) and leaving its lock and temporary
+/// files behind.
+fn ignore_file_size_signal() {
+    #[cfg(unix)]
+    // SAFETY: installs the SIG_IGN disposition for one signal, before any other thread
+    // exists; no handler code runs.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
 }
 
