@@ -636,12 +636,13 @@ fn installed(tool: &str) -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
-/// A lock of rank `rank` held by a live worker on another node (fresh heartbeat).
+/// A lock of rank `rank` held by a live worker on another node (fresh heartbeat, the
+/// default 30 s lease).
 fn remote_lock(out: &Path, rank: u32, world: u32) -> String {
     fs::create_dir_all(out.join("locks")).unwrap();
     let held = serde_json::json!({
         "host": "some-other-node", "pid": 4242, "start_ticks": null,
-        "rank": rank, "world": world, "since_unix": 1
+        "rank": rank, "world": world, "since_unix": 1, "lease_secs": 30
     })
     .to_string();
     fs::write(out.join(format!("locks/{rank:05}.lock")), &held).unwrap();
@@ -714,7 +715,7 @@ fn a_worker_that_lost_its_lock_stops_without_committing_more() {
         wait_for(&mut child, || first.exists()),
         "rank 1 ended before its first shard was committed"
     );
-    // Another worker takes the rank over (as after a 10-minute silence).
+    // Another worker takes the rank over (as after a lease of silence).
     fs::remove_file(out.join("locks/00001.lock")).unwrap();
     let held = remote_lock(&out, 1, 2);
     let committed = names(&out.join("shapes")).len();

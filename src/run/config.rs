@@ -523,6 +523,7 @@ pub fn resolve(o: &Overrides) -> Result<Resolved, ConfigError> {
         max_memory,
         progress: o.progress,
         overwrite: o.overwrite,
+        lock_lease: crate::run::lock::DEFAULT_LEASE,
         planned: None,
     };
     Ok(Resolved { inputs, run })

@@ -67,6 +67,8 @@ pub struct RunOptions {
     pub progress: ProgressMode,
     /// Delete this rank's earlier output instead of resuming or refusing.
     pub overwrite: bool,
+    /// The lease of this worker's rank lock ([`lock::DEFAULT_LEASE`]; `--lock-lease`).
+    pub lock_lease: std::time::Duration,
     /// What each planned shape's files were at planning, by shape id (from `plan.json`): a
     /// shape whose files changed since fails ([`stamp::check`]). None without a plan.
     pub planned: Option<Arc<HashMap<String, Stamp>>>,
@@ -86,6 +88,7 @@ impl Default for RunOptions {
             max_memory: 0,
             progress: ProgressMode::Auto,
             overwrite: false,
+            lock_lease: lock::DEFAULT_LEASE,
             planned: None,
         }
     }
@@ -215,7 +218,7 @@ fn prepare(layout: &Layout, opts: &RunOptions, params_hash: &str) -> Result<Exis
         .map_err(|e| out_err(root, format!("cannot create the output folders: {e}")))?;
     let rank = opts.rank;
     // One live worker per rank: taken before anything of the rank is removed.
-    let lock = lock::acquire(root, rank, opts.world)?;
+    let lock = lock::acquire(root, rank, opts.world, opts.lock_lease)?;
     let mut shapes_seqs: Vec<u32> = list_dir(&root.join("shapes"))?
         .iter()
         .filter_map(|n| seq_of(n, rank))

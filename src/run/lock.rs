@@ -1,4 +1,4 @@
-//! One live worker per rank: the lock file `OUT/locks/RRRRR.lock` with the holder's host and pid, stale-lock detection, and the holder's watch over its lock.
+//! One live worker per rank: the lock file `OUT/locks/RRRRR.lock` with the holder's host, pid and lease, stale-lock detection, and the holder's watch over its lock.
 //!
 //! A lock is created atomically with its content (written to a temporary file, then
 //! hard-linked to the lock name, which fails if the lock exists). The holder keeps the file
@@ -9,14 +9,18 @@
 //! A lock is stale, and is taken over, when:
 //! - its host is this host and its pid is not running (or is a zombie, or is another
 //!   process that reused the pid: the start time differs); or
-//! - its host is another host and its heartbeat is older than [`STALE_AFTER`] (the holder's
-//!   node died or lost the file system). The age is measured on the file system's clock
-//!   too: the modification time of a probe file just created next to the lock, minus the
-//!   lock's. Clock skew between nodes does not enter.
+//! - its host is another host and its heartbeat is older than the holder's lease (recorded
+//!   in the lock; [`DEFAULT_LEASE`] unless `--lock-lease`, [`LEGACY_LEASE`] for a lock
+//!   without one). The age is measured on the file system's clock too: the modification
+//!   time of a probe file just created next to the lock, minus the lock's. Clock skew
+//!   between nodes does not enter.
 //!
-//! The holder notices when the lock is no longer its own (removed, or replaced by another
-//! worker's: the path no longer names the file it created) at every heartbeat and every
-//! [`LockWatch::check`], which the run calls before each commit; it then stops.
+//! The holder notices when the lock is no longer its own at every heartbeat and every
+//! [`LockWatch::check`], which the run calls before each commit; it then stops. Not its own:
+//! removed, replaced by another worker's (the path no longer names the file it created), or
+//! expired: its last heartbeat that reached the file system started more than
+//! [`holder_deadline`] (two thirds of the lease) ago. A holder thus stops committing a third
+//! of the lease before another host may take the rank over (docs/DISTRIBUTED.md argues it).
 
 use serde::{Deserialize, Serialize};
 use std::fs;
@@ -25,12 +29,27 @@ use std::os::unix::fs::{FileExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, mpsc};
 use std::thread::JoinHandle;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// How often a holder refreshes its lock.
-pub const HEARTBEAT: Duration = Duration::from_secs(30);
-/// A lock of another host whose heartbeat is older than this is stale.
-pub const STALE_AFTER: Duration = Duration::from_secs(600);
+pub const HEARTBEAT: Duration = Duration::from_secs(5);
+/// The lease of a lock: a lock of another host whose heartbeat is older than its holder's
+/// lease is stale. `--lock-lease` sets it per worker.
+pub const DEFAULT_LEASE: Duration = Duration::from_secs(30);
+/// The shortest lease, in seconds: three heartbeats, so that a holder whose deadline is two
+/// thirds of the lease may miss one heartbeat without stopping.
+pub const MIN_LEASE_SECS: u64 = 15;
+/// The lease of a lock file that records none (written by a gen-dataset before leases,
+/// whose holders neither beat every 5 s nor stop at a deadline).
+pub const LEGACY_LEASE: Duration = Duration::from_secs(600);
+
+/// How long after the start of its last heartbeat that reached the file system a holder
+/// goes on committing: two thirds of `lease`. The last third is the margin for a check
+/// before a commit and the commit it guards (a rename), so that a holder never commits
+/// after another host may have taken the rank over.
+pub fn holder_deadline(lease: Duration) -> Duration {
+    lease * 2 / 3
+}
 
 /// What a lock file says about its holder.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,6 +66,17 @@ pub struct Holder {
     pub world: u32,
     /// Unix seconds when the lock was taken.
     pub since_unix: u64,
+    /// The holder's lease in seconds: another host may take the lock over once its
+    /// heartbeat is older. Absent in locks of older versions ([`LEGACY_LEASE`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lease_secs: Option<u64>,
+}
+
+impl Holder {
+    /// The lease another host must wait out: the recorded one, else [`LEGACY_LEASE`].
+    pub fn lease(&self) -> Duration {
+        self.lease_secs.map_or(LEGACY_LEASE, Duration::from_secs)
+    }
 }
 
 /// State of a rank's lock.
@@ -67,7 +97,7 @@ pub enum LockState {
 pub enum LockError {
     /// Another live worker holds the rank.
     #[error(
-        "{path}: rank {rank} is already being processed by pid {pid} on host {host} (since unix time {since}); \
+        "{path}: rank {rank} is already being processed by pid {pid} on host {host} (since unix time {since}){detail}; \
          two workers must not write one rank. If that worker is really gone, remove the lock file"
     )]
     Held {
@@ -81,6 +111,8 @@ pub enum LockError {
         host: String,
         /// When it took the lock.
         since: u64,
+        /// For a holder on another host: its heartbeat's age and lease.
+        detail: String,
     },
     /// The lock file could not be created, read or removed.
     #[error("{path}: {message}")]
@@ -131,19 +163,26 @@ struct Watched {
     content: Vec<u8>,
     /// (device, inode) of the file this worker created.
     id: (u64, u64),
+    /// This worker's lease.
+    lease: Duration,
+    /// When the last heartbeat that reached the file system started (the lock's creation
+    /// at first): the file system set the lock's time at or after this instant.
+    last_beat: Mutex<Instant>,
     /// Why the lock was lost, once it was noticed.
     lost: Mutex<Option<String>>,
 }
 
 impl LockWatch {
-    /// Ok while the lock file is still the one this worker created; otherwise (or once the
-    /// heartbeat noticed it) [`LockError::Lost`]. A file system error that leaves the
-    /// question open (a transient NFS error) is not a loss.
+    /// Ok while the lock file is still the one this worker created and its last heartbeat
+    /// that reached the file system started less than [`holder_deadline`] ago; otherwise
+    /// (or once the heartbeat noticed it) [`LockError::Lost`], for good. A file system
+    /// error that leaves the question open (a transient NFS error) is not a loss, but
+    /// while errors last no heartbeat reaches the file system and the deadline passes.
     pub fn check(&self) -> Result<(), LockError> {
         let w = &self.0;
         let mut lost = w.lost.lock().expect("not poisoned");
         if lost.is_none() {
-            *lost = self.why_lost();
+            *lost = self.why_lost().or_else(|| self.expired());
         }
         match &*lost {
             None => Ok(()),
@@ -172,15 +211,38 @@ impl LockWatch {
         }
     }
 
+    /// Why the lock is no longer this worker's to commit under, by its own clock: its last
+    /// heartbeat that reached the file system is too old (measured last, after the file
+    /// system calls of the check, so that the time they took counts).
+    fn expired(&self) -> Option<String> {
+        let w = &self.0;
+        let since = w.last_beat.lock().expect("not poisoned").elapsed();
+        let deadline = holder_deadline(w.lease);
+        (since > deadline).then(|| {
+            format!(
+                "no heartbeat reached the file system for {:.1} s, more than {} s (two thirds of \
+                 its {} s lease): another host may take the rank over once the lease lapses",
+                since.as_secs_f64(),
+                deadline.as_secs(),
+                w.lease.as_secs()
+            )
+        })
+    }
+
     /// One heartbeat: unless the lock was lost, rewrites the file's unchanged content so
-    /// that the file system sets its modification time.
+    /// that the file system sets its modification time. Only a write and sync that both
+    /// succeed renew the holder's deadline.
     fn beat(&self) -> Result<(), LockError> {
         self.check()?;
         let w = &self.0;
-        let _ = w
+        let started = Instant::now();
+        let written = w
             .file
             .write_all_at(&w.content, 0)
             .and_then(|_| w.file.sync_data());
+        if written.is_ok() {
+            *w.last_beat.lock().expect("not poisoned") = started;
+        }
         Ok(())
     }
 }
@@ -251,9 +313,26 @@ fn fs_now(lock: &Path) -> SystemTime {
     t.unwrap_or_else(|_| SystemTime::now())
 }
 
+/// Reads a lock file: its text and modification time from one open file (on NFS, the
+/// open revalidates the cached attributes: close-to-open consistency).
+fn read_lock(path: &Path) -> io::Result<(String, Option<SystemTime>)> {
+    let mut file = fs::File::open(path)?;
+    let mut text = String::new();
+    io::Read::read_to_string(&mut file, &mut text)?;
+    let modified = file.metadata().and_then(|m| m.modified()).ok();
+    Ok((text, modified))
+}
+
+/// Age of a lock's heartbeat on the file system's clock (zero when it cannot be told).
+fn heartbeat_age(path: &Path, modified: Option<SystemTime>) -> Duration {
+    modified
+        .and_then(|t| fs_now(path).duration_since(t).ok())
+        .unwrap_or_default()
+}
+
 /// Reads a lock file and judges it.
 pub fn inspect(path: &Path) -> LockState {
-    let text = match fs::read_to_string(path) {
+    let (text, modified) = match read_lock(path) {
         Ok(t) => t,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return LockState::Free,
         Err(e) => return LockState::Unreadable(e.to_string()),
@@ -278,17 +357,13 @@ pub fn inspect(path: &Path) -> LockState {
             Some(_) => LockState::Live(holder),
         }
     } else {
-        let age = fs::metadata(path)
-            .and_then(|m| m.modified())
-            .ok()
-            .and_then(|t| fs_now(path).duration_since(t).ok())
-            .unwrap_or_default();
-        if age > STALE_AFTER {
+        let age = heartbeat_age(path, modified);
+        if age > holder.lease() {
             let why = format!(
-                "no heartbeat from host {} for {} s (more than {} s)",
+                "no heartbeat from host {} for {} s, more than its {} s lease",
                 holder.host,
                 age.as_secs(),
-                STALE_AFTER.as_secs()
+                holder.lease().as_secs()
             );
             LockState::Stale(holder, why)
         } else {
@@ -297,9 +372,25 @@ pub fn inspect(path: &Path) -> LockState {
     }
 }
 
-/// Takes the lock of `rank` in dataset `root` for this process, replacing a stale one;
-/// refuses when a live worker holds it.
-pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError> {
+/// What a refusal says about a live holder on another host: how old its heartbeat is and
+/// when another host may take over (empty for a holder on this host).
+fn lease_detail(path: &Path, h: &Holder) -> String {
+    if h.host == host_name() {
+        return String::new();
+    }
+    let age = read_lock(path).map_or_else(|_| Duration::ZERO, |(_, m)| heartbeat_age(path, m));
+    format!(
+        "; its heartbeat is {} s old, and a worker on another host may take the rank over once \
+         it is older than the holder's lease of {} s",
+        age.as_secs(),
+        h.lease().as_secs()
+    )
+}
+
+/// Takes the lock of `rank` in dataset `root` for this process with `lease` (at least
+/// [`MIN_LEASE_SECS`]), replacing a stale one; refuses when a live worker holds it.
+pub fn acquire(root: &Path, rank: u32, world: u32, lease: Duration) -> Result<RankLock, LockError> {
+    let lease = lease.max(Duration::from_secs(MIN_LEASE_SECS));
     let path = lock_path(root, rank);
     let dir = path.parent().expect("lock has a folder").to_path_buf();
     fs::create_dir_all(&dir).map_err(|e| io_err(&dir, "cannot create the locks folder", e))?;
@@ -311,11 +402,13 @@ pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError
         rank,
         world,
         since_unix: now_unix(),
+        lease_secs: Some(lease.as_secs()),
     };
     let tmp = dir.join(format!(".{rank:05}.lock.{pid}.tmp"));
     let content = (serde_json::to_string_pretty(&holder).expect("serialises") + "\n").into_bytes();
     // Kept open: after the link below it is the lock file, and the heartbeat writes to it.
     let mut file = fs::File::create(&tmp).map_err(|e| io_err(&tmp, "cannot create", e))?;
+    let first_beat = Instant::now();
     file.write_all(&content)
         .and_then(|_| file.sync_all())
         .map_err(|e| io_err(&tmp, "cannot write", e))?;
@@ -337,6 +430,7 @@ pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError
                     return Err(LockError::Held {
                         path: path.clone(),
                         rank,
+                        detail: lease_detail(&path, &h),
                         pid: h.pid,
                         host: h.host,
                         since: h.since_unix,
@@ -380,6 +474,8 @@ pub fn acquire(root: &Path, rank: u32, world: u32) -> Result<RankLock, LockError
         file,
         content,
         id: (meta.dev(), meta.ino()),
+        lease,
+        last_beat: Mutex::new(first_beat),
         lost: Mutex::new(None),
     }));
     let (tx, rx) = mpsc::channel::<()>();
@@ -427,8 +523,9 @@ impl Drop for RankLock {
         if let Some(h) = self.heartbeat.take() {
             let _ = h.join();
         }
-        // Remove the file only while it is still ours.
-        if self.watch.check().is_ok()
+        // Remove the file only while it is still ours (also once this worker's deadline
+        // passed: until another worker replaces the file, it is ours).
+        if self.watch.why_lost().is_none()
             && let Ok(text) = fs::read_to_string(&self.path)
             && serde_json::from_str::<Holder>(&text).is_ok_and(|h| h == self.holder)
         {
@@ -444,21 +541,23 @@ mod tests {
     #[test]
     fn second_lock_is_refused_and_released_lock_is_free() {
         let dir = tempfile::tempdir().unwrap();
-        let a = acquire(dir.path(), 3, 4).unwrap();
+        let a = acquire(dir.path(), 3, 4, DEFAULT_LEASE).unwrap();
         assert!(a.replaced.is_none());
         assert!(matches!(
             inspect(&lock_path(dir.path(), 3)),
             LockState::Live(_)
         ));
-        let e = acquire(dir.path(), 3, 4).unwrap_err().to_string();
+        let e = acquire(dir.path(), 3, 4, DEFAULT_LEASE)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("rank 3 is already being processed"), "{e}");
         assert!(e.contains(&format!("pid {}", std::process::id())), "{e}");
         // Other ranks are independent.
-        let b = acquire(dir.path(), 2, 4).unwrap();
+        let b = acquire(dir.path(), 2, 4, DEFAULT_LEASE).unwrap();
         drop(a);
         assert_eq!(inspect(&lock_path(dir.path(), 3)), LockState::Free);
         drop(b);
-        assert!(acquire(dir.path(), 3, 4).is_ok());
+        assert!(acquire(dir.path(), 3, 4, DEFAULT_LEASE).is_ok());
     }
 
     #[test]
@@ -476,6 +575,7 @@ mod tests {
             rank: 0,
             world: 1,
             since_unix: 0,
+            lease_secs: None,
         };
         fs::write(&path, serde_json::to_string(&holder).unwrap()).unwrap();
         assert!(matches!(inspect(&path), LockState::Stale(..)));
@@ -487,34 +587,61 @@ mod tests {
         };
         fs::write(&path, serde_json::to_string(&reused).unwrap()).unwrap();
         assert!(matches!(inspect(&path), LockState::Stale(..)));
-        let l = acquire(dir.path(), 0, 1).unwrap();
+        let l = acquire(dir.path(), 0, 1, DEFAULT_LEASE).unwrap();
         let (old, why) = l.replaced.clone().unwrap();
         assert_eq!(old, reused);
         assert!(why.contains("another process"), "{why}");
-        // Another host with a fresh heartbeat is live.
+        // Another host: live while its heartbeat is younger than its lease (the lease in
+        // the file, 600 s for a file without one), stale after.
         drop(l);
+        let age = |secs: u64| {
+            let t = SystemTime::now() - Duration::from_secs(secs);
+            let f = fs::File::options().append(true).open(&path).unwrap();
+            f.set_modified(t).unwrap();
+        };
         let remote = Holder {
             host: "some-other-node".into(),
+            lease_secs: Some(20),
             ..holder
         };
         fs::write(&path, serde_json::to_string(&remote).unwrap()).unwrap();
         assert!(matches!(inspect(&path), LockState::Live(_)));
-        let old = SystemTime::now() - STALE_AFTER - Duration::from_secs(5);
-        fs::File::options()
-            .append(true)
-            .open(&path)
-            .unwrap()
-            .set_modified(old)
-            .unwrap();
+        age(15);
+        assert!(matches!(inspect(&path), LockState::Live(_)));
+        let e = acquire(dir.path(), 0, 1, DEFAULT_LEASE)
+            .unwrap_err()
+            .to_string();
+        // (Probe times come from the kernel's coarse clock: 14 or 15 s.)
+        assert!(
+            e.contains("its heartbeat is 15 s old") || e.contains("its heartbeat is 14 s old"),
+            "{e}"
+        );
+        assert!(e.contains("older than the holder's lease of 20 s"), "{e}");
+        age(25);
+        let LockState::Stale(_, why) = inspect(&path) else {
+            panic!("a heartbeat older than the lease is stale")
+        };
+        assert!(
+            why.contains("some-other-node for 2") && why.contains(" s, more than its 20 s lease"),
+            "{why}"
+        );
+        let legacy = Holder {
+            lease_secs: None,
+            ..remote
+        };
+        fs::write(&path, serde_json::to_string(&legacy).unwrap()).unwrap();
+        age(25);
+        assert!(matches!(inspect(&path), LockState::Live(_)));
+        age(LEGACY_LEASE.as_secs() + 5);
         assert!(matches!(inspect(&path), LockState::Stale(..)));
         fs::write(&path, "{not json").unwrap();
-        assert!(acquire(dir.path(), 0, 1).is_err());
+        assert!(acquire(dir.path(), 0, 1, DEFAULT_LEASE).is_err());
     }
 
     #[test]
     fn the_holder_notices_a_removed_or_replaced_lock() {
         let dir = tempfile::tempdir().unwrap();
-        let l = acquire(dir.path(), 1, 2).unwrap();
+        let l = acquire(dir.path(), 1, 2, DEFAULT_LEASE).unwrap();
         let watch = l.watch();
         assert!(watch.check().is_ok());
         let path = lock_path(dir.path(), 1);
@@ -540,7 +667,7 @@ mod tests {
         assert_eq!(fs::read_to_string(&path).unwrap(), text);
         // Removed: lost too.
         let dir = tempfile::tempdir().unwrap();
-        let l = acquire(dir.path(), 0, 1).unwrap();
+        let l = acquire(dir.path(), 0, 1, DEFAULT_LEASE).unwrap();
         fs::remove_file(lock_path(dir.path(), 0)).unwrap();
         let e = l.watch().check().unwrap_err().to_string();
         assert!(e.contains("the lock file was removed"), "{e}");
@@ -549,7 +676,7 @@ mod tests {
     #[test]
     fn the_heartbeat_takes_the_file_systems_time_and_keeps_the_content() {
         let dir = tempfile::tempdir().unwrap();
-        let l = acquire(dir.path(), 0, 1).unwrap();
+        let l = acquire(dir.path(), 0, 1, DEFAULT_LEASE).unwrap();
         let path = lock_path(dir.path(), 0);
         let before = fs::read(&path).unwrap();
         let long_ago = UNIX_EPOCH + Duration::from_secs(1_000_000_000);
@@ -569,5 +696,39 @@ mod tests {
         // No probe file is left in the locks folder.
         let names: Vec<_> = fs::read_dir(path.parent().unwrap()).unwrap().collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn a_holder_without_a_recent_heartbeat_stops_before_its_lease_lapses() {
+        assert_eq!(holder_deadline(DEFAULT_LEASE), Duration::from_secs(20));
+        let dir = tempfile::tempdir().unwrap();
+        // The lease is at least MIN_LEASE_SECS and is written into the lock.
+        let l = acquire(dir.path(), 0, 1, Duration::from_secs(2)).unwrap();
+        assert_eq!(l.holder().lease_secs, Some(MIN_LEASE_SECS));
+        let path = lock_path(dir.path(), 0);
+        let on_disk: Holder = serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(on_disk.lease(), Duration::from_secs(MIN_LEASE_SECS));
+        let watch = l.watch();
+        watch.beat().unwrap();
+        assert!(watch.check().is_ok());
+        // The last heartbeat that reached the file system started longer ago than the
+        // deadline (10 s of a 15 s lease): the holder stops, for good.
+        let deadline = holder_deadline(Duration::from_secs(MIN_LEASE_SECS));
+        let Some(long_ago) = Instant::now().checked_sub(deadline + Duration::from_secs(1)) else {
+            return; // a machine up for less than 11 s
+        };
+        *watch.0.last_beat.lock().unwrap() = long_ago;
+        let e = watch.check().unwrap_err().to_string();
+        assert!(e.contains("lost the lock of rank 0"), "{e}");
+        assert!(
+            e.contains("no heartbeat reached the file system for 11.")
+                && e.contains("more than 10 s (two thirds of its 15 s lease)"),
+            "{e}"
+        );
+        assert!(watch.beat().is_err(), "no heartbeat after the deadline");
+        assert!(watch.check().is_err());
+        // The file is still this worker's: the release removes it.
+        drop(l);
+        assert_eq!(inspect(&path), LockState::Free);
     }
 }

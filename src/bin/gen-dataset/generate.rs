@@ -226,6 +226,13 @@ pub struct GenerateArgs {
     /// plan's world size (`plan --world`), else 1. Required with JOB_COMPLETION_INDEX.
     #[arg(long, value_name = "N")]
     pub world: Option<u32>,
+    /// Lease of this worker's rank lock, in seconds (at least 15). The lock's heartbeat is
+    /// renewed every 5 s; a worker on another host takes the rank over once the heartbeat
+    /// is older than the lease, and this worker stops, exit 2, once none of its heartbeats
+    /// reached the file system for two thirds of it [default: 30].
+    #[arg(long, value_name = "SECONDS",
+          value_parser = clap::value_parser!(u64).range(gen_dataset::run::lock::MIN_LEASE_SECS..))]
+    pub lock_lease: Option<u64>,
 }
 
 /// Runs the generate verb.
@@ -241,6 +248,9 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         ..a.settings.overrides().map_err(anyhow::Error::msg)?
     };
     let mut resolved = config::resolve(&overrides)?;
+    if let Some(secs) = a.lock_lease {
+        resolved.run.lock_lease = std::time::Duration::from_secs(secs);
+    }
     let output = resolved.run.output.clone();
     let plan_path = Plan::path(&output);
     let plan = if plan_path.is_file() {
