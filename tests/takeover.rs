@@ -398,3 +398,19 @@ fn a_live_holder_on_another_host_is_never_taken_over() {
     assert!(out.join("completions/00000").is_file());
     assert!(names(&out.join("locks")).is_empty(), "the lock is released");
 }
+
+#[test]
+fn a_lease_shorter_than_three_heartbeats_is_refused() {
+    let o = bin()
+        .args(["--lock-lease", "5", "-o", "never-written"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--lock-lease")
+            && err.contains("5 s is too short: at least 15 s, three heartbeats of 5 s"),
+        "{err}"
+    );
+    assert!(!Path::new("never-written").exists());
+}

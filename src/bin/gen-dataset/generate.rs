@@ -8,6 +8,7 @@ use gen_dataset::field::label::Closest;
 use gen_dataset::field::samples::SampleSpec;
 use gen_dataset::run::config::{self, List, Overrides, SourceKind};
 use gen_dataset::run::driver::{self, RunSummary};
+use gen_dataset::run::lock;
 use gen_dataset::run::progress::{ProgressMode, human_count};
 use gen_dataset::run::source::{ShapeJob, SourceSpec};
 use std::path::PathBuf;
@@ -230,9 +231,23 @@ pub struct GenerateArgs {
     /// renewed every 5 s; a worker on another host takes the rank over once the heartbeat
     /// is older than the lease, and this worker stops, exit 2, once none of its heartbeats
     /// reached the file system for two thirds of it [default: 30].
-    #[arg(long, value_name = "SECONDS",
-          value_parser = clap::value_parser!(u64).range(gen_dataset::run::lock::MIN_LEASE_SECS..))]
+    #[arg(long, value_name = "SECONDS", value_parser = parse_lease)]
     pub lock_lease: Option<u64>,
+}
+
+/// `--lock-lease`: whole seconds, at least [`lock::MIN_LEASE_SECS`].
+fn parse_lease(s: &str) -> Result<u64, String> {
+    let secs: u64 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not a whole number of seconds"))?;
+    if secs < lock::MIN_LEASE_SECS {
+        return Err(format!(
+            "{secs} s is too short: at least {} s, three heartbeats of {} s",
+            lock::MIN_LEASE_SECS,
+            lock::HEARTBEAT.as_secs()
+        ));
+    }
+    Ok(secs)
 }
 
 /// Runs the generate verb.

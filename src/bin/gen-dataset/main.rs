@@ -150,6 +150,9 @@ mod tests {
         if arg.get_id() == "view_maps" {
             return Some("rgb,depth".into());
         }
+        if arg.get_id() == "lock_lease" {
+            return Some("30".into());
+        }
         let possible = arg.get_possible_values();
         Some(match possible.first() {
             Some(p) => p.get_name().to_string(),
