@@ -443,3 +443,87 @@ fn a_second_submit_while_tasks_are_pending_or_running_submits_nothing() {
     assert_eq!(get(&kv, "nothing_to_do"), "1");
     drop(cluster);
 }
+
+/// Issue 36: a completed rank's failed shapes were never retried by `submit.sh` (it submits
+/// only incomplete ranks). Now `--retry-failed` submits the completed ranks with failures
+/// too; without it, a finalized dataset with failures has nothing to do.
+#[test]
+fn retry_failed_resubmits_the_completed_ranks_with_failed_shapes() {
+    if !slurm_installed("retry_failed_resubmits_the_completed_ranks_with_failed_shapes") {
+        return;
+    }
+    let _one = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let cluster = Cluster::start(&dir.path().join("slurm"));
+    let input_root = dir.path().join("in");
+    fs::create_dir_all(&input_root).unwrap();
+    for sub in ["classic", "garments", "gltf", "topology"] {
+        let o = Command::new("cp")
+            .arg("-r")
+            .arg(common::fixture(sub))
+            .arg(input_root.join(sub))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let input = format!("{}/[cgt]*/**/*", input_root.display());
+    let bin = env!("CARGO_BIN_EXE_gen-dataset");
+    let reference = dir.path().join("reference");
+    let o = Command::new(bin)
+        .args(["-i", &input, "--depth", "5", "--progress", "quiet", "-o"])
+        .arg(&reference)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("dataset");
+    let o = Command::new(bin)
+        .args(["plan", "-i", &input, "--depth", "5", "--world", "4", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    // A planned file is away while the ranks run (a mount that was missing): its shape
+    // fails at load, its rank completes with the failure listed, finalize runs.
+    let file = input_root.join("topology/disk.obj");
+    let away = dir.path().join("disk.obj.away");
+    fs::rename(&file, &away).unwrap();
+    let kv = submit(&cluster, dir.path(), &out, &[]);
+    assert_eq!(get(&kv, "array"), "0-3");
+    let (array, fin) = (get(&kv, "array_job"), get(&kv, "finalize_job"));
+    cluster.wait(&[array, fin]);
+    assert!(
+        cluster.states(array).iter().all(|(_, s)| s == "COMPLETED"),
+        "{:?}",
+        cluster.states(array)
+    );
+    assert_eq!(cluster.states(fin)[0].1, "COMPLETED");
+    let failed: Vec<String> = (0..4)
+        .map(|r| format!("{r}"))
+        .filter(|r| {
+            let f = out.join(format!("failures/{:05}.jsonl", r.parse::<u32>().unwrap()));
+            !fs::read_to_string(f).unwrap().trim().is_empty()
+        })
+        .collect();
+    assert_eq!(failed.len(), 1, "one rank has the failed shape: {failed:?}");
+    let rank = failed[0].clone();
+    // Restored (the same bytes and time: rename keeps them). Without --retry-failed nothing
+    // is submitted: every rank is complete and the manifest describes them.
+    fs::rename(&away, &file).unwrap();
+    let kv = submit(&cluster, dir.path(), &out, &[]);
+    assert_eq!(get(&kv, "nothing_to_do"), "1", "{kv:?}");
+    // With it, only the rank with the failure runs again, and the dataset is whole.
+    let kv = submit(&cluster, dir.path(), &out, &["--retry-failed"]);
+    assert_eq!(get(&kv, "array"), rank, "{kv:?}");
+    let (array, fin) = (get(&kv, "array_job"), get(&kv, "finalize_job"));
+    cluster.wait(&[array, fin]);
+    assert_eq!(cluster.states(array), [(rank.clone(), "COMPLETED".into())]);
+    assert_eq!(cluster.states(fin)[0].1, "COMPLETED");
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["failures"].as_array().map(Vec::len), Some(0), "{m}");
+    assert_same_dataset(&out, &reference);
+    // Nothing failed any more: --retry-failed has nothing to do either.
+    let kv = submit(&cluster, dir.path(), &out, &["--retry-failed"]);
+    assert_eq!(get(&kv, "nothing_to_do"), "1", "{kv:?}");
+    drop(cluster);
+}

@@ -5,11 +5,13 @@
 # running in a job this script submitted (it records them in OUT/slurm/jobs and asks squeue)
 # or that a live worker holds is left alone.
 #
-# Usage: scripts/slurm/submit.sh OUT N [--replan] [gen-dataset plan flags...] [-- gen-dataset run flags...]
+# Usage: scripts/slurm/submit.sh OUT N [--replan] [--retry-failed] [gen-dataset plan flags...] [-- gen-dataset run flags...]
 #   scripts/slurm/submit.sh /scratch/shapenet-d9 64 --pipeline pipelines/shapenet.toml
 #   scripts/slurm/submit.sh out 4 --input meshes/ --depth 8 -- --shard-size 1GB
 # An existing OUT/plan.json is the contract and is reused as it is (the plan flags are then
 # not used); --replan plans again (refused once ranks wrote shards for other work).
+# --retry-failed also submits the completed ranks with failed shapes (OUT/failures/): their
+# rerun keeps what they committed and retries only the failed shapes.
 #
 # Environment:
 #   GEN_DATASET_BIN    the binary (default: gen-dataset on PATH); must be visible on the nodes
@@ -20,15 +22,19 @@
 # active=SPEC for the ranks Slurm already has.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-usage() { sed -n '2,21p' "$0" >&2; exit 2; }
+usage() { sed -n '2,23p' "$0" >&2; exit 2; }
 [ $# -ge 2 ] || usage
 out=$1 world=$2
 shift 2
 case $world in ''|*[!0-9]*) echo "submit: N must be a number, got $world" >&2; exit 2 ;; esac
-plan_flags=() run_flags=() replan=0
+plan_flags=() run_flags=() replan=0 which=(--incomplete)
 while [ $# -gt 0 ]; do
-  if [ "$1" = -- ]; then shift; run_flags=("$@"); break; fi
-  if [ "$1" = --replan ]; then replan=1; else plan_flags+=("$1"); fi
+  case $1 in
+    --) shift; run_flags=("$@"); break ;;
+    --replan) replan=1 ;;
+    --retry-failed) which=(--incomplete --failed) ;;
+    *) plan_flags+=("$1") ;;
+  esac
   shift
 done
 bin=${GEN_DATASET_BIN:-gen-dataset}
@@ -102,12 +108,14 @@ spec() {
   [ -n "$first" ] && s+="${s:+,}$first$([ "$first" = "$last" ] || echo "-$last")"
   echo "$s"
 }
+# shellcheck disable=SC2046  # split on purpose: rank numbers, one a line (none: no argument)
 active_spec=$(spec $(printf '%s\n' "${active[@]}" | sort -n -u))
 [ -n "$active_spec" ] && echo "active=$active_spec"
 
-# 3. What needs a run: incomplete ranks (interrupted or not started) that Slurm does not have.
+# 3. What needs a run: incomplete ranks (interrupted or not started), with --retry-failed also
+# the completed ranks with failed shapes, that Slurm does not have.
 todo=()
-for r in $(expand "$("$bin" status "$out" --incomplete)"); do
+for r in $(expand "$("$bin" status "$out" "${which[@]}")"); do
   case " ${active[*]} " in *" $r "*) ;; *) todo+=("$r") ;; esac
 done
 todo_spec=$(spec "${todo[@]}")

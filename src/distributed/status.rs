@@ -113,6 +113,18 @@ impl Status {
             .collect();
         ranges(&ranks)
     }
+
+    /// The ranks that need a run or are done with failed shapes (a rerun retries them), as
+    /// a Slurm array spec.
+    pub fn retry_spec(&self) -> String {
+        let ranks: Vec<u32> = self
+            .ranks
+            .iter()
+            .filter(|r| r.state.needs_run() || (r.state == RankState::Done && r.shapes_failed > 0))
+            .map(|r| r.rank)
+            .collect();
+        ranges(&ranks)
+    }
 }
 
 /// `0,1,2,5,7,8` → `0-2,5,7-8`.

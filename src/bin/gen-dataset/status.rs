@@ -22,6 +22,10 @@ pub struct StatusArgs {
     /// array spec such as `0-3` or `1,4-6` (empty when none).
     #[arg(long)]
     pub incomplete: bool,
+    /// With --incomplete: also the done ranks with failed shapes (a rerun of a done rank
+    /// retries its failed shapes and keeps what it committed).
+    #[arg(long, requires = "incomplete")]
+    pub failed: bool,
 }
 
 /// Runs the status verb.
@@ -34,7 +38,14 @@ pub fn status(a: StatusArgs) -> anyhow::Result<ExitCode> {
                 a.output.display()
             );
         }
-        outln!("{}", s.incomplete_spec());
+        outln!(
+            "{}",
+            if a.failed {
+                s.retry_spec()
+            } else {
+                s.incomplete_spec()
+            }
+        );
         return Ok(ExitCode::SUCCESS);
     }
     if a.json {
