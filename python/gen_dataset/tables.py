@@ -7,14 +7,18 @@ as its points shard, in the table's folder. See ``schemas/README.md`` for the co
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .dataset import Dataset, DatasetError, Shape
+from .errors import DatasetError
+from .shapes import Shape
+
+if TYPE_CHECKING:  # annotations only: gen_dataset.dataset imports this module
+    from .dataset import Dataset
 
 #: The kinds of query point sets.
 SAMPLE_KINDS = ("uniform", "random", "near-surface")

@@ -8,11 +8,16 @@ pixel centres at integers. Decoding the PNG maps needs Pillow. See ``schemas/REA
 from __future__ import annotations
 
 import io
-from typing import Any, Dict, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Dict, Optional, Sequence, Union
 
 import numpy as np
 
-from .dataset import Dataset, DatasetError, Shape
+from .errors import DatasetError
+from .shapes import Shape
+from .tables import _row_group
+
+if TYPE_CHECKING:  # annotations only: gen_dataset.dataset imports this module
+    from .dataset import Dataset
 
 #: The maps a view may store, by column.
 MAPS = ("image", "depth", "normal")
@@ -40,8 +45,6 @@ def views(ds: Dataset, shape: Union[int, str, Shape], decode: bool = True,
     instead (``image_png``, ``depth_png``, ``normal_png``). ``maps`` (any of ``image``,
     ``depth``, ``normal``; default all) are the only map columns read from the shard.
     """
-    from .tables import _row_group
-
     wanted = MAPS if maps is None else tuple(maps)
     for m in wanted:
         if m not in MAPS:

@@ -26,11 +26,11 @@
 //! orientation only flips faces and removes coincident pairs of opposite winding, which
 //! changes no distance, no closedness and no crossing parity.
 
-use crate::dataset::check::{Kind, Report, SUPPORTED_SCHEMAS, Tally};
 use crate::dataset::manifest::{self, Manifest};
 use crate::dataset::opened::Opened;
 use crate::dataset::params::Params;
 use crate::dataset::read::{self, SampleRows, ShapeRow, SurfaceRows};
+use crate::dataset::report::{Kind, Report, SUPPORTED_SCHEMAS, Tally};
 use crate::dataset::schema::keys;
 use crate::dataset::write::ShardInfo;
 use crate::dataset::write::files::is_temp_name;

@@ -9,9 +9,9 @@
 //! the mesh; the pixel's centre ray meets the mesh exactly at the stored depth, which the
 //! 16-bit depth rounds by at most `0.5 / DEPTH_SCALE`, far below that footprint.
 
-use crate::dataset::check::{Kind, Tally};
 use crate::dataset::params::Params;
 use crate::dataset::read::ViewRows;
+use crate::dataset::report::{Kind, Tally};
 use crate::views::encode::{self, Decoded};
 use crate::views::{DEPTH_SCALE, ViewParams};
 use glam::{DMat3, DVec3};

@@ -11,11 +11,13 @@ pub mod card;
 pub mod check;
 pub mod check_tables;
 pub mod check_views;
+pub mod digest;
 pub mod lookup;
 pub mod manifest;
 mod opened;
 pub mod params;
 pub mod read;
+pub mod report;
 pub mod schema;
 pub mod write;
 

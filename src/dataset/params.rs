@@ -1,7 +1,7 @@
 //! The row-affecting parameters of a run, and their hash.
 
+use crate::dataset::digest::sha256_hex;
 use crate::dataset::schema::LABEL_SEMANTICS;
-use crate::dataset::write::hashing::sha256_hex;
 use crate::field::label::Closest;
 use crate::field::samples::SampleSpec;
 use crate::mesh::normalise::Normalisation;

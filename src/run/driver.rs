@@ -36,10 +36,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// Default bound on the size of a points shard: 256 MiB.
-pub const DEFAULT_SHARD_SIZE: u64 = 256 << 20;
-/// Default zstd level.
-pub const DEFAULT_ZSTD_LEVEL: i32 = 3;
+pub use crate::run::defaults::{DEFAULT_SHARD_SIZE, DEFAULT_ZSTD_LEVEL};
 
 /// How a rank runs.
 #[derive(Clone, Debug)]

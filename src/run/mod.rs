@@ -9,6 +9,7 @@
 //! [`field`](crate::field), [`orient`](crate::orient), [`dataset`](crate::dataset).
 
 pub mod config;
+pub mod defaults;
 pub mod driver;
 pub mod in_memory;
 pub mod lock;

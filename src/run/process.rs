@@ -341,7 +341,7 @@ fn octree_cleaned(
         bvh.as_ref(),
         &octree::Octree::default(),
         &label::PlaneIndex::default(),
-        (0, crate::run::driver::DEFAULT_ZSTD_LEVEL),
+        (0, crate::run::defaults::DEFAULT_ZSTD_LEVEL),
     );
     // The build holds more than its leaves for a while (parts being joined, thread-local
     // vectors, allocator slack): about 1.2x at depth 13 on a 100k-face scan, so its leaves
@@ -468,7 +468,7 @@ fn shape_rows(
                 .fields()
                 .len(),
             // Without `encode` the rows go to a writer of the default level.
-            encode.map_or(crate::run::driver::DEFAULT_ZSTD_LEVEL, |e| e.zstd_level),
+            encode.map_or(crate::run::defaults::DEFAULT_ZSTD_LEVEL, |e| e.zstd_level),
         ),
     );
     let fit = limit.map_or(memory::Fit::Whole, |lim| {

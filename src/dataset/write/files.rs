@@ -4,6 +4,9 @@ use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
+/// Every per-shape table, in the order a shard set writes them.
+pub const TABLES: [&str; 3] = ["surface", "samples", "views"];
+
 /// Names of every output file of a dataset directory.
 #[derive(Clone, Debug)]
 pub struct Layout {
@@ -39,11 +42,9 @@ impl Layout {
     }
 
     /// The folders of a shard set's data files, which its shapes file commits: `points`
-    /// and every per-shape table ([`super::tables::TABLES`]).
+    /// and every per-shape table ([`TABLES`]).
     pub fn data_dirs() -> Vec<&'static str> {
-        std::iter::once("points")
-            .chain(super::tables::TABLES)
-            .collect()
+        std::iter::once("points").chain(TABLES).collect()
     }
 
     /// `failures/RRRRR.jsonl`.

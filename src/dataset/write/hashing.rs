@@ -1,5 +1,6 @@
 //! A `Write` wrapper that computes the SHA-256 of everything written through it.
 
+pub use crate::dataset::digest::{hex, sha256_hex};
 use sha2::{Digest, Sha256};
 use std::io::{self, Write};
 
@@ -37,14 +38,4 @@ impl<W: Write> Write for HashingWriter<W> {
     fn flush(&mut self) -> io::Result<()> {
         self.inner.flush()
     }
-}
-
-/// Lower-case hex of `bytes`.
-pub fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// Hex SHA-256 of `bytes`.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    hex(&Sha256::digest(bytes))
 }

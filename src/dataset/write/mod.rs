@@ -15,6 +15,8 @@
 //! shapes file exists (it is renamed last).
 
 pub mod chunk;
+pub mod deferred;
+pub mod error;
 pub mod files;
 pub mod hashing;
 pub mod hybrid;
@@ -24,10 +26,11 @@ pub mod shard;
 pub mod spill;
 pub mod tables;
 
+pub use error::WriteError;
 pub use files::{Layout, write_atomic};
 pub use record::{
     Deferred, MemoryShare, RankStats, Rows, ShapeFailure, ShapeOutput, ShapeRecord, Stage,
     StageTimes,
 };
-pub use shard::{Guard, RankWriter, ShardInfo, WriteError, WriterOptions, remove_manifest};
+pub use shard::{Guard, RankWriter, ShardInfo, WriterOptions, remove_manifest};
 pub use tables::{TableFile, TableRows, TableSpec};

@@ -1,9 +1,11 @@
 //! Rotating shard sets of one rank (points, the per-shape tables, shapes), with checksums and
 //! temporary names.
 
+use super::deferred::DeferredError;
+pub use super::error::WriteError;
 use super::files::{Layout, temp_path};
 use super::hashing::HashingWriter;
-use super::points::{DeferredError, PointsChunks};
+use super::points::PointsChunks;
 use super::record::{Rows, ShapeOutput, ShapeRecord};
 use super::tables::{TableFile, TableShard, TableSpec};
 use crate::dataset::schema::{self, keys};
@@ -22,52 +24,6 @@ use std::fs::{self, File};
 use std::io::BufWriter;
 use std::path::PathBuf;
 use std::sync::Arc;
-
-/// Errors of the writer.
-#[derive(Debug, thiserror::Error)]
-pub enum WriteError {
-    /// A file could not be created, written or renamed.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What failed.
-        source: std::io::Error,
-    },
-    /// Parquet encoding failed, or writing its bytes (an I/O error is shown as the system
-    /// says it, without Parquet's `External:`; the error is in the message, not a source,
-    /// so a chain of causes does not repeat it).
-    #[error("{path}: {}", crate::dataset::parquet_cause(error))]
-    Parquet {
-        /// The file.
-        path: PathBuf,
-        /// What failed.
-        error: parquet::errors::ParquetError,
-    },
-    /// Building an Arrow batch failed.
-    #[error("building the Arrow batch for {shape}: {source}")]
-    Arrow {
-        /// The shape.
-        shape: String,
-        /// What failed.
-        source: arrow_schema::ArrowError,
-    },
-    /// A bad option.
-    #[error("{0}")]
-    Option(String),
-    /// The writer's [`Guard`] refused to go on (the worker lost the rank's lock).
-    #[error("{0}")]
-    Stopped(String),
-    /// A shape written plane by plane would pass its memory share: that shape fails
-    /// (stage label), nothing of it is written, and the run goes on.
-    #[error("{message}")]
-    OverLimit {
-        /// The shape.
-        shape: String,
-        /// What would not fit, and the limit.
-        message: String,
-    },
-}
 
 /// A check the writer runs before it creates a file and before it commits a shard pair
 /// (the run's: this worker still holds the rank's lock). An error stops the writer: nothing

@@ -12,9 +12,9 @@
 //! in [`TABLES`], the parameter that turns it on in [`for_params`], a function that turns a
 //! shape's values into [`TableRows`], and its checks (`dataset::check_tables`).
 
+use super::error::WriteError;
 use super::files::{Layout, temp_path};
 use super::hashing::HashingWriter;
-use super::shard::WriteError;
 use crate::dataset::params::Params;
 use crate::dataset::schema;
 use crate::field::samples::{SampleSet, SurfaceSet};
@@ -35,8 +35,9 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// Every per-shape table, in the order a shard set writes them.
-pub const TABLES: [&str; 3] = ["surface", "samples", "views"];
+/// Every per-shape table, in the order a shard set writes them (named in [`super::files`],
+/// which lays out their folders).
+pub use super::files::TABLES;
 
 /// A per-shape table: its folder name and schema.
 #[derive(Clone, Debug)]
