@@ -331,8 +331,9 @@ fn check_container(ex: &Example, w: &[&str]) {
             if let Some(f) = value("-f") {
                 let text = fs::read_to_string(examples::root().join(f))
                     .unwrap_or_else(|e| panic!("{}: {f}: {e}", ex.place));
+                // A manifest with containers runs the image; one without (a volume claim) has none.
                 assert!(
-                    text.contains(&format!("image: {image}")),
+                    !text.contains("image:") || text.contains(&format!("image: {image}")),
                     "{}: {f}",
                     ex.place
                 );
@@ -372,6 +373,26 @@ fn treat(ex: &Example, ws: &Workspace) {
         ["scripts/slurm/submit.sh", ..] => {
             eprintln!("{}: run with a stand-in sbatch: {}", ex.place, ex.command);
             return run_submit(ex, &owned[1..], ws);
+        }
+        _ => {}
+    }
+    // A shell loop or test around cluster commands (scripts/k8s/README.md): its keywords
+    // alone, or a condition that is a kubectl command, checked as that command would be.
+    const SHELL_WORDS: [&str; 6] = ["fi", "done", "break", "then", "else", "do"];
+    match w.as_slice() {
+        [k] if SHELL_WORDS.contains(k) => {
+            eprintln!(
+                "{}: shell keyword of a loop shown: {}",
+                ex.place, ex.command
+            );
+            return;
+        }
+        ["until" | "while" | "if", "kubectl", ..] => {
+            eprintln!(
+                "{}: checked, not run (a loop's condition; needs a Kubernetes cluster): {}",
+                ex.place, ex.command
+            );
+            return;
         }
         _ => {}
     }
@@ -424,15 +445,104 @@ fn run_all(examples: &[Example]) {
     }
 }
 
+/// ```python blocks that are not run, by a line they contain, and why.
+const PYTHON_NOT_RUN: &[(&str, &str)] = &[
+    (
+        "split=(\"all.csv\"",
+        "needs a ShapeNet dataset and its split CSV (python/tests/test_split.py runs splits)",
+    ),
+    (
+        "gd.label(vertices, faces",
+        "labels the reader's own arrays and chair.obj (python/tests/test_label.py runs gd.label)",
+    ),
+];
+
+/// A Python with numpy and pyarrow to run the documents' snippets in: `GEN_DATASET_PYTHON`,
+/// else the venv `scripts/test-python.sh` makes.
+fn snippet_python() -> Option<std::path::PathBuf> {
+    if let Ok(p) = std::env::var("GEN_DATASET_PYTHON") {
+        return Some(p.into());
+    }
+    let cache = std::env::var("GEN_DATASET_CACHE")
+        .map(Into::into)
+        .unwrap_or_else(|_| {
+            let base = std::env::var("XDG_CACHE_HOME")
+                .map(std::path::PathBuf::from)
+                .unwrap_or_else(|_| {
+                    Path::new(&std::env::var("HOME").unwrap_or_default()).join(".cache")
+                });
+            base.join("gen-dataset")
+        });
+    let mut venvs: Vec<_> = fs::read_dir(cache)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path().join("bin/python")))
+        .filter(|p| p.is_file())
+        .collect();
+    venvs.sort();
+    venvs.pop()
+}
+
+fn python_has(python: &Path, module: &str) -> bool {
+    Command::new(python)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Runs one document: its commands in document order, then its ```python blocks in the same
+/// workspace (the datasets the commands made), each as a script, with the repository's
+/// `python/` first on the path.
+fn run_document(doc: &Path) -> usize {
+    let ws = Workspace::new();
+    let examples = examples::in_markdown(doc);
+    for ex in &examples {
+        treat(ex, &ws);
+    }
+    let snippets = examples::blocks(doc, "python");
+    if snippets.is_empty() {
+        return examples.len();
+    }
+    let Some(python) = snippet_python().filter(|p| python_has(p, "numpy, pyarrow")) else {
+        eprintln!(
+            "{}: {} Python snippets NOT RUN: no Python with numpy and pyarrow (set GEN_DATASET_PYTHON, or run scripts/test-python.sh once)",
+            doc.display(),
+            snippets.len()
+        );
+        return examples.len();
+    };
+    let torch = python_has(&python, "torch");
+    for (place, code) in &snippets {
+        if let Some((_, why)) = PYTHON_NOT_RUN.iter().find(|(m, _)| code.contains(m)) {
+            eprintln!("{place}: Python snippet checked, not run ({why})");
+            continue;
+        }
+        if code.contains("torch") && !torch {
+            eprintln!(
+                "{place}: Python snippet NOT RUN: needs torch, which {} lacks",
+                python.display()
+            );
+            continue;
+        }
+        eprintln!("{place}: Python snippet, run");
+        let o = Command::new(&python)
+            .args(["-c", code])
+            .env("PYTHONPATH", examples::root().join("python"))
+            .current_dir(ws.root())
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{place}: the Python snippet fails as shown:\n{code}\n{}",
+            common::text(&o)
+        );
+    }
+    examples.len() + snippets.len()
+}
+
 #[test]
 fn readme_examples_run_as_documented() {
-    let examples = examples::in_markdown(Path::new("README.md"));
-    assert!(
-        examples.len() >= 20,
-        "{} examples in README.md",
-        examples.len()
-    );
-    run_all(&examples);
+    let n = run_document(Path::new("README.md"));
+    assert!(n >= 20, "{n} examples in README.md");
 }
 
 #[test]
@@ -440,9 +550,7 @@ fn examples_of_every_other_document_run_as_documented() {
     let mut seen = 0;
     for doc in examples::documents() {
         if doc != Path::new("README.md") {
-            let examples = examples::in_markdown(&doc);
-            seen += examples.len();
-            run_all(&examples);
+            seen += run_document(&doc);
         }
     }
     assert!(
@@ -585,5 +693,115 @@ fn the_harness_reads_commands_as_a_shell_and_a_reader_do() {
     assert!(
         moved.starts_with("--ids=") && Path::new(&moved[6..]).is_file(),
         "{moved}"
+    );
+}
+
+#[test]
+fn repository_pipeline_files_run_from_a_fresh_clone() {
+    // Their relative inputs resolve against the file, in the repository as shipped (not in
+    // a workspace that might hold a folder a clone lacks); /data/ ones name a reader's data.
+    let mut seen = 0;
+    for e in fs::read_dir(examples::root().join("pipelines")).unwrap() {
+        let p = e.unwrap().path();
+        if fs::read_to_string(&p).unwrap().contains("\"/data/") {
+            continue;
+        }
+        let out = tempfile::tempdir().unwrap();
+        let o = common::bin()
+            .arg("plan")
+            .arg("--pipeline")
+            .arg(p.strip_prefix(examples::root()).unwrap())
+            .arg("--output")
+            .arg(out.path().join("planned"))
+            .current_dir(examples::root())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}: {}", p.display(), common::text(&o));
+        seen += 1;
+    }
+    assert!(seen >= 2, "{seen} pipeline files without /data/");
+}
+
+#[test]
+fn bench_depth_reports_a_failing_depth_as_it_says() {
+    // Its header: "A depth whose shape fails prints its failure." (GNU time writes a line
+    // before its figures then, which once ended the script with `unbound variable`.)
+    let o = Command::new("bash")
+        .arg(examples::root().join("scripts/bench/depth.sh"))
+        .arg(common::fixture("classic/spot_triangulated.obj"))
+        .args(["6M", "5"])
+        .env("GEN_DATASET_BIN", env!("CARGO_BIN_EXE_gen-dataset"))
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", common::text(&o));
+    assert!(
+        out.lines().any(|l| l.starts_with("| 5 | whole (6M) |")
+            && l.contains("| failed: ")
+            && l.contains("does not fit")),
+        "{}",
+        common::text(&o)
+    );
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("| 5 | whole |") && l.contains("| 7465 |")),
+        "{out}"
+    );
+}
+
+#[test]
+fn bench_compare_writes_the_tracked_docs_only_when_asked() {
+    // compare.sh with a stand-in venv whose python records what it is asked to run.
+    let dir = tempfile::tempdir().unwrap();
+    let venv = dir.path().join("venv");
+    fs::create_dir_all(venv.join("bin")).unwrap();
+    let log = dir.path().join("calls");
+    let py = venv.join("bin/python");
+    fs::write(
+        &py,
+        format!("#!/bin/sh\necho \"$@\" >> {}\n", log.display()),
+    )
+    .unwrap();
+    make_executable(&py);
+    let req = fs::read(examples::root().join("scripts/bench/requirements.txt")).unwrap();
+    let stamp = Command::new("sha256sum")
+        .arg(examples::root().join("scripts/bench/requirements.txt"))
+        .output()
+        .unwrap();
+    assert!(!req.is_empty());
+    let stamp = String::from_utf8_lossy(&stamp.stdout);
+    fs::write(
+        venv.join(".requirements"),
+        format!("{}\n", stamp.split(' ').next().unwrap()),
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        fs::write(&log, "").unwrap();
+        let o = Command::new("bash")
+            .arg(examples::root().join("scripts/bench/compare.sh"))
+            .args(args)
+            .env("GEN_DATASET_BENCH_VENV", &venv)
+            .env("GEN_DATASET_BIN", env!("CARGO_BIN_EXE_gen-dataset"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", common::text(&o));
+        fs::read_to_string(&log).unwrap()
+    };
+    let plain = run(&["--shapes", "spot"]);
+    assert!(
+        plain.contains("compare.py --bin") && !plain.contains("--out") && !plain.contains(" docs/"),
+        "{plain}"
+    );
+    let asked = run(&["--update-docs", "--shapes", "spot"]);
+    assert!(
+        asked.contains("--out docs/bench --plot docs/compare-time-vs-depth.png --shapes spot"),
+        "{asked}"
+    );
+    // compare.py's own default is outside the tracked tree.
+    let text = fs::read_to_string(examples::root().join("scripts/bench/compare.py")).unwrap();
+    assert!(text.contains("default=scratch") && text.contains("tempfile.gettempdir()"));
+    assert!(
+        !text.contains("os.path.join(ROOT, \"docs\""),
+        "compare.py writes into docs/ by default"
     );
 }

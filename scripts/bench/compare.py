@@ -148,11 +148,17 @@ def main(argv=None):
                     help="skip py3psdf at a depth when its previous depth took more than "
                     "budget / 8 s (the work grows about 4x per level)")
     ap.add_argument("--mesh-depths", default="6,7,8,9", help="depths of the meshing rows ('' = none)")
-    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "bench"))
-    ap.add_argument("--plot", default=os.path.join(ROOT, "docs", "compare-time-vs-depth.png"))
+    scratch = os.path.join(tempfile.gettempdir(), "gen-dataset-bench", "compare")
+    ap.add_argument("--out", default=scratch,
+                    help="folder of compare.json and compare.md [%(default)s; outside the tracked "
+                    "tree: compare.sh --update-docs gives docs/bench]")
+    ap.add_argument("--plot", default=None,
+                    help="the plot's PNG [OUT/compare-time-vs-depth.png]")
     ap.add_argument("--replot", metavar="JSON",
                     help="only rewrite compare.md and the plot from an earlier compare.json")
     a = ap.parse_args(argv)
+    if a.plot is None:
+        a.plot = os.path.join(a.out, "compare-time-vs-depth.png")
     if a.replot:
         with open(a.replot) as f:
             publish(json.load(f), a.out, a.plot)

@@ -6,6 +6,11 @@
 #   scripts/bench/compare.sh [compare.py options]   # the benchmark (about 20-25 minutes on 2 cores)
 #   scripts/bench/compare.sh --check                 # agreement tests only (pytest, about a minute)
 #   scripts/bench/compare.sh --shapes spot --depths 6,7,8 --runs 6:3,7:3,8:3   # a quick look
+#   scripts/bench/compare.sh --update-docs [options]  # the benchmark, rewriting docs/bench/ and the plot
+#
+# Results go to $TMPDIR/gen-dataset-bench/compare (or --out DIR), never into the tracked tree,
+# unless --update-docs (first) asks for docs/bench/compare.{json,md} and
+# docs/compare-time-vs-depth.png, the files docs/PERFORMANCE-HISTORY.md shows.
 #
 # Builds the release binary, and a Python venv (cached in $GEN_DATASET_BENCH_VENV, default
 # ~/.cache/gen-dataset-bench/venv; about 1.1 GB, rebuilt only when requirements.txt changes).
@@ -13,8 +18,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 target=${CARGO_TARGET_DIR:-target}
-cargo build --release --quiet --bin gen-dataset
-bin=$(realpath "$target/release/gen-dataset")
+if [[ -n ${GEN_DATASET_BIN:-} ]]; then
+  bin=$(realpath "$GEN_DATASET_BIN")
+else
+  cargo build --release --quiet --bin gen-dataset
+  bin=$(realpath "$target/release/gen-dataset")
+fi
 
 venv=${GEN_DATASET_BENCH_VENV:-$HOME/.cache/gen-dataset-bench/venv}
 req=scripts/bench/requirements.txt
@@ -39,5 +48,9 @@ export GEN_DATASET_BIN=$bin
 if [[ ${1:-} == --check ]]; then
   shift
   exec "$venv/bin/python" -m pytest -q -p no:cacheprovider -p no:dash scripts/bench/test_agreement.py "$@"
+fi
+if [[ ${1:-} == --update-docs ]]; then
+  shift
+  set -- --out docs/bench --plot docs/compare-time-vs-depth.png "$@"
 fi
 exec "$venv/bin/python" scripts/bench/compare.py --bin "$bin" "$@"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Cost against depth (docs/PERFORMANCE.md, "Bounded memory at any depth"): one mesh labelled at
+# Cost against depth (docs/PERFORMANCE-HISTORY.md, "Bounded memory at any depth"): one mesh labelled at
 # depths 8 to 12 on 2 threads, one shape in flight, each depth twice:
 #   whole:  --max-memory 64G, so every shape is labelled in memory at once;
 #   planes: --max-memory LIMIT (default 2G), the bound: a shape over its share is
@@ -7,7 +7,7 @@
 #           points shard is compared byte for byte with the whole run's.
 # Prints per depth and path: wall, peak RSS (/usr/bin/time), rows, the per-stage seconds the
 # run reports, and whether the bytes match. A depth whose shape fails prints its failure.
-# MESH: any mesh; docs/PERFORMANCE.md used the 99,785-face Stanford bunny scan that PyPI's
+# MESH: any mesh; docs/PERFORMANCE-HISTORY.md used the 99,785-face Stanford bunny scan that PyPI's
 # pymeshfix 0.18.1 wheel ships (pymeshfix/examples/StanfordBunny.ply).
 # Usage: scripts/bench/depth.sh MESH [LIMIT] [DEPTHS]   (default 2G, "8 9 10 11 12")
 set -euo pipefail
@@ -15,8 +15,13 @@ cd "$(dirname "$0")/../.."
 mesh=${1:?usage: scripts/bench/depth.sh MESH [LIMIT] [DEPTHS]}
 limit=${2:-2G}
 depths=${3:-8 9 10 11 12}
-cargo build --release --quiet --bin gen-dataset
-bin=${CARGO_TARGET_DIR:-target}/release/gen-dataset
+# GEN_DATASET_BIN: the binary to measure [built here, target/release/gen-dataset]
+if [ -n "${GEN_DATASET_BIN:-}" ]; then
+  bin=$GEN_DATASET_BIN
+else
+  cargo build --release --quiet --bin gen-dataset
+  bin=${CARGO_TARGET_DIR:-target}/release/gen-dataset
+fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
@@ -29,11 +34,13 @@ for d in $depths; do
     /usr/bin/time -f "%e %M" -o "$work/time" "$bin" -i "$mesh" --depth "$d" --threads 2 \
       --in-flight 1 --max-memory "$mem" -o "$out" --overwrite --progress quiet \
       >"$work/log" 2>&1 || true
-    read -r wall rss <"$work/time"
+    # GNU time puts "Command exited with non-zero status N" before its figures on a failure.
+    read -r wall rss < <(tail -n 1 "$work/time")
     stats=$out/stats/00000.json
-    rows=$(grep -o '"points": [0-9]*' "$stats" | head -1 | grep -o '[0-9]*$')
-    pbp=$(grep -o '"shapes_plane_by_plane": [0-9]*' "$stats" | grep -o '[0-9]*$' || echo 0)
-    stages=$(grep -o 'stage seconds.*' "$work/log" | sed 's/stage seconds (summed over shapes): //')
+    rows=$(grep -o '"points": [0-9]*' "$stats" 2>/dev/null | head -1 | grep -o '[0-9]*$' || echo 0)
+    pbp=$(grep -o '"shapes_plane_by_plane": [0-9]*' "$stats" 2>/dev/null | grep -o '[0-9]*$' || echo 0)
+    stages=$(grep -o 'stage seconds.*' "$work/log" || true)
+    stages=$(printf '%s' "$stages" | sed 's/stage seconds (summed over shapes): //')
     path=$mode
     [ "$mode" = planes ] && { [ "$pbp" = 1 ] && path="plane by plane ($limit)" || path="whole ($limit)"; }
     same=

@@ -120,6 +120,12 @@ pub fn in_markdown_text(text: &str, name: &str) -> Vec<Example> {
 
 /// The ```toml blocks of one Markdown file: (place of the block's first line, text).
 pub fn toml_blocks(rel: &Path) -> Vec<(String, String)> {
+    blocks(rel, "toml")
+}
+
+/// The blocks of one Markdown file whose info string is `lang`: (place of the block's first
+/// line, text).
+pub fn blocks(rel: &Path, lang: &str) -> Vec<(String, String)> {
     let text = fs::read_to_string(root().join(rel)).unwrap();
     let mut out: Vec<(String, String)> = Vec::new();
     let mut inside: Option<usize> = None;
@@ -127,7 +133,7 @@ pub fn toml_blocks(rel: &Path) -> Vec<(String, String)> {
         let t = line.trim_start();
         if let Some(info) = t.strip_prefix("```") {
             inside = match inside {
-                None if info.trim() == "toml" => {
+                None if info.trim() == lang => {
                     out.push((format!("{}:{}", rel.display(), n + 2), String::new()));
                     Some(n)
                 }
@@ -274,6 +280,7 @@ pub const SUBSTITUTED_ROOTS: [&str; 2] = ["/data/", "/scratch/"];
 /// | `/data/Multi-Garment_dataset` | two subjects of MakeHuman garments and a body |
 /// | `/data/3D-FRONT`, `/data/3D-FUTURE-model` | `3dfront_mini` |
 /// | `pipelines/*.toml` | the repository's, with `/data/` moved into the workspace |
+/// | `assets/` | the repository's (the demo meshes `pipelines/files.toml` names) |
 /// | `/scratch/...` | an empty folder in the workspace |
 pub struct Workspace {
     dir: tempfile::TempDir,
@@ -313,6 +320,7 @@ impl Workspace {
         layouts::mgn(&data.join("Multi-Garment_dataset"));
         layouts::front3d(&data.join("3D-FRONT"), &data.join("3D-FUTURE-model"));
         fs::create_dir_all(w.join("scratch")).unwrap();
+        copy_tree(&root().join("assets"), &w.join("assets"));
         fs::create_dir_all(w.join("pipelines")).unwrap();
         for e in fs::read_dir(root().join("pipelines")).unwrap() {
             let p = e.unwrap().path();
@@ -356,5 +364,18 @@ impl Workspace {
             }
         }
         s
+    }
+}
+
+/// Copies the folder `from` to `to`, recursively.
+fn copy_tree(from: &Path, to: &Path) {
+    fs::create_dir_all(to).unwrap();
+    for e in fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
+            fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
     }
 }
