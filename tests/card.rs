@@ -31,7 +31,7 @@ fn configs(card: &str) -> Vec<(String, String, bool)> {
         .map(|(f, _)| f)
         .expect("the card opens with YAML front matter between --- lines");
     let mut out: Vec<(String, String, bool)> = Vec::new();
-    for line in front.lines() {
+    for line in front.lines().take_while(|l| *l != "dataset_info:") {
         let t = line.trim();
         if let Some(name) = t.strip_prefix("- config_name: ") {
             out.push((name.to_string(), String::new(), false));
@@ -127,4 +127,52 @@ fn a_readme_the_user_wrote_is_kept_and_ours_is_rewritten() {
     fs::write(&path, mine).unwrap();
     generate(&out, &[]);
     assert_eq!(fs::read_to_string(&path).unwrap(), mine);
+}
+
+#[test]
+fn every_table_written_is_a_config_and_label_is_a_class() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    generate(
+        &out,
+        &[
+            "--surface-points",
+            "20",
+            "--samples",
+            "uniform:4",
+            "--views",
+            "1",
+            "--view-size",
+            "16",
+        ],
+    );
+    let card = fs::read_to_string(out.join("README.md")).unwrap();
+    let names: Vec<String> = configs(&card).into_iter().map(|c| c.0).collect();
+    assert_eq!(
+        names,
+        ["points", "shapes", "surface", "samples", "views"],
+        "{card}"
+    );
+    for (name, path, _) in configs(&card) {
+        assert_eq!(path, format!("{name}/*.parquet"));
+        assert!(out.join(&name).is_dir(), "{name}: no folder");
+    }
+    // dataset_info: the points and samples columns, label a class named by value.
+    let info = card.split("dataset_info:\n").nth(1).unwrap();
+    let info = info.split("\ntags:").next().unwrap();
+    let class = "  - name: label\n    dtype:\n      class_label:\n        names:\n          '0': 'inside'\n          '1': 'outside'\n          '2': 'null'\n";
+    assert_eq!(info.matches(class).count(), 2, "{info}");
+    assert!(
+        info.contains(
+            "- config_name: points\n  features:\n  - name: shape_id\n    dtype: string\n"
+        ),
+        "{info}"
+    );
+    assert!(info.contains("- config_name: samples\n"), "{info}");
+    // Without the per-shape tables, only points and shapes.
+    let plain = dir.path().join("plain");
+    generate(&plain, &[]);
+    let card = fs::read_to_string(plain.join("README.md")).unwrap();
+    assert_eq!(configs(&card).len(), 2, "{card}");
+    assert!(!card.contains("config_name: samples"), "{card}");
 }

@@ -375,3 +375,35 @@ fn eval_and_preview_refuse_sample_counts_and_thresholds_that_measure_nothing() {
     let preview = ["preview", "no-such-dataset", "-o", "p", "--samples", "0"];
     refused(dir.path(), &preview, "is not a point count >= 1");
 }
+
+#[test]
+fn a_mesh_given_as_the_first_word_gets_a_tip_to_use_input() {
+    let dir = tempfile::tempdir().unwrap();
+    // A path to a mesh (existing or not by its extension) where a verb goes.
+    for arg in ["spot.obj", "Meshes/Car.GLB"] {
+        let o = run(&[arg], dir.path());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(err.contains("unrecognized subcommand"), "{err}");
+        assert!(
+            err.contains(&format!("`gen-dataset --input {arg}`")),
+            "{err}"
+        );
+        assert!(!dir.path().join("dataset").exists(), "nothing is labelled");
+    }
+    // An existing folder too; a word that is neither gets clap's error alone.
+    fs::create_dir(dir.path().join("meshes")).unwrap();
+    let o = run(&["meshes"], dir.path());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--input meshes"),
+        "{}",
+        text(&o)
+    );
+    let o = run(&["chek"], dir.path());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        err.contains("unrecognized subcommand") && !err.contains("--input"),
+        "{err}"
+    );
+}

@@ -121,3 +121,66 @@ def test_hugging_face_load_dataset_reads_the_folder_by_its_card(multi, tmp_path,
     assert list(shapes.features) == [c["name"] for c in schema["columns"]]
     assert sorted(shapes["shape_id"]) == sorted(s.shape_id for s in ds)
     assert sum(shapes["points"]) == points.num_rows
+
+
+def test_hugging_face_label_is_a_class_and_every_table_is_a_config(tmp_path, monkeypatch):
+    # issue 40: `label` was a plain uint8; surface/samples/views had no config
+    datasets = pytest.importorskip(
+        "datasets", reason="Hugging Face datasets is not installed in this environment")
+    pytest.importorskip("PIL", reason="views need Pillow")
+    from conftest import generate
+
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_DATASETS_OFFLINE", "1")
+    out = generate(tmp_path / "all", "--depth", "4", "--surface-points", "30",
+                   "--samples", "uniform:4", "--views", "1", "--view-size", "16")
+    cache = str(tmp_path / "hf")
+    points = datasets.load_dataset(str(out), split="train", cache_dir=cache)
+    label = points.features["label"]
+    assert isinstance(label, datasets.ClassLabel)
+    assert label.names == ["inside", "outside", "null"]
+    assert label.int2str(2) == "null"
+    ds = gd.open(out)
+    counts = np.bincount(np.asarray(points.with_format("numpy")["label"]), minlength=3)
+    assert counts.tolist() == totals(ds)
+    samples = datasets.load_dataset(str(out), "samples", split="train", cache_dir=cache)
+    assert isinstance(samples.features["label"], datasets.ClassLabel)
+    assert samples.num_rows == len(ds) * 4 ** 3
+    surface = datasets.load_dataset(str(out), "surface", split="train", cache_dir=cache)
+    assert surface.num_rows == len(ds) * 30
+    views = datasets.load_dataset(str(out), "views", split="train", cache_dir=cache)
+    assert views.num_rows == len(ds)
+
+
+def test_the_readers_documented_paths_read_the_points_table(multi):
+    # issue 40: the root also holds README.md and manifest.json, so each reader is given
+    # the table's folder (or a glob), as the card and README.md say
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    ds = gd.open(multi)
+    n = sum(s.points for s in ds)
+    assert len(pd.read_parquet(multi / "points")) == n
+    assert pq.read_table(multi / "points").num_rows == n
+    assert pads.dataset(multi / "points").count_rows() == n
+    pl = pytest.importorskip("polars")
+    assert pl.scan_parquet(f"{multi}/points/*.parquet").select(pl.len()).collect().item() == n
+    assert pl.read_parquet(f"{multi}/points/*.parquet").height == n
+    duckdb = pytest.importorskip("duckdb")
+    got = duckdb.sql(f"SELECT count(*) FROM read_parquet('{multi}/points/*.parquet')").fetchall()
+    assert got[0][0] == n
+
+
+def test_gen_dataset_metadata_is_in_the_parquet_footer(multi):
+    # where the gen_dataset.* keys live, as schemas/README.md says: the file footer's
+    # key-value metadata (pyarrow: read_metadata(f).metadata), not the Arrow schema's
+    import pyarrow.parquet as pq
+
+    f = sorted((multi / "points").glob("*.parquet"))[0]
+    footer = pq.read_metadata(f).metadata
+    assert footer[b"gen_dataset.table"] == b"points"
+    assert int(footer[b"gen_dataset.depth"]) == ds_depth(multi)
+
+
+def ds_depth(root):
+    return gd.open(root).shapes[0].depth

@@ -69,7 +69,19 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| {
+        let first = std::env::args_os().nth(1);
+        if let Some(tip) = first
+            .as_deref()
+            .and_then(input_tip)
+            .filter(|_| e.kind() == clap::error::ErrorKind::InvalidSubcommand)
+        {
+            eprint!("{e}");
+            eprintln!("\n{tip}");
+            std::process::exit(2);
+        }
+        e.exit()
+    });
     let result = match cli.command {
         None => generate::generate(cli.generate),
         Some(Command::Run(a)) => generate::generate(a),
@@ -105,6 +117,23 @@ fn message(e: &anyhow::Error) -> String {
         out.push_str(&text);
     }
     out
+}
+
+/// For a first argument that is not a verb but looks like a mesh or a folder of them (a path
+/// that exists, or a mesh file's extension): how to give it as an input.
+fn input_tip(arg: &std::ffi::OsStr) -> Option<String> {
+    let p = std::path::Path::new(arg);
+    let mesh = p.extension().is_some_and(|x| {
+        let x = x.to_string_lossy().to_ascii_lowercase();
+        ["obj", "gltf", "glb", "ply"].contains(&x.as_str())
+    });
+    (mesh || p.exists()).then(|| {
+        let shown = arg.to_string_lossy();
+        format!(
+            "tip: meshes are given with --input (-i), e.g. `gen-dataset --input {shown}`; \
+             the first word may only be a verb (see `gen-dataset --help`)"
+        )
+    })
 }
 
 #[cfg(test)]
