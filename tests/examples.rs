@@ -805,3 +805,61 @@ fn bench_compare_writes_the_tracked_docs_only_when_asked() {
         "compare.py writes into docs/ by default"
     );
 }
+
+#[test]
+fn the_readme_pictures_exist_and_the_command_that_made_them_runs() {
+    // Every docs/preview-*.png the README shows: committed, small, and made by the
+    // `gen-dataset preview` the README shows (run by readme_examples_run_as_documented);
+    // here the same commands run again and give pictures of the committed ones' size.
+    let readme = fs::read_to_string(examples::root().join("README.md")).unwrap();
+    let pictures: Vec<&str> = readme
+        .match_indices("](docs/preview-")
+        .map(|(i, _)| {
+            let rest = &readme[i + 2..];
+            &rest[..rest.find(')').unwrap()]
+        })
+        .collect();
+    assert!(
+        pictures.len() >= 2,
+        "a label slice and a reconstruction: {pictures:?}"
+    );
+    let examples = examples::in_markdown(Path::new("README.md"));
+    let made = |verb: &str| {
+        examples
+            .iter()
+            .find(|e| e.words.len() > 1 && e.words[1] == verb && e.command.contains("spot-d7"))
+            .unwrap_or_else(|| panic!("README shows no `gen-dataset {verb} spot-d7 ...`"))
+    };
+    let ws = Workspace::new();
+    let label = examples
+        .iter()
+        .find(|e| e.command.contains("--output spot-d7/"))
+        .expect("README shows the command that made spot-d7");
+    treat(label, &ws);
+    let preview = made("preview");
+    treat(preview, &ws);
+    for pic in pictures {
+        let committed = examples::root().join(pic);
+        let size = fs::metadata(&committed)
+            .unwrap_or_else(|e| panic!("{pic}: {e}"))
+            .len();
+        assert!(size < 200_000, "{pic}: {size} bytes, over 200 KB");
+        // docs/preview-spot-NAME.png is the preview's NAME.png.
+        let name = pic.strip_prefix("docs/preview-spot-").unwrap();
+        let fresh = ws.root().join("pics").join(name);
+        assert!(fresh.is_file(), "{pic}: preview wrote no {name}");
+        let dims = |p: &Path| {
+            let b = fs::read(p).unwrap();
+            assert_eq!(&b[1..4], b"PNG", "{}", p.display());
+            (
+                u32::from_be_bytes(b[16..20].try_into().unwrap()),
+                u32::from_be_bytes(b[20..24].try_into().unwrap()),
+            )
+        };
+        assert_eq!(
+            dims(&committed),
+            dims(&fresh),
+            "{pic}: not the preview's picture"
+        );
+    }
+}

@@ -51,11 +51,12 @@ impl Progress {
         let bar = bar.then(|| {
             let b = ProgressBar::with_draw_target(total, ProgressDrawTarget::stderr());
             let template = if total.is_some() {
-                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} shapes {msg} (eta {eta})"
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} shapes, {msg}, {eta} left"
             } else {
                 "{spinner} [{elapsed_precise}] {pos} shapes {msg}"
             };
             b.set_style(ProgressStyle::with_template(template).expect("valid template"));
+            b.set_message("0 points, 0 failed");
             b.enable_steady_tick(Duration::from_millis(200));
             b
         });
@@ -90,14 +91,14 @@ impl Progress {
             && (self.last_log.elapsed() >= every || Some(self.done) == self.total)
         {
             self.last_log = Instant::now();
-            log_line!(
-                "[{:>7.1}s] {}/{} shapes, {} points, {} failed",
+            let line = log_text(
                 self.start.elapsed().as_secs_f64(),
                 self.done,
-                self.total.map_or("?".to_string(), |t| t.to_string()),
-                human_count(self.points),
-                self.failed
+                self.total,
+                self.points,
+                self.failed,
             );
+            log_line!("{line}");
         }
     }
 
@@ -126,6 +127,24 @@ impl Progress {
     }
 }
 
+/// A log line of progress after `secs`: shapes done of the total (`?` when not known), points,
+/// failures and, while shapes are left of a known total, the time left at the rate so far.
+pub fn log_text(secs: f64, done: u64, total: Option<u64>, points: u64, failed: u64) -> String {
+    let mut s = format!(
+        "[{secs:>7.1}s] {done}/{} shapes, {} points, {failed} failed",
+        total.map_or("?".to_string(), |t| t.to_string()),
+        human_count(points),
+    );
+    if let Some(t) = total
+        && done > 0
+        && done < t
+    {
+        let left = secs / done as f64 * (t - done) as f64;
+        s += &format!(", about {left:.0} s left");
+    }
+    s
+}
+
 /// `1234567` as `1.23M`.
 pub fn human_count(n: u64) -> String {
     let f = n as f64;
@@ -137,5 +156,27 @@ pub fn human_count(n: u64) -> String {
         format!("{:.1}k", f / 1e3)
     } else {
         n.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_line_gives_the_total_and_the_time_left() {
+        assert_eq!(
+            log_text(10.0, 2, Some(7), 1_500_000, 1),
+            "[   10.0s] 2/7 shapes, 1.50M points, 1 failed, about 25 s left"
+        );
+        // Done, or no total known: no time left.
+        assert_eq!(
+            log_text(35.0, 7, Some(7), 3_330_000, 0),
+            "[   35.0s] 7/7 shapes, 3.33M points, 0 failed"
+        );
+        assert_eq!(
+            log_text(3.0, 2, None, 999, 0),
+            "[    3.0s] 2/? shapes, 999 points, 0 failed"
+        );
     }
 }

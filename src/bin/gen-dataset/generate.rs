@@ -302,13 +302,19 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         // Listed lazily: a large dataset starts processing while it is still being listed.
         // A listing error stops the listing; what was listed is still written.
         let listing_error = listing_error.clone();
-        Box::new(resolved.inputs.jobs()?.map_while(move |r| match r {
+        let listed = resolved.inputs.jobs()?;
+        let known = match listed.size_hint() {
+            (lo, Some(hi)) if lo == hi => Some(lo),
+            _ => None,
+        };
+        let jobs = listed.map_while(move |r| match r {
             Ok(j) => Some(j),
             Err(e) => {
                 *listing_error.lock().expect("not poisoned") = Some(e);
                 None
             }
-        }))
+        });
+        Box::new(KnownLen { jobs, left: known })
     };
     let summary = driver::run(jobs, &resolved.run)
         .with_context(|| format!("run into {}", resolved.run.output.display()))?;
@@ -427,5 +433,32 @@ fn print_summary(s: &RunSummary, out: &std::path::Path) {
     }
     if !s.failures.is_empty() {
         outln!("failures are listed in {}", out.join("failures").display());
+    }
+}
+
+/// Jobs whose count the listing knew (files, the demo set): `map_while` forgets it, and the
+/// progress bar shows a total and the time left only for an exact length.
+struct KnownLen<I> {
+    jobs: I,
+    left: Option<usize>,
+}
+
+impl<I: Iterator> Iterator for KnownLen<I> {
+    type Item = I::Item;
+
+    fn next(&mut self) -> Option<I::Item> {
+        let next = self.jobs.next();
+        match &next {
+            Some(_) => self.left = self.left.map(|n| n.saturating_sub(1)),
+            None => self.left = Some(0),
+        }
+        next
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        match self.left {
+            Some(n) => (n, Some(n)),
+            None => self.jobs.size_hint(),
+        }
     }
 }
