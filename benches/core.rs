@@ -37,6 +37,7 @@ fn benches(c: &mut Criterion) {
             triangles: &norm.triangles,
             normals: &normals,
             bvh: None,
+            solids: None,
         };
         g.bench_with_input(BenchmarkId::new("label", depth), &depth, |b, _| {
             b.iter(|| label(&tree, &surface, Closest::Local))

@@ -57,6 +57,7 @@ fn benches(c: &mut Criterion) {
             triangles: tri,
             normals: &l.normals,
             bvh: Some(&bvh),
+            solids: Some(&l.solids),
         };
         let field = QueryField::new(&l.tree, &surface, params.closest);
         let m = Measure {

@@ -73,6 +73,12 @@ fn main() -> anyhow::Result<()> {
         times[1].push(t.elapsed().as_secs_f64());
         cpus[1].push(cpu() - c);
         faces = mesh.triangles.len();
+        // The closed parts the labeller's ties read, as `--orient none` finds them (untimed).
+        let none = gen_dataset::orient::OrientParams {
+            mode: gen_dataset::orient::OrientMode::None,
+            ..Default::default()
+        };
+        let (mesh, solids, _, _) = gen_dataset::orient::orient_with_solids(mesh, &none, false);
         let (t, c) = (Instant::now(), cpu());
         let norm = normalise::normalise(&mesh, &normalise::Normalisation::default())?;
         let normals = PseudoNormals::compute(&norm.positions, &norm.triangles);
@@ -91,6 +97,7 @@ fn main() -> anyhow::Result<()> {
             triangles: &norm.triangles,
             normals: &normals,
             bvh: None,
+            solids: Some(&solids),
         };
         for _ in 0..labels {
             let (t, c) = (Instant::now(), cpu());

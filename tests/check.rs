@@ -170,15 +170,15 @@ fn older_label_semantics_say_to_regenerate() {
     let out = dataset(dir.path());
     let mpath = out.join("manifest.json");
     let mut m: Value = serde_json::from_str(&fs::read_to_string(&mpath).unwrap()).unwrap();
-    m["label_semantics"] = "1".into();
+    m["label_semantics"] = "2".into();
     fs::write(&mpath, serde_json::to_string(&m).unwrap()).unwrap();
     let v = only_problem(&out, "version");
     let msg = first_message(&v);
     assert!(
-        msg.contains("older than 2") && msg.contains("regenerate"),
+        msg.contains("older than 3") && msg.contains("semantics 3") && msg.contains("regenerate"),
         "{msg}"
     );
-    m["label_semantics"] = "3".into();
+    m["label_semantics"] = "4".into();
     fs::write(&mpath, serde_json::to_string(&m).unwrap()).unwrap();
     let v = only_problem(&out, "version");
     assert!(first_message(&v).contains("newer"), "{v:#}");

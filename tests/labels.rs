@@ -259,6 +259,7 @@ fn sharp_wedge_needs_pseudo_normals() {
         triangles: tris,
         normals: &face_only,
         bvh: None,
+        solids: None,
     };
     let (mut wrong_with_faces, mut checked) = (0, 0);
     for r in 0..l.labels.len() {
@@ -349,4 +350,79 @@ fn global_closest_uses_the_whole_mesh() {
         })
         .sum();
     assert!(checked > 1000);
+}
+
+/// SHA-256 of a shape's rows as the columns' little-endian bytes, one column after another:
+/// `i`, `j`, `k` (u16), `level`, `label` (u8), `sdf` (f32), `surface` (u8).
+fn rows_sha256(l: &gen_dataset::field::label::Labels) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for c in [&l.i, &l.j, &l.k] {
+        c.iter().for_each(|v| h.update(v.to_le_bytes()));
+    }
+    h.update(&l.level);
+    h.update(&l.label);
+    l.sdf.iter().for_each(|v| h.update(v.to_le_bytes()));
+    h.update(&l.surface);
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Label semantics 3 changes only exact ties between solids and sheets: shapes without
+/// them keep every row. The hashes are of the points shards written by the binary before
+/// the rule (label semantics 2, `gen-dataset run -i FIXTURE --depth D`, hashed by columns
+/// as [`rows_sha256`] does), and the rule switched off (no solids) gives the same rows.
+#[test]
+fn shapes_without_ties_between_solids_and_sheets_keep_their_semantics_2_rows() {
+    use gen_dataset::field::label::{self, Closest, Surface};
+    for (rel, depth, rows, want) in [
+        (
+            "classic/spot_triangulated.obj",
+            8,
+            484308,
+            "877412fbc179c25bcf53e4a0c0ea27aedb99293d633f2603f3d8d483f1412018",
+        ),
+        (
+            "classic/blub_open.obj",
+            7,
+            75465,
+            "9566a12ac7d63e53686d07c56795b634046deebb9933625d80b74beff2ef3941",
+        ),
+        (
+            "topology/cube_soup.obj",
+            7,
+            262695,
+            "be49fc65ed38613288bdf4983f01af2c736bad3b3aadf5b55751bc35e10452b9",
+        ),
+        (
+            "topology/torus3_in.obj",
+            7,
+            29759,
+            "984887ee860e7dd0c0deb13a5f075a7604f1974033ce6465beecd1c6d373df8c",
+        ),
+        (
+            "topology/nonoriented_edge.obj",
+            7,
+            41963,
+            "224c4aec83c82e02972089b6cc0c206bc898335af691549cd33c17db57160f02",
+        ),
+        (
+            "garments/makehuman/female_casualsuit01.obj",
+            7,
+            42724,
+            "79625e39e277d713f2dbe3f27fbac05a14c2dac698b1c4953cd17930802c7cc0",
+        ),
+    ] {
+        let l = label_at(&load_fixture(rel), depth);
+        assert_eq!(l.labels.len(), rows, "{rel}");
+        assert_eq!(rows_sha256(&l.labels), want, "{rel}");
+        let surface = Surface {
+            positions: &l.normalised.positions,
+            triangles: &l.normalised.triangles,
+            normals: &l.normals,
+            bvh: None,
+            solids: None,
+        };
+        let without = label::label(&l.tree, &surface, Closest::Local);
+        assert_eq!(rows_sha256(&without), want, "{rel} without solids");
+    }
 }

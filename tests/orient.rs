@@ -1026,3 +1026,323 @@ fn random_rooms_as_flipped_soups_keep_their_air_outside_and_their_furniture_insi
         );
     }
 }
+
+/// A piece of furniture: a box of half extents `half` (x, z) and height `half.y * 2`,
+/// standing with its bottom centre at `base`, turned by `angle` (radians) about +Y; `kind`
+/// 0 on the floor, 1 with its back in a wall, 2 turned, 3 on another piece, 4 raised.
+#[derive(Clone, Copy, Debug)]
+struct Piece {
+    base: DVec3,
+    half: DVec3,
+    angle: f64,
+    kind: usize,
+}
+
+impl Piece {
+    /// The piece's frame: `p` relative to its bottom centre, turned back by its angle.
+    fn local(&self, p: DVec3) -> DVec3 {
+        let d = p - self.base;
+        let (s, c) = self.angle.sin_cos();
+        DVec3::new(c * d.x - s * d.z, d.y, s * d.x + c * d.z)
+    }
+
+    /// Chebyshev signed distance from `p` to the box (negative inside).
+    fn distance(&self, p: DVec3) -> f64 {
+        let l = self.local(p) - DVec3::new(0.0, self.half.y, 0.0);
+        (l.abs() - self.half).max_element()
+    }
+
+    /// Its axis-aligned bounds.
+    fn bounds(&self) -> (DVec3, DVec3) {
+        let (s, c) = self.angle.sin_cos();
+        let r = DVec3::new(
+            (c * self.half.x).abs() + (s * self.half.z).abs(),
+            self.half.y,
+            (s * self.half.x).abs() + (c * self.half.z).abs(),
+        );
+        let (lo, hi) = (self.base - r, self.base + r);
+        let top = self.base.y + 2.0 * self.half.y;
+        (
+            DVec3::new(lo.x, self.base.y, lo.z),
+            DVec3::new(hi.x, top, hi.z),
+        )
+    }
+
+    /// Its mesh: a closed cuboid subdivided twice, outward; an unturned piece keeps its
+    /// bounds exactly (a bottom at y = 0, a back at x = 0 stay in the floor and the wall).
+    fn mesh(&self) -> Mesh {
+        if self.angle == 0.0 {
+            let (lo, hi) = self.bounds();
+            let c = procedural::cuboid(lo.as_vec3().to_array(), hi.as_vec3().to_array());
+            return procedural::subdivide(&c, 2);
+        }
+        let h = self.half;
+        let c = procedural::cuboid(
+            [-h.x as f32, 0.0, -h.z as f32],
+            [h.x as f32, (2.0 * h.y) as f32, h.z as f32],
+        );
+        let mut m = procedural::subdivide(&c, 2);
+        let (s, co) = self.angle.sin_cos();
+        for v in &mut m.positions {
+            let [x, y, z] = v.map(f64::from);
+            let p = DVec3::new(co * x + s * z, y, -s * x + co * z) + self.base;
+            *v = [p.x as f32, y as f32 + self.base.y as f32, p.z as f32];
+        }
+        m
+    }
+}
+
+/// A furnished room: [`random_room`]'s shell (sheets facing the room air when `facing_air`,
+/// else as `sheet` winds them) with 3-8 pieces of furniture: flush with the floor, some with
+/// their back in the wall `x = 0`, some standing on another piece, some turned about the
+/// vertical, a few raised off the floor. Pieces do not overlap (they may touch).
+fn furnished_room(seed: u64, facing_air: bool) -> (Mesh, DVec3, Vec<Piece>) {
+    let mut rng = Rng(seed);
+    let size = DVec3::new(
+        range(&mut rng, 3.0, 8.0),
+        range(&mut rng, 2.4, 3.2),
+        range(&mut rng, 3.0, 8.0),
+    );
+    let (x, y, z) = (DVec3::X * size.x, DVec3::Y * size.y, DVec3::Z * size.z);
+    let mut mesh = Mesh::default();
+    // `sheet` winds u x v: the floor, the wall z = size.z and the wall x = 0 face away
+    // from the room.
+    let shell = [
+        (DVec3::ZERO, x, z, true),
+        (y, x, z, false),
+        (DVec3::ZERO, x, y, false),
+        (z, x, y, true),
+        (DVec3::ZERO, z, y, true),
+        (x, z, y, false),
+    ];
+    for (o, u, v, away) in shell {
+        let mut s = sheet(o, u, v, 6);
+        if facing_air && away {
+            s.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+        }
+        mesh.append(&s);
+    }
+    let mut pieces: Vec<Piece> = Vec::new();
+    let k = 3 + rng.next() % 6;
+    for _ in 0..k * 3 {
+        if pieces.len() as u64 >= k {
+            break;
+        }
+        let half = DVec3::new(
+            range(&mut rng, 0.2, 0.75),
+            range(&mut rng, 0.2, 0.9),
+            range(&mut rng, 0.2, 0.75),
+        );
+        let kind = rng.next() % 10;
+        let mut piece = Piece {
+            base: DVec3::new(
+                range(&mut rng, half.x, size.x - half.x),
+                0.0,
+                range(&mut rng, half.z, size.z - half.z),
+            ),
+            half,
+            angle: 0.0,
+            kind: 0,
+        };
+        match kind {
+            // Back in the wall x = 0.
+            0..=2 => (piece.base.x, piece.kind) = (half.x, 1),
+            // Turned about the vertical, on the floor.
+            3 | 4 => (piece.angle, piece.kind) = (range(&mut rng, 0.1, 1.4), 2),
+            // On top of an unturned piece, within its footprint.
+            5 | 6 => {
+                let Some(below) = pieces.iter().rev().find(|p| p.angle == 0.0).copied() else {
+                    continue;
+                };
+                piece.half.x = piece.half.x.min(below.half.x * 0.8);
+                piece.half.z = piece.half.z.min(below.half.z * 0.8);
+                piece.base = DVec3::new(
+                    below.base.x,
+                    (below.base.y + 2.0 * below.half.y) as f32 as f64,
+                    below.base.z,
+                );
+                piece.kind = 3;
+            }
+            // Raised off the floor.
+            7 => (piece.base.y, piece.kind) = (range(&mut rng, 0.1, 1.0), 4),
+            _ => {}
+        }
+        let (lo, hi) = piece.bounds();
+        let inside_room = lo.cmpge(DVec3::ZERO).all() && hi.cmplt(size).all();
+        let overlaps = pieces.iter().any(|p| {
+            let (a, b) = p.bounds();
+            lo.cmplt(b).all() && a.cmplt(hi).all()
+        });
+        if inside_room && !overlaps {
+            mesh.append(&piece.mesh());
+            pieces.push(piece);
+        }
+    }
+    (mesh, size, pieces)
+}
+
+/// Per piece, its signed corners strictly inside it (a thousandth of a cell in) and the
+/// share labelled inside; and the room air's signed corners (inside the room, two cells
+/// from every piece) with the share labelled outside.
+fn furniture_shares(
+    l: &Labelled,
+    labels: &Labels,
+    size: DVec3,
+    pieces: &[Piece],
+    depth: u8,
+) -> (Vec<(usize, f64)>, (usize, f64)) {
+    let t = &l.normalised.transform;
+    let h = 1.0 / (1u64 << depth) as f64 / t.scale;
+    let mut inside = vec![(0usize, 0usize); pieces.len()];
+    let (mut air, mut air_out) = (0usize, 0usize);
+    for row in 0..labels.len() {
+        if labels.label[row] == NULL {
+            continue;
+        }
+        let c = corner(labels, row);
+        let s = (lattice_point(c[0], c[1], c[2], depth) - DVec3::from(t.offset)) / t.scale;
+        if s.min(size - s).min_element() <= 0.5 * h {
+            continue;
+        }
+        let d: Vec<f64> = pieces.iter().map(|p| p.distance(s)).collect();
+        if let Some(k) = d.iter().position(|&d| d < -1e-3 * h) {
+            inside[k].0 += 1;
+            inside[k].1 += usize::from(labels.label[row] == INSIDE);
+        } else if d.iter().all(|&d| d >= 2.0 * h) {
+            air += 1;
+            air_out += usize::from(labels.label[row] == OUTSIDE);
+        }
+    }
+    let share = |k: usize, n: usize| k as f64 / n.max(1) as f64;
+    (
+        inside.iter().map(|&(n, k)| (n, share(k, n))).collect(),
+        (air, share(air_out, air)),
+    )
+}
+
+/// The labels of `l` again with every exact tie going to the lowest index (label
+/// semantics 2: no solids).
+fn labels_without_solids(l: &Labelled) -> Labels {
+    use gen_dataset::field::label::{self, Closest, Surface};
+    let surface = Surface {
+        positions: &l.normalised.positions,
+        triangles: &l.normalised.triangles,
+        normals: &l.normals,
+        bvh: None,
+        solids: None,
+    };
+    label::label(&l.tree, &surface, Closest::Local)
+}
+
+#[test]
+fn furniture_on_floors_in_walls_stacked_and_turned_is_inside_down_to_the_contact() {
+    // Rooms never seen before, each three ways: oriented by visibility as authored, as a
+    // shuffled soup with 40% of its faces flipped, and not oriented at all with its
+    // sheets facing the room (the solids from the mesh's own closed parts). Every piece's
+    // signed corners inside it must be inside (at least 99% each), the room air outside.
+    let depth = 7u8;
+    let (mut pieces_seen, mut kinds, mut semantics2_worst) = (0usize, [0usize; 5], 1.0f64);
+    for seed in 0..12u64 {
+        for variant in 0..3 {
+            let (mesh, size, pieces) = furnished_room(seed + 500, variant == 2);
+            let input = match variant {
+                1 => shuffled(&flip_some(&soup(&mesh), 0.4, 0, seed + 2000).0, seed),
+                _ => mesh,
+            };
+            let mode = if variant == 2 {
+                OrientMode::None
+            } else {
+                OrientMode::Visibility
+            };
+            let params = Params {
+                depth,
+                orientation: OrientParams {
+                    mode,
+                    scene: true,
+                    ..OrientParams::default()
+                },
+                ..Params::default()
+            };
+            let l = label_mesh(&input, &params, "room").expect("labels");
+            let (boxes, (air, out)) = furniture_shares(&l, &l.labels, size, &pieces, depth);
+            let at = format!("seed {seed}, variant {variant}");
+            assert!(air > 1000, "{at}: {air} air corners");
+            assert!(out > 0.99, "{at}: {out:.4} of {air} air corners outside");
+            for (k, &(n, share)) in boxes.iter().enumerate() {
+                assert!(n >= 8, "{at}: piece {k} {:?} has {n} corners", pieces[k]);
+                assert!(
+                    share >= 0.99,
+                    "{at}: piece {k} {:?}: {share:.4} of {n} inside corners inside",
+                    pieces[k]
+                );
+            }
+            let old = labels_without_solids(&l);
+            let (old_boxes, _) = furniture_shares(&l, &old, size, &pieces, depth);
+            for (p, (_, s)) in pieces.iter().zip(old_boxes) {
+                semantics2_worst = semantics2_worst.min(s);
+                kinds[p.kind] += 1;
+            }
+            pieces_seen += pieces.len();
+        }
+    }
+    // Every kind of piece was there, and the rule was needed: the lowest-index rule loses
+    // a piece's bottom layer.
+    assert!(
+        kinds.iter().all(|&n| n >= 3),
+        "pieces by kind {kinds:?} of {pieces_seen}"
+    );
+    assert!(
+        semantics2_worst < 0.9,
+        "semantics 2 at worst {semantics2_worst:.3}"
+    );
+}
+
+#[test]
+fn closed_parts_are_solids_and_sheets_and_double_sided_faces_are_not() {
+    use gen_dataset::orient::orient_with_solids;
+    // A floor sheet (32 faces), a closed box on it, and a soup of a second box.
+    let mut m = sheet(
+        DVec3::new(-1.0, 0.0, -1.0),
+        DVec3::X * 2.0,
+        DVec3::Z * 2.0,
+        4,
+    );
+    let floor = m.triangles.len();
+    m.append(&procedural::subdivide(
+        &procedural::cuboid([-0.5, 0.0, -0.5], [0.0, 0.5, 0.0]),
+        1,
+    ));
+    let boxed = m.triangles.len();
+    m.append(&soup(&procedural::cuboid([0.2, 0.0, 0.2], [0.6, 0.3, 0.6])));
+    let (m, _) = clean(&m).unwrap();
+    for mode in [OrientMode::Visibility, OrientMode::None] {
+        let params = OrientParams {
+            mode,
+            ..OrientParams::default()
+        };
+        let (o, solids, _, _) = orient_with_solids(m.clone(), &params, false);
+        assert_eq!(o.triangles.len(), m.triangles.len());
+        let part = |f: usize| solids.part(f as u32);
+        assert!((0..floor).all(|f| part(f).is_none()), "{mode:?}: the floor");
+        let first = part(floor).expect("the box is a solid");
+        assert!((floor..boxed).all(|f| part(f) == Some(first)), "{mode:?}");
+        let second = part(boxed).expect("the soup box is a solid");
+        assert_ne!(first, second);
+        assert!((boxed..m.triangles.len()).all(|f| part(f) == Some(second)));
+    }
+    // Double-sided faces kept by --orient none: every edge of the doubled box is used four
+    // times, so no face is on a closed part.
+    let c = procedural::cuboid([0.0; 3], [1.0; 3]);
+    let mut doubled = c.clone();
+    let mut back = c.clone();
+    back.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+    doubled.append(&back);
+    let (doubled, _) = clean(&doubled).unwrap();
+    let none = OrientParams {
+        mode: OrientMode::None,
+        ..OrientParams::default()
+    };
+    let (o, solids, _, _) = orient_with_solids(doubled, &none, false);
+    assert_eq!(o.triangles.len(), 24);
+    assert!(solids.is_empty(), "{solids:?}");
+}

@@ -10,7 +10,7 @@ use std::sync::Arc;
 /// Version of the Parquet schemas (points, shapes) and the manifest layout.
 pub const SCHEMA_VERSION: &str = "1.3.0";
 /// Version of the label semantics (rules v1).
-pub const LABEL_SEMANTICS: &str = "2";
+pub const LABEL_SEMANTICS: &str = "3";
 /// What to tell a user whose dataset has label semantics `found` (not
 /// [`LABEL_SEMANTICS`]): older versions mean labels made under older rules, to regenerate.
 pub fn semantics_problem(found: Option<&str>) -> String {
@@ -18,8 +18,11 @@ pub fn semantics_problem(found: Option<&str>) -> String {
         None => format!("no label semantics recorded (this version writes {LABEL_SEMANTICS})"),
         Some(v) if v.parse::<u32>().ok() < LABEL_SEMANTICS.parse::<u32>().ok() => format!(
             "label semantics {v} is older than {LABEL_SEMANTICS}: its labels follow older rules \
-             (semantics 2 orients faces by free space, schemas/README.md \"Orientation\"); \
-             regenerate the dataset with this version (same command, --overwrite)"
+             (semantics 2 orients faces by free space, schemas/README.md \"Orientation\"; \
+             semantics 3 gives an exact tie between a closed part and a sheet to the closed \
+             part, so furniture standing on a floor is inside down to the floor, \
+             schemas/README.md \"Ties\"); regenerate the dataset with this version (same \
+             command, --overwrite)"
         ),
         Some(v) => format!(
             "label semantics {v} is not {LABEL_SEMANTICS}, which this version reads \

@@ -13,6 +13,7 @@
 //! whatever the thread count.
 
 use crate::field::octree::{Octree, lattice_point};
+use crate::field::solids::Solids;
 use crate::geometry::bvh::ClosestBvh;
 use crate::geometry::exact::on_plane;
 use crate::geometry::point_triangle::exact_side;
@@ -132,6 +133,9 @@ pub struct Surface<'a> {
     pub normals: &'a PseudoNormals,
     /// A BVH over the triangles, required for [`Closest::Global`].
     pub bvh: Option<&'a ClosestBvh>,
+    /// The closed part of each face, for exact ties that disagree in sign (label semantics
+    /// 3: a closed part's inside wins). None: every tie goes to the lowest index.
+    pub solids: Option<&'a Solids>,
 }
 
 /// The closest point found for a corner: signed distance and triangle.
@@ -229,7 +233,8 @@ impl Surface<'_> {
 
     /// The closest of `members` (the candidates within reach of the closest, ascending,
     /// distinct), by exact distance then lowest index; signed by the pseudo-normal of its
-    /// exact feature.
+    /// exact feature, unless candidates at exactly its distance on closed parts decide
+    /// otherwise ([`Surface::solid_tie`]).
     #[cold]
     fn near_tie(&self, p: DVec3, members: &[u32]) -> Signed {
         // The common case, a shared vertex or edge (or a coincident face): every member's
@@ -253,29 +258,106 @@ impl Surface<'_> {
             })
         {
             let (q, d2, _) = self.closest(p, members[0]);
-            return self.sign(p, d2, members[0], q, certified[0].unwrap());
+            let won = self.sign(p, d2, members[0], q, certified[0].unwrap());
+            let tied: Vec<(u32, Feature)> = members
+                .iter()
+                .zip(&certified)
+                .map(|(&t, f)| (t, f.unwrap()))
+                .collect();
+            return self.solid_tie(p, won, &tied);
         }
         let mut best: Option<(u32, ExactDistance)> = None;
+        // The members at exactly the best's distance (the best first), ascending.
+        let mut tied: Vec<(u32, Feature)> = Vec::new();
         for (&t, feature) in members.iter().zip(certified) {
             let [a, b, c] = corners(t);
             let exact = match feature {
                 Some(f) => ExactDistance::on_feature(p, [a, b, c], f),
                 None => ExactDistance::of(p, a, b, c),
             };
-            let closer = match &best {
-                None => true,
+            let order = match &best {
+                None => std::cmp::Ordering::Less,
                 // The same point set (a shared vertex or edge, a coincident face): the
                 // same distance, so the lower index (already kept) wins.
-                Some((bt, be)) if self.same_feature(*bt, be.feature, t, exact.feature) => false,
-                Some((_, be)) => exact.compare(be).is_lt(),
+                Some((bt, be)) if self.same_feature(*bt, be.feature, t, exact.feature) => {
+                    std::cmp::Ordering::Equal
+                }
+                Some((_, be)) => exact.compare(be),
             };
-            if closer {
-                best = Some((t, exact));
+            match order {
+                std::cmp::Ordering::Less => {
+                    tied.clear();
+                    tied.push((t, exact.feature));
+                    best = Some((t, exact));
+                }
+                std::cmp::Ordering::Equal => tied.push((t, exact.feature)),
+                std::cmp::Ordering::Greater => {}
             }
         }
         let (t, exact) = best.expect("the closest candidate is within reach");
         let (q, d2, _) = self.closest(p, t);
-        self.sign(p, d2, t, q, exact.feature)
+        let won = self.sign(p, d2, t, q, exact.feature);
+        self.solid_tie(p, won, &tied)
+    }
+
+    /// The tie rule of label semantics 3. `won` is the lowest-index candidate of `tied`
+    /// (every candidate at exactly the closest distance, ascending, with its feature).
+    /// Each closed part ([`Solids`]) among them says what its own lowest-index candidate
+    /// says (coincident faces of opposite winding within one part keep the lowest-index
+    /// rule). The corner is inside iff one of them says inside: the union of the solids,
+    /// so a floor, wall or other open sheet loses to a cabinet standing on it, and a box
+    /// on a box is inside. Otherwise a solid's outside is no evidence against a sheet:
+    /// the lowest-index candidate not on a closed part decides (below a floor, under a
+    /// cabinet, the floor's back is inside as everywhere else below it), and when there is
+    /// none, outside. Whenever that agrees with `won`, `won` is returned unchanged.
+    fn solid_tie(&self, p: DVec3, won: Signed, tied: &[(u32, Feature)]) -> Signed {
+        let Some(solids) = self.solids else {
+            return won;
+        };
+        // The common case: every candidate on the winner's part (a vertex or edge shared
+        // within one mesh), or all on open sheets.
+        let own = solids.part(won.triangle);
+        if tied.iter().all(|&(t, _)| solids.part(t) == own) {
+            return won;
+        }
+        let signed = |t: u32, f: Feature| {
+            if t == won.triangle {
+                won
+            } else {
+                let (q, d2, _) = self.closest(p, t);
+                self.sign(p, d2, t, q, f)
+            }
+        };
+        let mut parts: Vec<u32> = Vec::new();
+        let mut sheet: Option<(u32, Feature)> = None;
+        for &(t, f) in tied {
+            let Some(k) = solids.part(t) else {
+                sheet = sheet.or(Some((t, f)));
+                continue;
+            };
+            if parts.contains(&k) {
+                continue;
+            }
+            parts.push(k);
+            let s = signed(t, f);
+            if s.sdf < 0.0 {
+                // A solid says inside: inside.
+                return if won.sdf < 0.0 { won } else { s };
+            }
+        }
+        match sheet {
+            // The sheets decide.
+            Some((t, f)) => {
+                let s = signed(t, f);
+                if (s.sdf < 0.0) == (won.sdf < 0.0) {
+                    won
+                } else {
+                    s
+                }
+            }
+            // Only solids, all outside; `won` is one of them.
+            None => won,
+        }
     }
 
     /// True when the closest points on feature `f` of triangle `s` and on feature `g` of
@@ -662,6 +744,7 @@ pub struct PlaneLabeller {
     triangles: Vec<[u32; 3]>,
     normals: PseudoNormals,
     bvh: Option<ClosestBvh>,
+    solids: Solids,
     closest: Closest,
 }
 
@@ -677,7 +760,8 @@ impl std::fmt::Debug for PlaneLabeller {
 
 impl PlaneLabeller {
     /// A labeller of `tree`'s corners against the mesh (`bvh` is needed for
-    /// [`Closest::Global`]).
+    /// [`Closest::Global`]; `solids` decides exact ties, see [`Surface::solids`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         tree: Octree,
         index: PlaneIndex,
@@ -685,6 +769,7 @@ impl PlaneLabeller {
         triangles: Vec<[u32; 3]>,
         normals: PseudoNormals,
         bvh: Option<ClosestBvh>,
+        solids: Solids,
         closest: Closest,
     ) -> Self {
         Self {
@@ -694,6 +779,7 @@ impl PlaneLabeller {
             triangles,
             normals,
             bvh,
+            solids,
             closest,
         }
     }
@@ -705,6 +791,7 @@ impl PlaneLabeller {
             triangles: &self.triangles,
             normals: &self.normals,
             bvh: self.bvh.as_ref(),
+            solids: Some(&self.solids),
         };
         self.index.label(&self.tree, &surface, self.closest, range)
     }
@@ -1137,6 +1224,7 @@ mod plane_index_tests {
             triangles: t,
             normals,
             bvh: None,
+            solids: None,
         }
     }
 
@@ -1347,5 +1435,128 @@ mod plane_index_tests {
             .sum();
         let n = index.blocks.len() * index.planes() as usize;
         assert!(reads * 3 < n, "{reads} block reads of {n}");
+    }
+}
+
+#[cfg(test)]
+mod tie_tests {
+    //! The tie rule of label semantics 3 ([`Surface::solid_tie`]) on small hand-made meshes.
+    use super::*;
+    use crate::field::solids::OPEN;
+
+    /// A floor square (two faces facing up, the lowest indices) and after it the closed,
+    /// outward cubes `[lo, hi]`; with `--orient`'s solids: the floor open, each cube a part.
+    fn floor_and_cubes(cubes: &[([f64; 3], [f64; 3])]) -> (Vec<DVec3>, Vec<[u32; 3]>, Solids) {
+        let mut p = vec![
+            DVec3::new(-0.5, -0.5, 0.0),
+            DVec3::new(0.5, -0.5, 0.0),
+            DVec3::new(0.5, 0.5, 0.0),
+            DVec3::new(-0.5, 0.5, 0.0),
+        ];
+        let mut t = vec![[0, 1, 2], [0, 2, 3]];
+        let mut part = vec![OPEN, OPEN];
+        for (k, (lo, hi)) in cubes.iter().enumerate() {
+            let m = crate::mesh::procedural::cuboid(lo.map(|x| x as f32), hi.map(|x| x as f32));
+            let base = p.len() as u32;
+            p.extend(m.positions.iter().map(|v| DVec3::from(v.map(f64::from))));
+            t.extend(m.triangles.iter().map(|f| f.map(|v| v + base)));
+            part.extend(std::iter::repeat_n(k as u32, m.triangles.len()));
+        }
+        (p, t, Solids::new(part))
+    }
+
+    /// The same mesh with the floor's two faces moved after the others.
+    fn cube_first(
+        p: &[DVec3],
+        t: &[[u32; 3]],
+        solids: &Solids,
+    ) -> (Vec<DVec3>, Vec<[u32; 3]>, Solids) {
+        let order: Vec<usize> = (2..t.len()).chain(0..2).collect();
+        let parts = order.iter().map(|&f| solids.part(f as u32).unwrap_or(OPEN));
+        (
+            p.to_vec(),
+            order.iter().map(|&f| t[f]).collect(),
+            Solids::new(parts.collect()),
+        )
+    }
+
+    fn signed(p: &[DVec3], t: &[[u32; 3]], solids: Option<&Solids>, at: DVec3) -> f64 {
+        let normals = PseudoNormals::compute(p, t);
+        let surface = Surface {
+            positions: p,
+            triangles: t,
+            normals: &normals,
+            bvh: None,
+            solids,
+        };
+        surface
+            .signed_among(at, 0..t.len() as u32)
+            .expect("candidates")
+            .sdf
+    }
+
+    #[test]
+    fn a_cube_standing_on_a_floor_is_inside_down_to_the_floor() {
+        let (p, t, solids) = floor_and_cubes(&[([-0.25, -0.25, 0.0], [0.25, 0.25, 0.25])]);
+        let at = DVec3::new(0.0625, -0.03125, 0.015625);
+        // Semantics 2: the floor (index 0) wins the tie with the cube's bottom: outside.
+        assert_eq!(signed(&p, &t, None, at), 0.015625);
+        assert_eq!(signed(&p, &t, Some(&solids), at), -0.015625);
+        // Below the floor, outside the cube: the floor says inside, the cube outside: the
+        // sheet decides, as everywhere below it (and whatever the indices).
+        let below = DVec3::new(0.0625, -0.03125, -0.015625);
+        assert_eq!(signed(&p, &t, None, below), -0.015625);
+        assert_eq!(signed(&p, &t, Some(&solids), below), -0.015625);
+        let (q, u, moved) = cube_first(&p, &t, &solids);
+        assert_eq!(signed(&q, &u, None, below), 0.015625);
+        assert_eq!(signed(&q, &u, Some(&moved), below), -0.015625);
+        let above = DVec3::new(0.0625, -0.03125, 0.015625);
+        assert_eq!(signed(&q, &u, None, above), -0.015625);
+        assert_eq!(signed(&q, &u, Some(&moved), above), -0.015625);
+        // No tie: the floor alone, and the cube's inside nearer its top.
+        assert_eq!(
+            signed(&p, &t, Some(&solids), DVec3::new(0.4, 0.4, 0.1)),
+            0.1
+        );
+        let d = signed(&p, &t, Some(&solids), DVec3::new(0.0, 0.0, 0.2));
+        assert!((d + 0.05).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn a_cube_on_a_cube_is_inside_on_both_sides_of_their_contact() {
+        let (p, t, solids) = floor_and_cubes(&[
+            ([-0.25, -0.25, 0.0], [0.25, 0.25, 0.125]),
+            ([-0.125, -0.125, 0.125], [0.125, 0.125, 0.375]),
+        ]);
+        for z in [0.125 - 0.015625, 0.125 + 0.015625] {
+            let at = DVec3::new(0.03125, 0.0625, z);
+            assert_eq!(signed(&p, &t, Some(&solids), at), -0.015625, "z {z}");
+        }
+        // Above the lower cube beside the upper one: outside, as before.
+        let at = DVec3::new(0.1875, 0.0, 0.125 + 0.015625);
+        assert_eq!(signed(&p, &t, Some(&solids), at), 0.015625);
+    }
+
+    #[test]
+    fn open_sheets_and_faces_within_one_part_keep_the_lowest_index() {
+        // Two coincident faces of opposite winding: as open sheets, and as one closed part
+        // (a double-sided triangle whose edges join it to its twin), the lower index wins.
+        let p = vec![
+            DVec3::new(-0.4, -0.4, 0.0),
+            DVec3::new(0.4, -0.4, 0.0),
+            DVec3::new(0.0, 0.4, 0.0),
+        ];
+        let at = DVec3::new(0.0, 0.0, 0.0625);
+        for t in [vec![[0, 1, 2], [0, 2, 1]], vec![[0, 2, 1], [0, 1, 2]]] {
+            let want = signed(&p, &t, None, at);
+            assert_eq!(want.abs(), 0.0625);
+            for part in [vec![OPEN, OPEN], vec![0, 0]] {
+                let solids = Solids::new(part);
+                assert_eq!(signed(&p, &t, Some(&solids), at), want, "{t:?}");
+            }
+            // As two closed parts, inside wins.
+            let solids = Solids::new(vec![0, 1]);
+            assert_eq!(signed(&p, &t, Some(&solids), at), -0.0625, "{t:?}");
+        }
     }
 }

@@ -2,7 +2,8 @@
 //! (inside, outside, null, signed distance), the [`lattice`] index of a shape's rows, and
 //! [`marching`] cubes from labels back to a mesh; beyond the corners, labels at any
 //! [`query`] point, [`occupancy`] of closed shapes, and the point sets of the other
-//! trainers and baselines ([`samples`]: surface clouds, uniform, random, near-surface).
+//! trainers and baselines ([`samples`]: surface clouds, uniform, random, near-surface);
+//! the closed parts ([`solids`]) that decide exact ties between solids and sheets.
 //!
 //! May use: [`geometry`](crate::geometry), [`mesh`](crate::mesh).
 
@@ -13,3 +14,4 @@ pub mod occupancy;
 pub mod octree;
 pub mod query;
 pub mod samples;
+pub mod solids;

@@ -278,6 +278,7 @@ mod tests {
             triangles: &t,
             normals: &normals,
             bvh: None,
+            solids: None,
         };
         let depth = 4;
         let tree = octree::build(&p, &t, depth).unwrap();
@@ -332,6 +333,7 @@ mod tests {
             triangles: &t,
             normals: &normals,
             bvh: Some(&bvh),
+            solids: None,
         };
         let tree = octree::build(&p, &t, 6).unwrap();
         let field = QueryField::new(&tree, &surface, Closest::Local);

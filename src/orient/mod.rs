@@ -23,6 +23,7 @@ pub mod parts;
 pub mod rays;
 pub mod viewpoints;
 
+use crate::field::solids::{OPEN, Solids};
 use crate::geometry::bvh::RayBvh;
 use crate::geometry::vertices;
 use crate::mesh::Mesh;
@@ -114,13 +115,29 @@ pub fn orient(mesh: &Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientS
 /// freed before the ray BVH is built, and its positions move into the result, so a big
 /// mesh is not held twice.
 pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, OrientStats, f64) {
+    let (mesh, _, stats, seconds) = orient_with_solids(mesh, params, scene);
+    (mesh, stats, seconds)
+}
+
+/// [`orient_owned`], with the closed or nearly closed part of every face of the result
+/// ([`Solids`], for the labeller's exact ties): the parts orientation grew. Without
+/// orientation (`--orient none`, or a mesh too big for its rays) the parts are grown all
+/// the same (the same joins across manifold and soup edges, on the mesh as loaded, its
+/// double-sided faces kept: an edge of a double-sided face is used four times, so it joins
+/// nothing and such faces are open). The seconds include the parts.
+pub fn orient_with_solids(
+    mesh: Mesh,
+    params: &OrientParams,
+    scene: bool,
+) -> (Mesh, Solids, OrientStats, f64) {
     let t0 = Instant::now();
     let mut stats = OrientStats::default();
     if params.mode == OrientMode::None
         || mesh.triangles.is_empty()
         || mesh.triangles.len() > rays::MAX_FACES
     {
-        return (mesh, stats, t0.elapsed().as_secs_f64());
+        let solids = solids_of(&mesh);
+        return (mesh, solids, stats, t0.elapsed().as_secs_f64());
     }
     let vertices = mesh.positions.len();
     let loaded = incidence::Incidence::build(&mesh.triangles, vertices);
@@ -155,6 +172,7 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
     drop(inc);
     let parts = parts::Parts::build(&adj, &pos, &tris);
     drop(adj);
+    let solids = solids_from(&parts);
     let sampled = sample(&parts, params.samples_per_part);
     let k = params.rays_per_side.max(1) as usize;
     let scene = scene || params.scene;
@@ -215,9 +233,33 @@ pub fn orient_owned(mesh: Mesh, params: &OrientParams, scene: bool) -> (Mesh, Or
             triangles: tris,
             faces,
         },
+        solids,
         stats,
         t0.elapsed().as_secs_f64(),
     )
+}
+
+/// Per face, its part when the part is closed or nearly closed ([`parts::Part::nearly_closed`]).
+fn solids_from(parts: &parts::Parts) -> Solids {
+    let closed: Vec<bool> = parts.parts.iter().map(|p| p.nearly_closed()).collect();
+    Solids::new(
+        parts
+            .part_of
+            .iter()
+            .map(|&k| if closed[k as usize] { k } else { OPEN })
+            .collect(),
+    )
+}
+
+/// The closed parts of a mesh that is not oriented: its parts grown as orientation grows
+/// them.
+fn solids_of(mesh: &Mesh) -> Solids {
+    let Some(bounds) = mesh.bounds() else {
+        return Solids::default();
+    };
+    let pos = unit_frame(&mesh.positions, bounds);
+    let adj = adjacency::Adjacency::of(&pos, &mesh.triangles);
+    solids_from(&parts::Parts::build(&adj, &pos, &mesh.triangles))
 }
 
 /// The unit normal of every face (zero for a degenerate face).

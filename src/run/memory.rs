@@ -64,7 +64,8 @@ pub enum Fit {
     Over(String),
 }
 
-/// Bytes a shape holds whatever its rows: the normalised mesh, its pseudo-normals, the BVH
+/// Bytes a shape holds whatever its rows: the normalised mesh (with its faces' closed
+/// parts), its pseudo-normals, the BVH
 /// (global closest points), the octree and its plane index, and the column writers of its
 /// `columns` columns at zstd level `zstd_level` ([`writer_bytes`]: a page's compressed
 /// copy and zstd's context, which grows with the level; the open pages are counted with
@@ -80,7 +81,8 @@ pub fn fixed_bytes(
     (columns, zstd_level): (usize, i32),
 ) -> u64 {
     let v = 24 * positions.len() as u64;
-    let t = 12 * triangles.len() as u64 + normals.bytes();
+    // 12 bytes a triangle, and 4 for its closed part (`field::solids`).
+    let t = 16 * triangles.len() as u64 + normals.bytes();
     let b = bvh.map_or(0, |_| BVH_BYTES_PER_FACE * triangles.len() as u64);
     v + t + b + tree.bytes() + index.bytes() + writer_bytes(zstd_level) * columns as u64
 }

@@ -14,6 +14,7 @@ use crate::field::occupancy::Occupancy;
 use crate::field::octree::{self, OctreeError};
 use crate::field::query::QueryField;
 use crate::field::samples::{self, Measure};
+use crate::field::solids::Solids;
 use crate::geometry::bvh::ClosestBvh;
 use crate::geometry::pseudonormal::PseudoNormals;
 use crate::mesh::clean::{self, CleanError};
@@ -209,6 +210,8 @@ pub struct Labelled<L = label::Labels> {
     pub normalised: normalise::Normalised,
     /// Its pseudo-normals.
     pub normals: PseudoNormals,
+    /// The closed part of each of its faces, from orientation (for exact ties).
+    pub solids: Solids,
     /// Its octree.
     pub tree: octree::Octree,
     /// The labelled corners: one block ([`label::Labels`]) from [`label_mesh`], per-plane
@@ -234,6 +237,7 @@ pub fn label_mesh(
     Ok(Labelled {
         normalised: l.normalised,
         normals: l.normals,
+        solids: l.solids,
         tree: l.tree,
         labels: l.labels.concat(),
         faces: l.faces,
@@ -256,6 +260,7 @@ pub fn label_mesh_planes(
         triangles: &l.normalised.triangles,
         normals: &l.normals,
         bvh: bvh.as_ref(),
+        solids: Some(&l.solids),
     };
     let labels = label::label_planes(&l.tree, &surface, params.closest);
     let mut times = l.times;
@@ -263,6 +268,7 @@ pub fn label_mesh_planes(
     Ok(Labelled {
         normalised: l.normalised,
         normals: l.normals,
+        solids: l.solids,
         tree: l.tree,
         labels,
         faces: l.faces,
@@ -309,8 +315,8 @@ fn octree_cleaned(
     file: &str,
     limit: Option<&MemoryShare>,
 ) -> Result<(Labelled<()>, Option<ClosestBvh>), ProcessError> {
-    let (mesh, orient_stats, orient_s) =
-        crate::orient::orient_owned(mesh, &params.orientation, false);
+    let (mesh, solids, orient_stats, orient_s) =
+        crate::orient::orient_with_solids(mesh, &params.orientation, false);
     times.orient = orient_s;
     let t2 = Instant::now();
 
@@ -372,6 +378,7 @@ fn octree_cleaned(
     let l = Labelled {
         normalised: norm,
         normals,
+        solids,
         tree,
         labels: (),
         faces,
@@ -481,6 +488,7 @@ fn shape_rows(
                 triangles: &norm.triangles,
                 normals: &normals,
                 bvh: bvh.as_ref(),
+                solids: Some(&l.solids),
             };
             let rows = match encode {
                 Some(enc) => label_and_encode(&l.tree, &index, &surface, params, enc, shape)
@@ -502,6 +510,7 @@ fn shape_rows(
                 norm.triangles,
                 normals,
                 bvh,
+                l.solids,
                 params.closest,
             );
             let limit = *limit.expect("a limit when plane by plane");
@@ -683,6 +692,7 @@ pub fn sample_sets<L>(l: &Labelled<L>, params: &Params, shape_id: &str) -> Vec<s
         triangles,
         normals: &l.normals,
         bvh: Some(&bvh),
+        solids: Some(&l.solids),
     };
     let field = QueryField::new(&l.tree, &surface, params.closest);
     let m = Measure {
