@@ -647,15 +647,29 @@ fn soup_furniture_and_a_reversed_wall_are_repaired_in_a_room_and_an_open_corner(
         let bx = box_around(&reference);
         let want = labelled(&reference, depth, bx, OrientMode::None, true);
         let got = labelled(&variant, depth, bx, OrientMode::Visibility, true);
-        let same = label_agreement(&want.labels, &got.labels);
+        // Orientation's repair, measured with every exact tie to the lowest index (label
+        // semantics 2): the furniture's ties with the floor then resolve alike. With the
+        // tie rule they depend on which furniture parts are closed, and the reference
+        // (`--orient none`) keeps the models' double-sided faces, which are open.
+        let same = label_agreement(&labels_without_solids(&want), &labels_without_solids(&got));
+        let with_solids = label_agreement(&want.labels, &got.labels);
         let (air, n) = room_air_outside(&got, arch, floor, depth);
         eprintln!(
-            "open {open}: same {same:.5}, room air outside {air:.4} of {n}; {:?}",
+            "open {open}: same {same:.5} (with the tie rule {with_solids:.5}; closed faces \
+             {} of {} authored, {} of {} variant), room air outside {air:.4} of {n}; {:?}",
+            want.solids.closed_faces(),
+            want.normalised.triangles.len(),
+            got.solids.closed_faces(),
+            got.normalised.triangles.len(),
             got.orient
         );
         assert!(
             same >= 0.995,
             "open {open}: {same:.5} of signed corners agree"
+        );
+        assert!(
+            with_solids >= 0.99,
+            "open {open}: {with_solids:.5} of signed corners agree with the tie rule"
         );
     }
 }
@@ -1242,6 +1256,7 @@ fn furniture_on_floors_in_walls_stacked_and_turned_is_inside_down_to_the_contact
     // signed corners inside it must be inside (at least 99% each), the room air outside.
     let depth = 7u8;
     let (mut pieces_seen, mut kinds, mut semantics2_worst) = (0usize, [0usize; 5], 1.0f64);
+    let (mut worst, mut worst_air) = (1.0f64, 1.0f64);
     for seed in 0..12u64 {
         for variant in 0..3 {
             let (mesh, size, pieces) = furnished_room(seed + 500, variant == 2);
@@ -1268,7 +1283,9 @@ fn furniture_on_floors_in_walls_stacked_and_turned_is_inside_down_to_the_contact
             let at = format!("seed {seed}, variant {variant}");
             assert!(air > 1000, "{at}: {air} air corners");
             assert!(out > 0.99, "{at}: {out:.4} of {air} air corners outside");
+            worst_air = worst_air.min(out);
             for (k, &(n, share)) in boxes.iter().enumerate() {
+                worst = worst.min(share);
                 assert!(n >= 8, "{at}: piece {k} {:?} has {n} corners", pieces[k]);
                 assert!(
                     share >= 0.99,
@@ -1285,6 +1302,10 @@ fn furniture_on_floors_in_walls_stacked_and_turned_is_inside_down_to_the_contact
             pieces_seen += pieces.len();
         }
     }
+    eprintln!(
+        "{pieces_seen} pieces {kinds:?}: worst piece {worst:.4} inside (semantics 2: \
+         {semantics2_worst:.4}), worst room air {worst_air:.4} outside"
+    );
     // Every kind of piece was there, and the rule was needed: the lowest-index rule loses
     // a piece's bottom layer.
     assert!(

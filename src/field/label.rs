@@ -259,6 +259,9 @@ impl Surface<'_> {
         {
             let (q, d2, _) = self.closest(p, members[0]);
             let won = self.sign(p, d2, members[0], q, certified[0].unwrap());
+            if !self.parts_differ(members) {
+                return won;
+            }
             let tied: Vec<(u32, Feature)> = members
                 .iter()
                 .zip(&certified)
@@ -267,7 +270,9 @@ impl Surface<'_> {
             return self.solid_tie(p, won, &tied);
         }
         let mut best: Option<(u32, ExactDistance)> = None;
-        // The members at exactly the best's distance (the best first), ascending.
+        // The members at exactly the best's distance (the best first), ascending; kept
+        // only when they may lie on different parts.
+        let track = self.parts_differ(members);
         let mut tied: Vec<(u32, Feature)> = Vec::new();
         for (&t, feature) in members.iter().zip(certified) {
             let [a, b, c] = corners(t);
@@ -286,18 +291,34 @@ impl Surface<'_> {
             };
             match order {
                 std::cmp::Ordering::Less => {
-                    tied.clear();
-                    tied.push((t, exact.feature));
+                    if track {
+                        tied.clear();
+                        tied.push((t, exact.feature));
+                    }
                     best = Some((t, exact));
                 }
-                std::cmp::Ordering::Equal => tied.push((t, exact.feature)),
-                std::cmp::Ordering::Greater => {}
+                std::cmp::Ordering::Equal if track => tied.push((t, exact.feature)),
+                _ => {}
             }
         }
         let (t, exact) = best.expect("the closest candidate is within reach");
         let (q, d2, _) = self.closest(p, t);
         let won = self.sign(p, d2, t, q, exact.feature);
-        self.solid_tie(p, won, &tied)
+        if track {
+            self.solid_tie(p, won, &tied)
+        } else {
+            won
+        }
+    }
+
+    /// True when `members` (ascending) do not all lie on one part, or all on sheets: only
+    /// then can [`Surface::solid_tie`] change anything. Reads no geometry.
+    #[inline]
+    fn parts_differ(&self, members: &[u32]) -> bool {
+        self.solids.is_some_and(|solids| {
+            let own = solids.part(members[0]);
+            members[1..].iter().any(|&t| solids.part(t) != own)
+        })
     }
 
     /// The tie rule of label semantics 3. `won` is the lowest-index candidate of `tied`
