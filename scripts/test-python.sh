@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# Trainer-side tests: builds the release binary, prepares a cached venv with pip, installs the
-# package twice (with the native module gen_dataset._native, and without Rust: the reader
-# alone), runs pytest on python/tests (the tests generate their small datasets with that
-# binary; tests/test_label.py compares gen_dataset.label with it).
+# Trainer-side tests: builds the release binary and the wheel a PyPI user installs
+# (scripts/build-wheel.sh: the reader, gen_dataset._native and the gen-dataset command), prepares
+# a cached venv with pip, installs the wheel into a scratch folder and the package from source
+# without Rust (the reader alone), and runs pytest on python/tests against them (the tests
+# generate their small datasets with that binary; tests/test_label.py compares gen_dataset.label
+# with it; tests/test_wheel.py installs the wheel into a fresh venv with no Rust on PATH and runs
+# its gen-dataset command and gen_dataset.label; tests/test_sample_items.py runs python/README's
+# snippets).
 #
 # Environment:
-#   GEN_DATASET_CACHE   where the venv lives [${XDG_CACHE_HOME:-~/.cache}/gen-dataset]
+#   GEN_DATASET_CACHE   where the venvs live [${XDG_CACHE_HOME:-~/.cache}/gen-dataset]
 #   GEN_DATASET_TORCH   1: also pip-install torch into the venv (several GB of CUDA wheels from
 #                       PyPI, ~10 min here); 0: hide torch; unset: use torch if the venv has it
 #   PYTHON              the interpreter the venv is made from [python3]
@@ -61,19 +65,29 @@ esac
 # Test the package as pip installs it (not the source folder): a packaging mistake fails here.
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/gen-dataset-pytest.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
-echo "== pip install ./python into a scratch folder (builds the native module gen_dataset._native)"
-"$VPY" -m pip install --quiet --no-deps --no-build-isolation --target "$WORK/site" ./python
+echo "== scripts/build-wheel.sh (the manylinux wheel; compiles only the extension crate after the build above)"
+WHEEL=$(scripts/build-wheel.sh | tail -n 1)
+case $WHEEL in /*) ;; *) WHEEL=$ROOT/$WHEEL ;; esac
+cp "$WHEEL" "$WORK/"
+export GEN_DATASET_WHEEL=$WORK/$(basename "$WHEEL")
+echo "== pip install $(basename "$WHEEL") into a scratch folder"
+"$VPY" -m pip install --quiet --no-deps --target "$WORK/site" "$GEN_DATASET_WHEEL"
 ls "$WORK"/site/gen_dataset/_native*.so >/dev/null 2>&1 || {
-    echo "test-python: pip install ./python did not build gen_dataset._native (is cargo on PATH?)" >&2
+    echo "test-python: the wheel has no gen_dataset._native" >&2
     exit 1
 }
-rm -rf python/build python/*.egg-info   # else the next install would reuse the module built
-# The same without Rust (no rustc or cargo on PATH): the reader alone, as a trainer installs it.
+# The same from source without Rust (no rustc or cargo on PATH): the reader alone, as a trainer
+# installs it from a checkout, and setup.py says so on the console although pip is --quiet.
 NORUST_PATH=$(echo "$PATH" | tr ':' '\n' | while read -r d; do
     [ -n "$d" ] && [ ! -x "$d/rustc" ] && [ ! -x "$d/cargo" ] && printf '%s:' "$d"; done)
 echo "== pip install ./python without Rust on PATH (the reader alone)"
 PATH=${NORUST_PATH%:} "$VPY" -m pip install --quiet --no-deps --no-build-isolation \
-    --target "$WORK/site-reader" ./python
+    --target "$WORK/site-reader" ./python 2>"$WORK/reader.err"
+cat "$WORK/reader.err" >&2
+grep -q "no cargo on PATH: installing the reader alone" "$WORK/reader.err" || {
+    echo "test-python: pip install without Rust did not say it installs the reader alone" >&2
+    exit 1
+}
 if ls "$WORK"/site-reader/gen_dataset/_native*.so >/dev/null 2>&1; then
     echo "test-python: the install without Rust still has gen_dataset._native" >&2
     exit 1
