@@ -8,7 +8,8 @@ The metadata is in pyproject.toml; this file holds what a declaration cannot say
   Without cargo, or with ``GEN_DATASET_NO_RUST=1``, the reader alone is installed.
 - Either way one line says so on the console, also under pip, which hides a build's output
   unless ``-v`` is given or the build fails: the line goes to the stderr of the process that
-  started the build (pip, ``python -m build``, uv) when that is not already ours.
+  started the build (pip, ``python -m build``, uv) when that is not already ours and is a
+  terminal, a pipe or a file opened for appending (else to /dev/tty when there is one).
 - The ``build/`` folder is emptied before each build, so a module compiled by an earlier build
   never ships in a wheel built without Rust.
 
@@ -17,6 +18,7 @@ scripts/build-wheel.sh makes the wheel a PyPI user installs (manylinux, stripped
 
 import os
 import shutil
+import stat
 import sys
 from pathlib import Path
 
@@ -33,15 +35,31 @@ def say(message):
     line = f"gen-dataset: {message}\n"
     sys.stderr.write(line)
     sys.stderr.flush()
-    for path in (f"/proc/{os.getppid()}/fd/2", "/dev/tty"):
+    parent = os.getppid()
+    for path in (f"/proc/{parent}/fd/2", "/dev/tty"):
         try:
-            with open(path, "w") as out:
-                if os.path.samestat(os.fstat(out.fileno()), os.fstat(sys.stderr.fileno())):
-                    return   # the same file as ours: already shown
+            st = os.stat(path)
+            if os.path.samestat(st, os.fstat(sys.stderr.fileno())):
+                return   # the same file as ours: already shown
+            if stat.S_ISREG(st.st_mode) and not parent_appends(parent):
+                continue   # a log file written at the parent's own offset: ours would clash
+            with open(path, "a") as out:
                 out.write(line)
-                return
+            return
         except OSError:
             continue
+
+
+def parent_appends(pid):
+    """Whether the parent's stderr was opened for appending (``2>>log``): then lines written
+    through another opening land after its own, never over them."""
+    try:
+        for entry in Path(f"/proc/{pid}/fdinfo/2").read_text().splitlines():
+            if entry.startswith("flags:"):
+                return bool(int(entry.split()[1], 8) & os.O_APPEND)
+    except (OSError, ValueError):
+        pass
+    return False
 
 
 def rust_parts():

@@ -45,7 +45,7 @@ case $raw in *-abi3-*) ;; *) echo "build-wheel: $raw is not an abi3 wheel with t
 echo "== auditwheel repair --strip (the manylinux tag)"
 mkdir -p dist
 rm -f dist/gen_dataset-*.whl
-"$TOOLS/bin/auditwheel" repair --strip -w dist "$raw" >/dev/null
+PATH=$TOOLS/bin:$PATH "$TOOLS/bin/auditwheel" repair --strip -w dist "$raw" >/dev/null   # patchelf is in the venv
 wheel=$(ls dist/gen_dataset-*.whl)
 for member in gen_dataset/_native.abi3.so "gen_dataset-*.data/scripts/gen-dataset"; do
     "$TOOLS/bin/python" - "$wheel" "$member" <<'EOF' || exit 1

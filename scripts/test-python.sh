@@ -82,8 +82,7 @@ NORUST_PATH=$(echo "$PATH" | tr ':' '\n' | while read -r d; do
     [ -n "$d" ] && [ ! -x "$d/rustc" ] && [ ! -x "$d/cargo" ] && printf '%s:' "$d"; done)
 echo "== pip install ./python without Rust on PATH (the reader alone)"
 PATH=${NORUST_PATH%:} "$VPY" -m pip install --quiet --no-deps --no-build-isolation \
-    --target "$WORK/site-reader" ./python 2>"$WORK/reader.err"
-cat "$WORK/reader.err" >&2
+    --target "$WORK/site-reader" ./python 2>&1 | tee "$WORK/reader.err"   # a pipe, as a console
 grep -q "no cargo on PATH: installing the reader alone" "$WORK/reader.err" || {
     echo "test-python: pip install without Rust did not say it installs the reader alone" >&2
     exit 1
