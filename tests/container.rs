@@ -497,8 +497,7 @@ fn the_reader_stage_installs_the_reader_alone_from_its_context() {
         pip.contains(&format!("pip install --no-cache-dir {dest}")),
         "{pip}"
     );
-    // No Rust in this stage: the extension gen_dataset._native must be optional, so that
-    // setuptools-rust leaves it out instead of failing the install.
+    // No Rust in this stage: setup.py must leave the Rust parts out instead of failing.
     assert!(!r.image.contains("rust") && !pip.contains("cargo") && !pip.contains("rustup"));
     let ctx = tempfile::tempdir().unwrap();
     assemble(r, ctx.path());
@@ -519,16 +518,9 @@ fn the_reader_stage_installs_the_reader_alone_from_its_context() {
             "package {p} copied"
         );
     }
-    for ext in pyproject["tool"]["setuptools-rust"]["ext-modules"]
-        .as_array()
-        .unwrap()
-    {
-        assert_eq!(
-            ext.get("optional").and_then(|o| o.as_bool()),
-            Some(true),
-            "{ext}"
-        );
-    }
+    // python/setup.py builds the Rust parts only where cargo and the crate's sources are
+    // there (issue 40), so this copy without either installs the reader alone.
+    assert!(python.join("setup.py").is_file(), "setup.py copied");
     pip_install_without_rust(&python);
 }
 
@@ -574,6 +566,11 @@ fn pip_install_without_rust(python: &Path) {
         .map(|e| e.path())
         .collect();
     assert!(native.is_empty(), "built without Rust, yet {native:?}");
+    // said on the console although pip is --quiet (python/setup.py writes to pip's stderr)
+    assert!(
+        said.contains("installing the reader alone"),
+        "pip install without Rust did not say so: {said}"
+    );
 }
 
 #[test]

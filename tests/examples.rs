@@ -43,6 +43,10 @@ const NOT_RUN: &[(&str, &str)] = &[
         "the Python reader's tests: scripts/test.sh and .ci/run run them",
     ),
     (
+        "scripts/build-wheel.sh",
+        "builds the wheel (cargo and auditwheel); scripts/test-python.sh runs it and tests the wheel",
+    ),
+    (
         "scripts/bench/",
         "a benchmark: minutes and a cached Python venv; its numbers are in docs/PERFORMANCE.md",
     ),

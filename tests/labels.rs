@@ -9,8 +9,9 @@ use gen_dataset::geometry::pseudonormal::PseudoNormals;
 use gen_dataset::mesh::Mesh;
 use gen_dataset::mesh::procedural;
 use gen_dataset::run::process::Labelled;
+use glam::DVec3;
 use rayon::prelude::*;
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// Checks a closed shape: signs against the winding number, |sdf| against the brute-force
 /// local distance, nulls at least one cell from the surface. Returns the number of signed
@@ -21,6 +22,7 @@ fn check_closed(mesh: &Mesh, depth: u8) -> usize {
     let tris = &l.normalised.triangles;
     let h = 1.0 / (1u64 << depth) as f64;
     let cells = brute_cells(pos, tris, depth);
+    let near = box_buckets(pos, tris, depth);
     let rows: Vec<usize> = (0..l.labels.len()).collect();
     let checked: usize = rows
         .par_iter()
@@ -35,7 +37,7 @@ fn check_closed(mesh: &Mesh, depth: u8) -> usize {
                     brute_local_distance(c, &cells, pos, tris, depth).is_none(),
                     "null corner {c:?} touches a surface cell"
                 );
-                let d = mesh_distance(p, pos, tris);
+                let d = near_distance(c, &near, pos, tris, depth);
                 assert!(d >= h * (1.0 - 1e-9), "null corner {c:?} is {d} from the surface (cell {h})");
                 return 0;
             }
@@ -76,6 +78,60 @@ fn closed_torus_signs_distances_and_nulls() {
 #[test]
 fn closed_spot_signs_distances_and_nulls() {
     check_closed(&load_fixture("classic/spot_triangulated.obj"), 7);
+}
+
+/// Each triangle under every finest cell its bounding box overlaps, widened by a cell on each
+/// side (boxes only: no octree code and no triangle-box test).
+fn box_buckets(pos: &[DVec3], tris: &[[u32; 3]], depth: u8) -> HashMap<[u32; 3], Vec<u32>> {
+    let n = 1i64 << depth;
+    let h = 1.0 / n as f64;
+    let mut map: HashMap<[u32; 3], Vec<u32>> = HashMap::new();
+    for (ti, t) in tris.iter().enumerate() {
+        let [a, b, c] = t.map(|v| pos[v as usize]);
+        let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+        let range = |l: f64, u: f64| {
+            let s = (((l + 0.5) / h).floor() as i64 - 1).clamp(0, n - 1) as u32;
+            let e = (((u + 0.5) / h).floor() as i64 + 1).clamp(0, n - 1) as u32;
+            s..=e
+        };
+        for k in range(lo.z, hi.z) {
+            for j in range(lo.y, hi.y) {
+                for i in range(lo.x, hi.x) {
+                    map.entry([i, j, k]).or_default().push(ti as u32);
+                }
+            }
+        }
+    }
+    map
+}
+
+/// The distance from corner `c` to the mesh when it is under one cell (`mesh_distance` by
+/// brute force, on fewer triangles), else at least one cell (infinity when no box is near).
+/// A point of a triangle closer than a cell lies in one of the eight cells around the corner,
+/// so that triangle is in their [`box_buckets`]: the ones skipped are farther than a cell.
+/// (The brute force over every triangle took most of the closed-shape tests' time: most
+/// corners are null.)
+fn near_distance(
+    c: [u32; 3],
+    buckets: &HashMap<[u32; 3], Vec<u32>>,
+    pos: &[DVec3],
+    tris: &[[u32; 3]],
+    depth: u8,
+) -> f64 {
+    let p = lattice_point(c[0], c[1], c[2], depth);
+    let mut best = f64::INFINITY;
+    for d in 0..8u32 {
+        let off = [d & 1, (d >> 1) & 1, (d >> 2) & 1];
+        if (0..3).any(|a| c[a] < off[a]) {
+            continue;
+        }
+        let cell = [c[0] - off[0], c[1] - off[1], c[2] - off[2]];
+        for &t in buckets.get(&cell).map_or(&[][..], Vec::as_slice) {
+            let [a, b, cc] = tris[t as usize].map(|v| pos[v as usize]);
+            best = best.min(gen_dataset::geometry::closest_point_on_triangle(p, a, b, cc).1);
+        }
+    }
+    best.sqrt()
 }
 
 /// No signed corner farther than √3 cells from the surface, and null corners on both
