@@ -1,6 +1,6 @@
 //! Geometry: exact predicates and queries on triangles in `f64` (closest point, triangle-box
-//! overlap), the BVHs over a mesh's triangles, angle-weighted pseudo-normals, and the
-//! triangles of a box.
+//! overlap), the BVHs over a mesh's triangles, angle-weighted pseudo-normals, the
+//! triangles of a box, and the generalised winding number.
 //!
 //! The lowest part: it imports no other part of the crate.
 
@@ -12,6 +12,7 @@ pub mod point_triangle;
 pub mod pseudonormal;
 pub mod tri_box;
 pub mod vertices;
+pub mod winding;
 
 pub use boxes::{box_corner, box_triangles};
 pub use point_triangle::{ExactDistance, Feature, certified_feature, closest_point_on_triangle};

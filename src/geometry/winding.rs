@@ -1,0 +1,386 @@
+//! The generalised winding number of a triangle mesh (Jacobson, Kavan and Sorkine-Hornung
+//! 2013), evaluated hierarchically as in Barill et al. 2018 ("Fast winding numbers for
+//! soups and clouds"): the exact solid angle of every triangle near the query, a dipole for
+//! every node of the tree far from it.
+//!
+//! `w(q) = (1 / 4π) Σ Ω_t(q)`, with `Ω_t` the signed solid angle of triangle `t` seen from
+//! `q` (Van Oosterom and Strackee), positive when `q` is on the side the triangle's normal
+//! (right-hand rule) points away from. On a closed, consistently oriented mesh `w` is the
+//! number of times the surface winds around `q` (1 inside an outward mesh, 0 outside);
+//! on a soup or a mesh with small holes it stays close to those integers away from the
+//! gaps.
+//!
+//! The tree: triangles sorted by the Morton code of their centroid (ties by index), split
+//! top-down at the highest differing bit of the codes in a range (at the middle of a range
+//! of equal codes), leaves of at most [`LEAF`] triangles. It is built here and not taken
+//! from obvhs: obvhs builds in parallel with unstable sorts, so its tree (and with it the
+//! far-field approximation) could depend on the thread count, and the values must not.
+//! Each node keeps its area vector `N = Σ a_t` (`a_t` half the cross product of two edges),
+//! its area-weighted centroid `c`, and the radius `r` of the ball around `c` that holds its
+//! bounding box. A node with `|q - c| > β r` ([`BETA`]) counts as the dipole
+//! `N · (c - q) / |c - q|^3`; otherwise its children (its triangles, exactly) are visited.
+//! The error is a few hundredths at worst (0.024 at the centre of a 2300-face sphere, where
+//! every node is seen at its largest angle; the unit tests bound it), far below the half
+//! that rounding the winding number tolerates. Barill et al.'s next term (the first moment
+//! of each node) was tried and made that error larger (0.066): on a curved patch the terms
+//! alternate, so it is left out.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Accuracy parameter: a node is far when the query is farther than `BETA` times its radius
+/// from its centroid (Barill et al. use 2).
+pub const BETA: f64 = 2.0;
+
+/// Triangles per leaf, at most.
+pub const LEAF: usize = 8;
+
+/// One node of the tree.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// Area-weighted centroid of its triangles.
+    centre: DVec3,
+    /// Sum of its triangles' area vectors.
+    normal: DVec3,
+    /// `(BETA r)^2`: the query is far beyond this squared distance from `centre`.
+    far2: f64,
+    /// A leaf: its triangles are `order[first..first + count]`; otherwise its children are
+    /// nodes `first` and `count`.
+    first: u32,
+    count: u32,
+    leaf: bool,
+}
+
+/// The winding number tree of one mesh.
+pub struct WindingTree {
+    nodes: Vec<Node>,
+    /// The triangles in leaf order.
+    faces: Vec<[u32; 3]>,
+}
+
+/// What a node's build returns to its parent: index, area vector, area, area-weighted
+/// centroid sum, box.
+type Built = (u32, DVec3, f64, DVec3, (DVec3, DVec3));
+
+impl WindingTree {
+    /// The tree of `triangles` over `positions`.
+    pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
+        let centroid = |t: &[u32; 3]| {
+            let [a, b, c] = crate::geometry::vertices(positions, *t);
+            (a + b + c) / 3.0
+        };
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for t in triangles {
+            let c = centroid(t);
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+        let scale = (hi - lo).max_element();
+        let scale = if scale > 0.0 { 2097151.0 / scale } else { 0.0 };
+        let mut keyed: Vec<(u64, u32)> = triangles
+            .par_iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let q = ((centroid(t) - lo) * scale).clamp(DVec3::ZERO, DVec3::splat(2097151.0));
+                let code = spread(q.x as u64) | spread(q.y as u64) << 1 | spread(q.z as u64) << 2;
+                (code, i as u32)
+            })
+            .collect();
+        // Unique keys (the index breaks ties): the order does not depend on the sort.
+        keyed.par_sort_unstable();
+        let codes: Vec<u64> = keyed.iter().map(|k| k.0).collect();
+        let faces: Vec<[u32; 3]> = keyed.iter().map(|k| triangles[k.1 as usize]).collect();
+        drop(keyed);
+        let mut tree = WindingTree {
+            nodes: Vec::with_capacity(2 * faces.len() / LEAF + 1),
+            faces,
+        };
+        if !tree.faces.is_empty() {
+            tree.node(positions, &codes, 0, codes.len());
+        }
+        tree
+    }
+
+    /// Builds the node over sorted triangles `start..end` (and its subtree).
+    fn node(&mut self, positions: &[DVec3], codes: &[u64], start: usize, end: usize) -> Built {
+        let at = self.nodes.len() as u32;
+        self.nodes.push(Node {
+            centre: DVec3::ZERO,
+            normal: DVec3::ZERO,
+            far2: 0.0,
+            first: start as u32,
+            count: (end - start) as u32,
+            leaf: true,
+        });
+        let (normal, area, weighted, (lo, hi)) = if end - start <= LEAF {
+            leaf_sums(positions, &self.faces[start..end])
+        } else {
+            let mid = split(codes, start, end);
+            let l = self.node(positions, codes, start, mid);
+            let r = self.node(positions, codes, mid, end);
+            let n = &mut self.nodes[at as usize];
+            (n.first, n.count, n.leaf) = (l.0, r.0, false);
+            (
+                l.1 + r.1,
+                l.2 + r.2,
+                l.3 + r.3,
+                (l.4.0.min(r.4.0), l.4.1.max(r.4.1)),
+            )
+        };
+        let centre = if area > 0.0 {
+            (weighted / area).clamp(lo, hi)
+        } else {
+            0.5 * (lo + hi)
+        };
+        let radius = (centre - lo).max(hi - centre).length();
+        let n = &mut self.nodes[at as usize];
+        n.centre = centre;
+        n.normal = normal;
+        n.far2 = (BETA * radius).powi(2);
+        (at, normal, area, weighted, (lo, hi))
+    }
+
+    /// The winding number at `q`: exact near, dipoles far (module docs).
+    pub fn winding(&self, q: DVec3, positions: &[DVec3]) -> f64 {
+        if self.nodes.is_empty() {
+            return 0.0;
+        }
+        let mut sum = 0.0;
+        let mut stack = [0u32; 128];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let n = &self.nodes[stack[top] as usize];
+            let d = n.centre - q;
+            let d2 = d.length_squared();
+            if d2 > n.far2 {
+                sum += n.normal.dot(d) / (d2 * d2.sqrt());
+            } else if n.leaf {
+                for t in &self.faces[n.first as usize..(n.first + n.count) as usize] {
+                    let [a, b, c] = crate::geometry::vertices(positions, *t);
+                    sum += solid_angle(a - q, b - q, c - q);
+                }
+            } else if top + 2 <= stack.len() {
+                stack[top] = n.first;
+                stack[top + 1] = n.count;
+                top += 2;
+            } else {
+                // Deeper than the stack (never for codes of 63 bits and leaves of 8): the
+                // subtree exactly.
+                sum += self.exact_below(n, q, positions);
+            }
+        }
+        sum / (4.0 * std::f64::consts::PI)
+    }
+
+    /// The exact solid angle of every triangle below `n`.
+    fn exact_below(&self, n: &Node, q: DVec3, positions: &[DVec3]) -> f64 {
+        if n.leaf {
+            return self.faces[n.first as usize..(n.first + n.count) as usize]
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = crate::geometry::vertices(positions, *t);
+                    solid_angle(a - q, b - q, c - q)
+                })
+                .sum();
+        }
+        let (l, r) = (&self.nodes[n.first as usize], &self.nodes[n.count as usize]);
+        self.exact_below(l, q, positions) + self.exact_below(r, q, positions)
+    }
+}
+
+/// The exact winding number at `q`: every triangle's solid angle, summed in order.
+pub fn winding_exact(q: DVec3, positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
+    let sum: f64 = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = crate::geometry::vertices(positions, *t);
+            solid_angle(a - q, b - q, c - q)
+        })
+        .sum();
+    sum / (4.0 * std::f64::consts::PI)
+}
+
+/// The signed solid angle of the triangle `(a, b, c)` (positions relative to the viewer):
+/// `2 atan2(a · (b × c), |a||b||c| + (a · b)|c| + (b · c)|a| + (c · a)|b|)`, zero for a
+/// viewer on the triangle's plane.
+#[inline]
+pub fn solid_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let det = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    2.0 * det.atan2(den)
+}
+
+/// Area vector, area, area-weighted centroid sum and box of a leaf's triangles.
+fn leaf_sums(positions: &[DVec3], faces: &[[u32; 3]]) -> (DVec3, f64, DVec3, (DVec3, DVec3)) {
+    let mut normal = DVec3::ZERO;
+    let mut area = 0.0;
+    let mut weighted = DVec3::ZERO;
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for t in faces {
+        let [a, b, c] = crate::geometry::vertices(positions, *t);
+        let n = 0.5 * (b - a).cross(c - a);
+        let s = n.length();
+        normal += n;
+        area += s;
+        weighted += s * (a + b + c) / 3.0;
+        lo = lo.min(a).min(b).min(c);
+        hi = hi.max(a).max(b).max(c);
+    }
+    (normal, area, weighted, (lo, hi))
+}
+
+/// Where the sorted range `start..end` (more than [`LEAF`] codes) splits: at the first
+/// code with the highest bit in which the range's first and last codes differ, or in the
+/// middle when they are equal (or the split would leave a side empty).
+fn split(codes: &[u64], start: usize, end: usize) -> usize {
+    let (first, last) = (codes[start], codes[end - 1]);
+    let mid = start + (end - start) / 2;
+    if first == last {
+        return mid;
+    }
+    let bit = 63 - (first ^ last).leading_zeros();
+    let prefix = first >> bit;
+    let at = start + codes[start..end].partition_point(|c| c >> bit == prefix);
+    if at == start || at == end { mid } else { at }
+}
+
+/// The 21 low bits of `x` spread to every third bit.
+#[inline]
+fn spread(x: u64) -> u64 {
+    let mut x = x & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f00000000ffff;
+    x = (x | x << 16) & 0x1f0000ff0000ff;
+    x = (x | x << 8) & 0x100f00f00f00f00f;
+    x = (x | x << 4) & 0x10c30c30c30c30c3;
+    x = (x | x << 2) & 0x1249249249249249;
+    x
+}
+
+#[cfg(test)]
+pub(super) mod tests {
+    use super::*;
+
+    /// A UV sphere of radius `r` around `c`, outward: `n` rings of `2 n` segments.
+    pub(super) fn sphere(r: f64, c: DVec3, n: u32) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let mut p = vec![c + DVec3::new(0.0, 0.0, r)];
+        for i in 1..n {
+            let th = std::f64::consts::PI * i as f64 / n as f64;
+            for j in 0..2 * n {
+                let ph = std::f64::consts::PI * j as f64 / n as f64;
+                p.push(c + r * DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()));
+            }
+        }
+        p.push(c - DVec3::new(0.0, 0.0, r));
+        let (m, south) = (2 * n, p.len() as u32 - 1);
+        let at = |i: u32, j: u32| 1 + (i - 1) * m + j % m;
+        let mut t = Vec::new();
+        for j in 0..m {
+            t.push([0, at(1, j), at(1, j + 1)]);
+            t.push([south, at(n - 1, j + 1), at(n - 1, j)]);
+        }
+        for i in 1..n - 1 {
+            for j in 0..m {
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        (p, t)
+    }
+
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    #[test]
+    fn one_inside_a_closed_sphere_zero_outside_a_half_on_an_open_half() {
+        let (p, t) = sphere(0.3, DVec3::ZERO, 24);
+        let tree = WindingTree::build(&p, &t);
+        for q in [
+            DVec3::ZERO,
+            DVec3::new(0.1, -0.2, 0.05),
+            DVec3::new(0.0, 0.0, 0.28),
+        ] {
+            let w = tree.winding(q, &p);
+            assert!((w - 1.0).abs() < 0.03, "inside at {q}: {w}");
+            assert!((winding_exact(q, &p, &t) - 1.0).abs() < 1e-9);
+        }
+        for q in [
+            DVec3::new(0.4, 0.0, 0.0),
+            DVec3::splat(0.3),
+            DVec3::new(0.0, 0.0, -2.0),
+        ] {
+            let w = tree.winding(q, &p);
+            assert!(w.abs() < 0.03, "outside at {q}: {w}");
+        }
+        // Reversed faces: -1 inside.
+        let flipped: Vec<[u32; 3]> = t.iter().map(|f| [f[0], f[2], f[1]]).collect();
+        let w = WindingTree::build(&p, &flipped).winding(DVec3::ZERO, &p);
+        assert!((w + 1.0).abs() < 0.03, "{w}");
+        // The upper half only (the faces above the equator): a half at the centre.
+        let upper: Vec<[u32; 3]> = t
+            .iter()
+            .copied()
+            .filter(|f| f.iter().map(|&v| p[v as usize].z).sum::<f64>() > 0.0)
+            .collect();
+        let w = WindingTree::build(&p, &upper).winding(DVec3::ZERO, &p);
+        assert!((w - 0.5).abs() < 0.03, "{w}");
+        // Two nested outward spheres: 2 inside both (each shell off by up to 0.03), 1
+        // between them.
+        let (p2, t2) = sphere(0.15, DVec3::ZERO, 16);
+        let base = p.len() as u32;
+        let mut pp = p.clone();
+        pp.extend(p2);
+        let mut tt = t.clone();
+        tt.extend(t2.iter().map(|f| f.map(|v| v + base)));
+        let tree = WindingTree::build(&pp, &tt);
+        assert!((tree.winding(DVec3::ZERO, &pp) - 2.0).abs() < 0.06);
+        assert!((tree.winding(DVec3::new(0.22, 0.0, 0.0), &pp) - 1.0).abs() < 0.03);
+    }
+
+    #[test]
+    fn the_far_field_stays_near_the_exact_sum() {
+        let (p, t) = sphere(0.3, DVec3::new(0.05, 0.0, -0.02), 40);
+        // Drop a few faces, so the sum is not an integer anywhere.
+        let t: Vec<[u32; 3]> = t
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % 97 != 5)
+            .map(|x| x.1)
+            .collect();
+        let tree = WindingTree::build(&p, &t);
+        let mut r = uniform(11);
+        let (mut worst, mut far_used) = (0.0f64, 0);
+        for _ in 0..2000 {
+            let q = DVec3::new(r(), r(), r()) * 0.9;
+            let (a, e) = (tree.winding(q, &p), winding_exact(q, &p, &t));
+            worst = worst.max((a - e).abs());
+            far_used += usize::from(a != e);
+        }
+        assert!(worst < 0.05, "largest error {worst}");
+        assert!(
+            far_used > 1000,
+            "the far field was used at {far_used} points"
+        );
+    }
+
+    #[test]
+    fn the_tree_does_not_depend_on_the_thread_count() {
+        let (p, t) = sphere(0.3, DVec3::ZERO, 30);
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let a = one.install(|| WindingTree::build(&p, &t));
+        let b = WindingTree::build(&p, &t);
+        assert_eq!(a.faces, b.faces);
+        let q = DVec3::new(0.31, 0.01, 0.0);
+        assert_eq!(a.winding(q, &p).to_bits(), b.winding(q, &p).to_bits());
+    }
+}
