@@ -8,7 +8,7 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use gen_dataset::dataset::params::Params;
 use gen_dataset::field::label::Surface;
-use gen_dataset::field::occupancy::Occupancy;
+use gen_dataset::field::inside::InsideTest;
 use gen_dataset::field::query::{QueryField, Scratch};
 use gen_dataset::field::samples::{self, Measure, SampleSpec};
 use gen_dataset::geometry::bvh::ClosestBvh;
@@ -51,7 +51,7 @@ fn benches(c: &mut Criterion) {
         );
         let (pos, tri) = (&l.normalised.positions, &l.normalised.triangles);
         let bvh = ClosestBvh::build(pos, tri);
-        let occ = Occupancy::build(pos, tri).expect("spot is closed");
+        let occ = InsideTest::build(pos, tri).expect("spot is closed");
         let surface = Surface {
             positions: pos,
             triangles: tri,
@@ -74,7 +74,7 @@ fn benches(c: &mut Criterion) {
         g.bench_with_input(
             BenchmarkId::new("build_bvh_and_inside", faces),
             &faces,
-            |b, _| b.iter(|| (ClosestBvh::build(pos, tri), Occupancy::build(pos, tri))),
+            |b, _| b.iter(|| (ClosestBvh::build(pos, tri), InsideTest::build(pos, tri))),
         );
         g.bench_with_input(BenchmarkId::new("measure_100k", faces), &faces, |b, _| {
             b.iter(|| samples::measure_set(&spec, points.clone(), None, &m))

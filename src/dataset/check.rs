@@ -34,7 +34,8 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 /// Schema versions this checker understands.
-pub const SUPPORTED_SCHEMAS: [&str; 4] = ["1.0.0", "1.1.0", "1.2.0", schema::SCHEMA_VERSION];
+pub const SUPPORTED_SCHEMAS: [&str; 5] =
+    ["1.0.0", "1.1.0", "1.2.0", "1.3.0", schema::SCHEMA_VERSION];
 
 /// The kind of a problem (stable names, used in `--json`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]

@@ -13,7 +13,8 @@
 //! the set's shares); labels in {0, 1, 2}, `sdf` NaN iff null and of the label's sign;
 //! `udf >= 0`, and `|sdf| >= udf` (the local closest point is searched among a subset of
 //! the mesh); a point outside the cube is null; occupancy 0 or 1, or null for every row
-//! of the shape.
+//! of the shape; the shapes table's `occupancy_method` (schema 1.4.0 on) is `parity` or
+//! `winding` when the shape's samples have an occupancy and null when they have none.
 //!
 //! With the meshes ([`MeshSource`]; `gen-dataset check` rebuilds each shape from its
 //! recorded source): a surface point lies within `1e-6 * max(1, 2 |p|_inf)` of the mesh.
@@ -21,10 +22,14 @@
 //! (5.2e-8 in the cube) and the `f64` arithmetic adds far less, so the tolerance is ten
 //! times the rounding; a point off by more is not on the mesh. An unsigned distance
 //! equals the distance to the mesh within `1e-7 + 1e-6 * d` (its `f32` rounding is
-//! `6e-8 * d`). Occupancy is null iff the mesh is open, and otherwise equals the inside
-//! test at the stored point. The rebuilt mesh is the cleaned one before orientation;
-//! orientation only flips faces and removes coincident pairs of opposite winding, which
-//! changes no distance, no closedness and no crossing parity.
+//! `6e-8 * d`). Occupancy is decided again on the rebuilt mesh by
+//! [`InsideTest::build`] (ray parity on a closed mesh, else the winding number where its
+//! probes decide it, else nothing): the rows have an occupancy iff it decides, the recorded
+//! `occupancy_method` is the one it used, and every row's occupancy equals its inside test
+//! at the stored point. The rebuilt mesh is the cleaned, oriented one the samples stage
+//! measured ([`MeshSource`]): the winding number needs the orientation (a soup's faces
+//! point every way before it), and orientation and the winding tree are deterministic, so
+//! the winding numbers are those of the run, bit for bit.
 
 use crate::dataset::check::{Kind, Report, SUPPORTED_SCHEMAS, Tally};
 use crate::dataset::manifest::{self, Manifest};
@@ -36,17 +41,17 @@ use crate::dataset::write::ShardInfo;
 use crate::dataset::write::files::is_temp_name;
 use crate::dataset::write::tables::{TABLES, for_params};
 use crate::field::label::{INSIDE, NULL, OUTSIDE};
-use crate::field::occupancy::Occupancy;
+use crate::field::inside::{InsideTest, OccupancyMethod};
 use crate::field::samples::SampleSpec;
 use crate::geometry::bvh::ClosestBvh;
 use glam::DVec3;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-/// The cleaned, normalised mesh of a dataset's shape.
+/// The cleaned, oriented, normalised mesh of a dataset's shape.
 pub trait MeshSource {
     /// Positions (cube coordinates) and triangles of `row`'s shape as the run with
-    /// `params` measured it, or why they cannot be had.
+    /// `params` measured its per-shape tables (oriented), or why they cannot be had.
     fn mesh(&self, row: &ShapeRow, params: &Params) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), String>;
 }
 
@@ -161,7 +166,9 @@ impl<'a> Tables<'a> {
                 Some((t, rel, shard))
             })
             .collect();
-        for row in rows {
+        let methods = recorded_methods(opened, name);
+        for (i, row) in rows.iter().enumerate() {
+            let method = methods.as_ref().map(|m| m.get(i).cloned().flatten());
             let geometry = self.meshes.and_then(|m| match m.mesh(row, params) {
                 Ok((positions, triangles)) => {
                     let bvh = ClosestBvh::build(&positions, &triangles);
@@ -177,7 +184,8 @@ impl<'a> Tables<'a> {
                 }
             });
             for (table, rel, shard) in &files {
-                check_shape(shard, table, rel, row, params, geometry.as_ref(), rep);
+                let shape = (row, method.as_ref().map(Option::as_deref));
+                check_shape(shard, table, rel, shape, params, geometry.as_ref(), rep);
             }
         }
     }
@@ -406,12 +414,26 @@ fn file_ok(
     Some(rel)
 }
 
-/// One shape's row group of one table, by its rules.
+/// The shapes table's `occupancy_method` of shard set `name`, row by row; None when the
+/// shapes file has no such column (written before schema 1.4.0) or cannot be read (its
+/// own check reports that).
+fn recorded_methods(opened: &Opened, name: &str) -> Option<Vec<Option<String>>> {
+    let shard = opened.get(&format!("shapes/{name}")).ok()?;
+    let batch = shard.all().ok()??;
+    let col = batch
+        .column_by_name("occupancy_method")?
+        .as_any()
+        .downcast_ref::<arrow_array::StringArray>()?;
+    Some(col.iter().map(|v| v.map(str::to_string)).collect())
+}
+
+/// One shape's row group of one table, by its rules; `row` with its recorded
+/// `occupancy_method` (outer None: not recorded).
 fn check_shape(
     shard: &read::Shard,
     table: &str,
     rel: &str,
-    row: &ShapeRow,
+    (row, method): (&ShapeRow, Option<Option<&str>>),
     params: &Params,
     geometry: Option<&Geometry>,
     rep: &mut Report,
@@ -430,7 +452,7 @@ fn check_shape(
             rows.shape_id
         }),
         _ => shard.samples(rg).map(|rows| {
-            samples_rules(&rows, params, geometry, &mut t);
+            samples_rules(&rows, params, (geometry, method), &mut t);
             rows.shape_id
         }),
     };
@@ -516,8 +538,14 @@ fn surface_rules(rows: &SurfaceRows, params: &Params, geometry: Option<&Geometry
     }
 }
 
-/// Samples rows: the sets and their positions, labels, distances, occupancy.
-fn samples_rules(rows: &SampleRows, params: &Params, geometry: Option<&Geometry>, t: &mut Tally) {
+/// Samples rows: the sets and their positions, labels, distances, occupancy (and the
+/// recorded `occupancy_method`, when there is one).
+fn samples_rules(
+    rows: &SampleRows,
+    params: &Params,
+    (geometry, method): (Option<&Geometry>, Option<Option<&str>>),
+    t: &mut Tally,
+) {
     let want: Vec<(String, usize)> = params
         .samples
         .iter()
@@ -546,19 +574,65 @@ fn samples_rules(rows: &SampleRows, params: &Params, geometry: Option<&Geometry>
             )
         });
     }
-    let inside = geometry.and_then(|g| Occupancy::build(&g.positions, &g.triangles));
-    if geometry.is_some() && !rows.occupancy.is_empty() && inside.is_some() != (occupied > 0) {
-        let closed = inside.is_some();
-        t.add(Kind::Occupancy, || {
-            format!(
-                "the mesh is {}, but the rows {} occupancy",
-                if closed { "closed" } else { "open" },
-                if closed { "have no" } else { "have an" }
-            )
-        });
+    if let Some(m) = method {
+        method_rule(m, occupied > 0, t);
+    }
+    let inside = geometry.and_then(|g| InsideTest::build(&g.positions, &g.triangles));
+    if geometry.is_some() && !rows.occupancy.is_empty() {
+        decided_rule(inside.as_ref().map(InsideTest::method), occupied > 0, method, t);
     }
     for r in 0..rows.label.len() {
         row_rules(rows, r, geometry, inside.as_ref(), t);
+    }
+}
+
+/// The recorded `occupancy_method` by the rows alone: `parity` or `winding` when they have
+/// an occupancy, null when they have none.
+fn method_rule(method: Option<&str>, occupied: bool, t: &mut Tally) {
+    match (method, occupied) {
+        (None, false) => {}
+        (Some(m), true) if OccupancyMethod::parse(m).is_some() => {}
+        (Some(m), true) => t.add(Kind::Occupancy, || {
+            format!("occupancy_method {m:?} is neither parity nor winding")
+        }),
+        (m, _) => t.add(Kind::Occupancy, || {
+            format!(
+                "occupancy_method is {m:?}, but the rows {} occupancy",
+                if occupied { "have an" } else { "have no" }
+            )
+        }),
+    }
+}
+
+/// The inside test decided again on the rebuilt mesh (`decided`: its method, None when
+/// nothing decides) against the rows and the recorded method.
+fn decided_rule(
+    decided: Option<OccupancyMethod>,
+    occupied: bool,
+    method: Option<Option<&str>>,
+    t: &mut Tally,
+) {
+    let name = |m: Option<OccupancyMethod>| m.map_or("nothing", OccupancyMethod::name);
+    if decided.is_some() != occupied {
+        t.add(Kind::Occupancy, || {
+            format!(
+                "the mesh's occupancy is decided by {}, but the rows {} occupancy",
+                name(decided),
+                if occupied { "have an" } else { "have no" }
+            )
+        });
+    }
+    if let Some(Some(m)) = method
+        && occupied
+        && decided.is_some()
+        && Some(m) != decided.map(OccupancyMethod::name)
+    {
+        t.add(Kind::Occupancy, || {
+            format!(
+                "occupancy_method is {m}, but the mesh's occupancy is decided by {}",
+                name(decided)
+            )
+        });
     }
 }
 
@@ -567,7 +641,7 @@ fn row_rules(
     rows: &SampleRows,
     r: usize,
     geometry: Option<&Geometry>,
-    inside: Option<&Occupancy<'_>>,
+    inside: Option<&InsideTest<'_>>,
     t: &mut Tally,
 ) {
     let p = point(&rows.xyz, r);

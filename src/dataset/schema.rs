@@ -8,7 +8,7 @@ use serde::Serialize;
 use std::sync::Arc;
 
 /// Version of the Parquet schemas (points, shapes) and the manifest layout.
-pub const SCHEMA_VERSION: &str = "1.3.0";
+pub const SCHEMA_VERSION: &str = "1.4.0";
 /// Version of the label semantics (rules v1).
 pub const LABEL_SEMANTICS: &str = "2";
 /// What to tell a user whose dataset has label semantics `found` (not
@@ -130,6 +130,7 @@ pub fn shapes_schema() -> Arc<Schema> {
     fields.extend(secs.iter().map(|n| Field::new(*n, Float64, false)));
     fields.push(Field::new("source_sha256", Utf8, false));
     fields.push(Field::new("warnings", Utf8, true));
+    fields.push(Field::new("occupancy_method", Utf8, true));
     Arc::new(Schema::new(fields))
 }
 

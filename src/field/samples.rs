@@ -8,7 +8,7 @@
 //! Values are computed in parallel over fixed chunks and gathered in order.
 
 use crate::field::label::{NULL, sdf_f32};
-use crate::field::occupancy::Occupancy;
+use crate::field::inside::InsideTest;
 use crate::field::query::{QueryField, Scratch};
 use crate::geometry::bvh::ClosestBvh;
 use crate::mesh::sample::{AreaSampler, Rng};
@@ -217,7 +217,8 @@ pub struct SampleSet {
     pub sdf: Vec<f32>,
     /// Unsigned distance to the whole mesh.
     pub udf: Vec<f32>,
-    /// 1 inside, 0 outside; None for an open shape.
+    /// 1 inside, 0 outside; None for a shape whose occupancy nothing decides
+    /// ([`crate::field::inside`]).
     pub occupancy: Option<Vec<u8>>,
 }
 
@@ -231,8 +232,8 @@ pub struct Measure<'a> {
     pub field: &'a QueryField<'a>,
     /// Closest points on the whole mesh.
     pub bvh: &'a ClosestBvh,
-    /// The inside test; None for an open shape.
-    pub occupancy: Option<&'a Occupancy<'a>>,
+    /// The inside test (parity or winding number); None for a shape neither decides.
+    pub occupancy: Option<&'a InsideTest<'a>>,
 }
 
 #[inline]

@@ -72,7 +72,7 @@ pub fn label(
     let l = process::label_mesh(mesh, params, name)?;
     let t1 = Instant::now();
     let surface = process::surface_sets(&l, params, shape_id);
-    let samples = process::sample_sets(&l, params, shape_id);
+    let (samples, occupancy) = process::sample_sets(&l, params, shape_id);
     let (views, view_warnings) = render_views(&l, params, shape_id, name)?;
     let mut times = l.times;
     times.samples = t1.elapsed().as_secs_f64();
@@ -87,6 +87,7 @@ pub fn label(
         "orient": l.orient,
         "seconds": seconds(&times),
         "warnings": warnings,
+        "occupancy_method": occupancy.map(|m| m.name()),
     });
     Ok(InMemory {
         depth: params.depth,

@@ -10,7 +10,7 @@ use crate::dataset::write::{
     Deferred, MemoryShare, Rows, ShapeOutput, ShapeRecord, Stage, StageTimes,
 };
 use crate::field::label::{self, Closest, Surface};
-use crate::field::occupancy::Occupancy;
+use crate::field::inside::{InsideTest, OccupancyMethod};
 use crate::field::octree::{self, OctreeError};
 use crate::field::query::QueryField;
 use crate::field::samples::{self, Measure};
@@ -565,7 +565,7 @@ pub fn process_within(
     let mut times = l.times;
     times.load = load;
     let t5 = Instant::now();
-    let (tables, view_warnings) = shape_tables(&l, params, &job.id, &file)?;
+    let (tables, view_warnings, occupancy_method) = shape_tables(&l, params, &job.id, &file)?;
     times.samples = t5.elapsed().as_secs_f64();
     let mut warnings = warnings;
     warnings.extend(box_warnings(&l, params));
@@ -586,6 +586,7 @@ pub fn process_within(
         times,
         source_sha256,
         warnings,
+        occupancy_method: occupancy_method.map(OccupancyMethod::name),
     };
     let (labels, label_s) = shape_rows(l, bvh, params, (limit, encode), (&file, &job.id))?;
     match &labels {
@@ -605,25 +606,28 @@ pub fn process_within(
 /// The rows of the per-shape tables of a labelled shape (`surface_points`, `samples`),
 /// measured (and its views rendered) on the same cleaned, oriented, normalised mesh as its
 /// corners; none when the parameters ask for none. Also the warnings of rendering (e.g. a
-/// texture that cannot be read).
+/// texture that cannot be read), and how the samples' occupancy was decided (None without
+/// samples, or when nothing decides it).
 pub fn shape_tables<L>(
     l: &Labelled<L>,
     params: &Params,
     shape_id: &str,
     file: &str,
-) -> Result<(Vec<TableRows>, Vec<String>), ProcessError> {
+) -> Result<(Vec<TableRows>, Vec<String>, Option<OccupancyMethod>), ProcessError> {
     let mut view_warnings = Vec::new();
     let arrow = |source: arrow_schema::ArrowError| ProcessError::Tables {
         file: file.to_string(),
         message: source.to_string(),
     };
     let mut out = Vec::new();
+    let mut method = None;
     if !params.surface_points.is_empty() {
         let sets = surface_sets(l, params, shape_id);
         out.push(tables::surface_rows(shape_id, &sets).map_err(arrow)?);
     }
     if !params.samples.is_empty() {
-        let sets = sample_sets(l, params, shape_id);
+        let (sets, m) = sample_sets(l, params, shape_id);
+        method = m;
         out.push(tables::samples_rows(shape_id, &sets).map_err(arrow)?);
     }
     if let Some(v) = &params.views {
@@ -641,7 +645,7 @@ pub fn shape_tables<L>(
         out.push(tables::views_rows(shape_id, &views).map_err(arrow)?);
         view_warnings.extend(warnings);
     }
-    Ok((out, view_warnings))
+    Ok((out, view_warnings, method))
 }
 
 /// The surface point clouds of a labelled shape, one per size in `params.surface_points`
@@ -661,10 +665,16 @@ pub fn surface_sets<L>(
 
 /// The query sets of a labelled shape, one per `params.samples` (seeded by `shape_id`):
 /// the BVH, the inside test and the sets' positions are made side by side, then every
-/// value is measured in parallel. None (and nothing built) when there are no sets.
-pub fn sample_sets<L>(l: &Labelled<L>, params: &Params, shape_id: &str) -> Vec<samples::SampleSet> {
+/// value is measured in parallel. None (and nothing built) when there are no sets. Also how
+/// the occupancy was decided ([`crate::field::inside`]: parity on a closed mesh, the winding
+/// number where it decides, None otherwise).
+pub fn sample_sets<L>(
+    l: &Labelled<L>,
+    params: &Params,
+    shape_id: &str,
+) -> (Vec<samples::SampleSet>, Option<OccupancyMethod>) {
     if params.samples.is_empty() {
-        return Vec::new();
+        return (Vec::new(), None);
     }
     let (positions, triangles) = (&l.normalised.positions, &l.normalised.triangles);
     let drawn = || -> Vec<_> {
@@ -676,7 +686,7 @@ pub fn sample_sets<L>(l: &Labelled<L>, params: &Params, shape_id: &str) -> Vec<s
     };
     let (bvh, (occupancy, drawn)) = rayon::join(
         || ClosestBvh::build(positions, triangles),
-        || rayon::join(|| Occupancy::build(positions, triangles), drawn),
+        || rayon::join(|| InsideTest::build(positions, triangles), drawn),
     );
     let surface = Surface {
         positions,
@@ -692,12 +702,13 @@ pub fn sample_sets<L>(l: &Labelled<L>, params: &Params, shape_id: &str) -> Vec<s
         bvh: &bvh,
         occupancy: occupancy.as_ref(),
     };
-    params
+    let sets = params
         .samples
         .iter()
         .zip(drawn)
         .map(|(spec, (points, sigma))| samples::measure_set(spec, points, sigma, &m))
-        .collect()
+        .collect();
+    (sets, occupancy.as_ref().map(InsideTest::method))
 }
 
 /// The warnings a shape gets when the normalisation leaves part or all of it outside the

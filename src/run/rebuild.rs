@@ -183,6 +183,25 @@ pub fn rebuild_with(
     params: &Params,
     sources: &Sources,
 ) -> Result<Normalised, RebuildError> {
+    rebuild_from(row, params, sources, false)
+}
+
+/// [`rebuild_with`], oriented after cleaning as the run oriented it (a 3D-FRONT shape as a
+/// scene whatever `params` says): the mesh the samples stage measured.
+pub fn rebuild_oriented_with(
+    row: &ShapeRow,
+    params: &Params,
+    sources: &Sources,
+) -> Result<Normalised, RebuildError> {
+    rebuild_from(row, params, sources, true)
+}
+
+fn rebuild_from(
+    row: &ShapeRow,
+    params: &Params,
+    sources: &Sources,
+    oriented: bool,
+) -> Result<Normalised, RebuildError> {
     let shape = || row.shape_id.clone();
     let job = job_for(row, sources)?;
     let (mesh, sha, _) = load_job(&job).map_err(|source| RebuildError::Load {
@@ -201,6 +220,16 @@ pub fn rebuild_with(
         shape: shape(),
         source,
     })?;
+    let mesh = if oriented {
+        let scene = params.orientation.scene || matches!(job.origin, Origin::Front3d(_));
+        let orientation = crate::orient::OrientParams {
+            scene,
+            ..params.orientation
+        };
+        crate::orient::orient_owned(mesh, &orientation, false).0
+    } else {
+        mesh
+    };
     let norm = normalise::normalise(&mesh, &params.normalisation).map_err(|source| {
         RebuildError::Normalise {
             shape: shape(),
@@ -235,7 +264,8 @@ pub fn surface_cells(
 }
 
 /// Rebuilds shapes from their recorded sources for `check`, which then measures the
-/// per-shape tables against the meshes (surface points on them, distances, occupancy).
+/// per-shape tables against the meshes (surface points on them, distances, occupancy):
+/// cleaned and oriented as the samples stage had them.
 #[derive(Clone, Debug, Default)]
 pub struct Rebuilder(pub Sources);
 
@@ -245,7 +275,7 @@ impl crate::dataset::check_tables::MeshSource for Rebuilder {
         row: &ShapeRow,
         params: &Params,
     ) -> Result<(Vec<glam::DVec3>, Vec<[u32; 3]>), String> {
-        let n = rebuild_with(row, params, &self.0).map_err(|e| e.to_string())?;
+        let n = rebuild_oriented_with(row, params, &self.0).map_err(|e| e.to_string())?;
         Ok((n.positions, n.triangles))
     }
 }

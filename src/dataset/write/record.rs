@@ -88,6 +88,9 @@ pub struct ShapeRecord {
     pub source_sha256: String,
     /// Warnings (for example a missing material file).
     pub warnings: Vec<String>,
+    /// How the samples' occupancy was decided: `parity` (closed mesh), `winding` (the
+    /// winding number, `field::inside`), None without samples or when nothing decides it.
+    pub occupancy_method: Option<&'static str>,
 }
 
 /// One processed shape.

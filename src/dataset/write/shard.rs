@@ -583,6 +583,12 @@ fn shapes_batch(records: &[ShapeRecord], points_shard: &str) -> Result<RecordBat
                 .map(|r| (!r.warnings.is_empty()).then(|| r.warnings.join("\n")))
                 .collect::<Vec<_>>(),
         )),
+        Arc::new(StringArray::from(
+            records
+                .iter()
+                .map(|r| r.occupancy_method)
+                .collect::<Vec<_>>(),
+        )),
     ];
     RecordBatch::try_new(schema::shapes_schema(), cols).map_err(|source| WriteError::Arrow {
         shape: "shapes table".to_string(),
