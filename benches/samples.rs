@@ -3,12 +3,14 @@
 //! occupancy, on spot subdivided once (23,424 faces) and twice (93,696 faces) at depth 8,
 //! the mesh's BVH and inside test built inside the timing; and the parts alone. The 3,000-
 //! point surface cloud is benched next to the depth-8 octree build of the same mesh.
+//! The same on spot subdivided twice as a 30 %-flipped soup, whose occupancy is the winding
+//! number's (`soup_*`).
 //! Run: `cargo bench --bench samples` (numbers go to docs/PERFORMANCE.md).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use gen_dataset::dataset::params::Params;
-use gen_dataset::field::label::Surface;
 use gen_dataset::field::inside::InsideTest;
+use gen_dataset::field::label::Surface;
 use gen_dataset::field::query::{QueryField, Scratch};
 use gen_dataset::field::samples::{self, Measure, SampleSpec};
 use gen_dataset::geometry::bvh::ClosestBvh;
@@ -107,7 +109,66 @@ fn benches(c: &mut Criterion) {
             b.iter(|| samples::surface_set("spot", 3000, pos, tri, &l.normals.face))
         });
     }
+    winding(&mut g, &base);
     g.finish();
+}
+
+/// Spot subdivided twice (93,696 faces) as a polygon soup (every triangle on its own
+/// vertices, shrunk by 1e-4, 30 % flipped), oriented as a run orients it: the occupancy is
+/// the winding number's. The whole stage, the inside test's build (tree and probes), and
+/// 100k winding-number occupancies on one thread.
+fn winding(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    base: &gen_dataset::mesh::Mesh,
+) {
+    let mesh = gen_dataset::mesh::procedural::subdivide(base, 2);
+    let mut soup = gen_dataset::mesh::Mesh::default();
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        let p = t.map(|v| DVec3::from(mesh.positions[v as usize].map(f64::from)));
+        let c = (p[0] + p[1] + p[2]) / 3.0;
+        let b = soup.positions.len() as u32;
+        for q in p {
+            let s = c + (q - c) * (1.0 - 1e-4);
+            soup.positions.push([s.x as f32, s.y as f32, s.z as f32]);
+        }
+        let flip = (i as u64).wrapping_mul(0x9E3779B97F4A7C15) % 10 < 3;
+        soup.triangles.push(if flip {
+            [b, b + 2, b + 1]
+        } else {
+            [b, b + 1, b + 2]
+        });
+    }
+    let faces = soup.triangles.len();
+    let spec: SampleSpec = NDF.parse().unwrap();
+    let params = Params {
+        depth: 8,
+        samples: vec![spec.clone()],
+        ..Params::default()
+    };
+    let l = label_mesh_planes(&soup, &params, "soup").unwrap();
+    g.bench_with_input(
+        BenchmarkId::new("soup_near_surface_100k", faces),
+        &faces,
+        |b, _| b.iter(|| shape_tables(&l, &params, "soup", "soup").unwrap()),
+    );
+    let (pos, tri) = (&l.normalised.positions, &l.normalised.triangles);
+    g.bench_with_input(
+        BenchmarkId::new("soup_build_inside", faces),
+        &faces,
+        |b, _| b.iter(|| InsideTest::build(pos, tri).expect("decided")),
+    );
+    let occ = InsideTest::build(pos, tri).expect("decided");
+    assert!(matches!(occ, InsideTest::Winding(_)));
+    let (points, _) = samples::positions("soup", &spec, pos, tri);
+    let pts: Vec<DVec3> = points
+        .iter()
+        .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+        .collect();
+    g.bench_with_input(
+        BenchmarkId::new("soup_winding_1t", faces),
+        &faces,
+        |b, _| b.iter(|| pts.iter().filter(|&&p| occ.inside(p)).count()),
+    );
 }
 
 criterion_group!(samples_benches, benches);

@@ -7,7 +7,6 @@ mod common;
 use common::*;
 use gen_dataset::dataset::params::Params;
 use gen_dataset::field::inside::{InsideTest, OccupancyMethod, Winding};
-use gen_dataset::field::samples::SampleSpec;
 use gen_dataset::mesh::Mesh;
 use gen_dataset::mesh::normalise::Normalisation;
 use gen_dataset::mesh::procedural;
@@ -130,7 +129,11 @@ fn agreement(clean: &Mesh, variant: &Mesh) -> (f64, Option<OccupancyMethod>, usi
     let p = params(&sets, box_around(clean));
     let (a, b) = (prepared(clean, &p), prepared(variant, &p));
     let (want, wm) = sample_sets(&a, &p, "shape");
-    assert_eq!(wm, Some(OccupancyMethod::Parity), "the clean shape is closed");
+    assert_eq!(
+        wm,
+        Some(OccupancyMethod::Parity),
+        "the clean shape is closed"
+    );
     // The same points for both: the variant's sets measured at the clean shape's positions.
     let (pos, tri) = (&b.normalised.positions, &b.normalised.triangles);
     let test = InsideTest::build(pos, tri);
@@ -158,7 +161,10 @@ fn soups_and_holed_closed_shapes_agree_with_the_clean_occupancy() {
     for (name, m) in shapes() {
         for (kind, variant) in [("soup", soup(&m, 3)), ("holed", holed(&m, 12, 4))] {
             assert!(!gen_dataset::field::occupancy::is_closed(
-                &gen_dataset::mesh::clean::clean(&variant).unwrap().0.triangles
+                &gen_dataset::mesh::clean::clean(&variant)
+                    .unwrap()
+                    .0
+                    .triangles
             ));
             let (a, method, nulls) = agreement(&m, &variant);
             eprintln!("{name} {kind}: {a:.5} agree ({method:?})");
@@ -180,7 +186,10 @@ fn the_samples_stage_decides_a_soup_by_winding_and_a_closed_mesh_by_parity() {
     let (closed, method) = sample_sets(&prepared(&m, &p), &p, "torus");
     assert_eq!(method, Some(OccupancyMethod::Parity));
     // Where the torus's own parity says inside, the soup's winding number does too.
-    let same = occ.iter().zip(closed[0].occupancy.as_ref().unwrap()).filter(|(a, b)| a == b);
+    let same = occ
+        .iter()
+        .zip(closed[0].occupancy.as_ref().unwrap())
+        .filter(|(a, b)| a == b);
     assert!(same.count() as f64 >= 0.995 * occ.len() as f64);
 }
 
@@ -197,8 +206,14 @@ fn open_shapes_stay_null() {
     .iter()
     .map(|r| (r.to_string(), load_fixture(r)))
     .collect();
-    open.push(("open_cylinder".into(), procedural::open_cylinder(0.3, 0.6, 48, 12)));
-    open.push(("parallel_planes".into(), procedural::parallel_planes(0.8, -0.1, 0.1, 16)));
+    open.push((
+        "open_cylinder".into(),
+        procedural::open_cylinder(0.3, 0.6, 48, 12),
+    ));
+    open.push((
+        "parallel_planes".into(),
+        procedural::parallel_planes(0.8, -0.1, 0.1, 16),
+    ));
     for (name, m) in open {
         let p = params(&["random:2000"], box_around(&m));
         let (sets, method) = sample_sets(&prepared(&m, &p), &p, "open");
@@ -234,6 +249,95 @@ fn closed_meshes_keep_their_parity_occupancy() {
     }
 }
 
+/// `occupancy_method` of every shape of the dataset at `out`, by shape id.
+fn methods(out: &std::path::Path) -> Vec<(String, Option<String>)> {
+    use arrow_array::{Array, StringArray};
+    let mut all = Vec::new();
+    for f in shard_files(out, "shapes") {
+        let b = gen_dataset::dataset::read::read_all(&f).unwrap().unwrap();
+        let col = |n: &str| {
+            b.column_by_name(n)
+                .unwrap()
+                .as_any()
+                .downcast_ref::<StringArray>()
+                .unwrap()
+                .clone()
+        };
+        let (id, m) = (col("shape_id"), col("occupancy_method"));
+        for r in 0..b.num_rows() {
+            all.push((
+                id.value(r).to_string(),
+                (!m.is_null(r)).then(|| m.value(r).to_string()),
+            ));
+        }
+    }
+    all
+}
+
+#[test]
+fn a_run_records_the_method_and_check_verifies_it_on_the_rebuilt_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    std::fs::create_dir_all(&inputs).unwrap();
+    let torus = procedural::torus(0.3, 0.1, 48, 16);
+    let s = soup(&torus, 9);
+    let to_d = |m: &Mesh| -> Vec<DVec3> {
+        m.positions
+            .iter()
+            .map(|p| DVec3::from(p.map(f64::from)))
+            .collect()
+    };
+    write_obj(&inputs.join("torus_soup.obj"), &to_d(&s), &s.triangles);
+    write_obj(&inputs.join("torus.obj"), &to_d(&torus), &torus.triangles);
+    std::fs::copy(
+        fixture("topology/hemisphere.obj"),
+        inputs.join("hemisphere.obj"),
+    )
+    .unwrap();
+    let mut shards = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("out{threads}"));
+        let o = out.to_str().unwrap();
+        let args = [
+            "-i",
+            inputs.to_str().unwrap(),
+            "-o",
+            o,
+            "--depth",
+            "5",
+            "--progress",
+            "quiet",
+        ];
+        let more = [
+            "--samples",
+            "near-surface:3000:0.01,random:2000",
+            "--threads",
+            threads,
+        ];
+        assert_ok(&run(&[&args[..], &more[..]].concat()));
+        let want = [
+            ("hemisphere.obj", None),
+            ("torus.obj", Some("parity")),
+            ("torus_soup.obj", Some("winding")),
+        ];
+        let got = methods(&out);
+        let want: Vec<(String, Option<String>)> = want
+            .iter()
+            .map(|(i, m)| (i.to_string(), m.map(String::from)))
+            .collect();
+        assert_eq!(got, want);
+        // check rebuilds each mesh, orients it, and decides its occupancy again.
+        let c = run(&["check", o]);
+        assert_ok(&c);
+        assert!(!text(&c).contains("could not be rebuilt"), "{}", text(&c));
+        shards.push(std::fs::read(&shard_files(&out, "samples")[0]).unwrap());
+    }
+    assert!(
+        shards[0] == shards[1],
+        "the samples shard depends on the thread count"
+    );
+}
+
 #[test]
 #[ignore = "prints the probes' clear shares of the fixtures"]
 fn print_clear_shares() {
@@ -262,14 +366,23 @@ fn print_clear_shares() {
     ] {
         all.push((rel.into(), load_fixture(rel)));
     }
-    all.push(("open_cylinder".into(), procedural::open_cylinder(0.3, 0.6, 48, 12)));
-    all.push(("parallel_planes".into(), procedural::parallel_planes(0.8, -0.1, 0.1, 16)));
+    all.push((
+        "open_cylinder".into(),
+        procedural::open_cylinder(0.3, 0.6, 48, 12),
+    ));
+    all.push((
+        "parallel_planes".into(),
+        procedural::parallel_planes(0.8, -0.1, 0.1, 16),
+    ));
     for (name, m) in all {
         let p = params(&[], box_around(&m));
         let l = prepared(&m, &p);
         let n = &l.normalised;
         let closed = gen_dataset::field::occupancy::is_closed(&n.triangles);
         let share = Winding::new(&n.positions, &n.triangles).clear_share(&n.triangles);
-        eprintln!("{name:90} faces {:7} closed {closed:5} clear {share:.4}", n.triangles.len());
+        eprintln!(
+            "{name:90} faces {:7} closed {closed:5} clear {share:.4}",
+            n.triangles.len()
+        );
     }
 }

@@ -40,8 +40,8 @@ use crate::dataset::schema::keys;
 use crate::dataset::write::ShardInfo;
 use crate::dataset::write::files::is_temp_name;
 use crate::dataset::write::tables::{TABLES, for_params};
-use crate::field::label::{INSIDE, NULL, OUTSIDE};
 use crate::field::inside::{InsideTest, OccupancyMethod};
+use crate::field::label::{INSIDE, NULL, OUTSIDE};
 use crate::field::samples::SampleSpec;
 use crate::geometry::bvh::ClosestBvh;
 use glam::DVec3;
@@ -579,7 +579,12 @@ fn samples_rules(
     }
     let inside = geometry.and_then(|g| InsideTest::build(&g.positions, &g.triangles));
     if geometry.is_some() && !rows.occupancy.is_empty() {
-        decided_rule(inside.as_ref().map(InsideTest::method), occupied > 0, method, t);
+        decided_rule(
+            inside.as_ref().map(InsideTest::method),
+            occupied > 0,
+            method,
+            t,
+        );
     }
     for r in 0..rows.label.len() {
         row_rules(rows, r, geometry, inside.as_ref(), t);

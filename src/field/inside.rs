@@ -134,8 +134,8 @@ pub fn probes(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
 
 /// A shape's inside test, by the method that decided it.
 pub enum InsideTest<'a> {
-    /// Ray parity (closed mesh).
-    Parity(Occupancy<'a>),
+    /// Ray parity (closed mesh; boxed, it is the larger).
+    Parity(Box<Occupancy<'a>>),
     /// The rounded winding number.
     Winding(Winding<'a>),
 }
@@ -145,7 +145,7 @@ impl<'a> InsideTest<'a> {
     /// the winding number when that decides it (module docs), else None (no occupancy).
     pub fn build(positions: &'a [DVec3], triangles: &'a [[u32; 3]]) -> Option<Self> {
         if let Some(o) = Occupancy::build(positions, triangles) {
-            return Some(InsideTest::Parity(o));
+            return Some(InsideTest::Parity(Box::new(o)));
         }
         let w = Winding::new(positions, triangles);
         (w.clear_share(triangles) >= DECIDED_SHARE).then_some(InsideTest::Winding(w))

@@ -7,8 +7,8 @@
 //! anything is measured at them, so what a reader loads is exactly where the values hold.
 //! Values are computed in parallel over fixed chunks and gathered in order.
 
-use crate::field::label::{NULL, sdf_f32};
 use crate::field::inside::InsideTest;
+use crate::field::label::{NULL, sdf_f32};
 use crate::field::query::{QueryField, Scratch};
 use crate::geometry::bvh::ClosestBvh;
 use crate::mesh::sample::{AreaSampler, Rng};

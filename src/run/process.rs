@@ -9,8 +9,8 @@ use crate::dataset::write::tables;
 use crate::dataset::write::{
     Deferred, MemoryShare, Rows, ShapeOutput, ShapeRecord, Stage, StageTimes,
 };
-use crate::field::label::{self, Closest, Surface};
 use crate::field::inside::{InsideTest, OccupancyMethod};
+use crate::field::label::{self, Closest, Surface};
 use crate::field::octree::{self, OctreeError};
 use crate::field::query::QueryField;
 use crate::field::samples::{self, Measure};
@@ -603,6 +603,10 @@ pub fn process_within(
     })
 }
 
+/// A shape's per-shape table rows, the warnings of rendering its views, and how its
+/// samples' occupancy was decided.
+pub type ShapeTables = (Vec<TableRows>, Vec<String>, Option<OccupancyMethod>);
+
 /// The rows of the per-shape tables of a labelled shape (`surface_points`, `samples`),
 /// measured (and its views rendered) on the same cleaned, oriented, normalised mesh as its
 /// corners; none when the parameters ask for none. Also the warnings of rendering (e.g. a
@@ -613,7 +617,7 @@ pub fn shape_tables<L>(
     params: &Params,
     shape_id: &str,
     file: &str,
-) -> Result<(Vec<TableRows>, Vec<String>, Option<OccupancyMethod>), ProcessError> {
+) -> Result<ShapeTables, ProcessError> {
     let mut view_warnings = Vec::new();
     let arrow = |source: arrow_schema::ArrowError| ProcessError::Tables {
         file: file.to_string(),
