@@ -23,17 +23,17 @@ into (B, n, 3) batches: N points per shape per step, as 3PSDF trains.
 
 from __future__ import annotations
 
-from typing import Any, Dict, Iterator, Optional, Sequence, Union
+from typing import Any, Optional, Sequence, Union
 
-from torch.utils.data import DistributedSampler, IterableDataset, get_worker_info
+from torch.utils.data import DistributedSampler
 
 from .dataset import Dataset, PathLike
 from .loader import CACHE_BYTES, ITEM_FIELDS, PointItems, PointStream
 from .sampling import Balance
-from .torch_items import ItemsMap, to_torch
+from .torch_items import ItemsMap, StreamDataset
 
 
-class ShapePoints(IterableDataset):
+class ShapePoints(StreamDataset):
     """Iterates over a dataset's shapes once per epoch (``draws`` items each), as
     :class:`gen_dataset.loader.PointStream` does.
 
@@ -61,28 +61,6 @@ class ShapePoints(IterableDataset):
                                   rank, world_size, fields, sdf_fill, draws, window, cache_bytes)
         self.stream.name = type(self).__name__
 
-    dataset = property(lambda self: self.stream.dataset, doc="The dataset view it reads.")
-    rank = property(lambda self: self.stream.rank, doc="This process's rank.")
-    world_size = property(lambda self: self.stream.world_size, doc="The number of ranks.")
-    epoch = property(lambda self: self.stream.epoch, doc="The epoch last set.")
-
-    def set_epoch(self, epoch: int) -> None:
-        """Selects the epoch: its shape order and its points (in every worker)."""
-        self.stream.set_epoch(epoch)
-
-    def indices(self, worker: int = 0, num_workers: int = 1) -> list:
-        """Positions (in the dataset view) of the shapes one worker of this rank reads."""
-        return self.stream.shapes_of(worker, num_workers)
-
-    def steps(self, batch_size: int, num_workers: int = 0, drop_last: bool = False) -> int:
-        """Batches per epoch of this rank's ``DataLoader(batch_size, num_workers)``."""
-        return self.stream.steps(batch_size, max(1, num_workers), drop_last)
-
-    def __iter__(self) -> Iterator[Dict[str, Any]]:
-        info = get_worker_info()
-        worker, workers = (info.id, info.num_workers) if info is not None else (0, 1)
-        for item in self.stream.items(worker, workers):
-            yield to_torch(item)
 
 
 class ShapePointsMap(ItemsMap):

@@ -4,19 +4,18 @@ lacks."""
 
 from __future__ import annotations
 
-from typing import Any, Dict, Iterator, Optional, Sequence, Union
+from typing import Any, Dict, Optional, Sequence, Union
 
 import torch
-from torch.utils.data import IterableDataset, get_worker_info
 
 from .dataset import Dataset, PathLike
 from .loader import CACHE_BYTES
 from .sample_items import SAMPLE_ITEM_FIELDS, SampleItems, SampleStream, Sets
 from .sample_items import collate_samples as collate_arrays
-from .torch_items import ItemsMap, to_torch
+from .torch_items import ItemsMap, StreamDataset, to_torch
 
 
-class ShapeSamples(IterableDataset):
+class ShapeSamples(StreamDataset):
     """Iterates over a dataset's shapes once per epoch (``draws`` items each): ``points``
     query points of the samples table's ``sets`` with their targets, dealt over ranks x
     DataLoader workers exactly as :class:`~gen_dataset.torch.ShapePoints` deals its items
@@ -43,29 +42,7 @@ class ShapeSamples(IterableDataset):
                                    cache_bytes)
         self.stream.name = type(self).__name__
 
-    dataset = property(lambda self: self.stream.dataset, doc="The dataset view it reads.")
     sets = property(lambda self: self.stream.sets, doc="The chosen sets (``set`` indexes it).")
-    rank = property(lambda self: self.stream.rank, doc="This process's rank.")
-    world_size = property(lambda self: self.stream.world_size, doc="The number of ranks.")
-    epoch = property(lambda self: self.stream.epoch, doc="The epoch last set.")
-
-    def set_epoch(self, epoch: int) -> None:
-        """Selects the epoch: its shape order and its points (in every worker)."""
-        self.stream.set_epoch(epoch)
-
-    def indices(self, worker: int = 0, num_workers: int = 1) -> list:
-        """Positions (in the dataset view) of the shapes one worker of this rank reads."""
-        return self.stream.shapes_of(worker, num_workers)
-
-    def steps(self, batch_size: int, num_workers: int = 0, drop_last: bool = False) -> int:
-        """Batches per epoch of this rank's ``DataLoader(batch_size, num_workers)``."""
-        return self.stream.steps(batch_size, max(1, num_workers), drop_last)
-
-    def __iter__(self) -> Iterator[Dict[str, Any]]:
-        info = get_worker_info()
-        worker, workers = (info.id, info.num_workers) if info is not None else (0, 1)
-        for item in self.stream.items(worker, workers):
-            yield to_torch(item)
 
 
 class ShapeSamplesMap(ItemsMap):
