@@ -503,3 +503,40 @@ fn the_circle_check_sees_a_circle() {
         ]
     );
 }
+
+/// The `mod NAME;` lines of the test suite's root.
+fn suite_modules(suite: &str) -> Vec<String> {
+    suite
+        .lines()
+        .filter_map(|l| l.strip_prefix("mod ")?.strip_suffix(';'))
+        .map(str::to_string)
+        .collect()
+}
+
+/// `Cargo.toml` turns off one test binary per file (`autotests = false`), so a file of
+/// `tests/` that `tests/suite.rs` does not declare would never be compiled or run.
+#[test]
+fn every_test_file_is_a_module_of_the_suite() {
+    let tests = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
+    let declared = suite_modules(&fs::read_to_string(tests.join("suite.rs")).unwrap());
+    let mut files: Vec<String> = fs::read_dir(&tests)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "rs"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .filter(|name| name != "suite")
+        .collect();
+    files.sort();
+    assert!(files.len() >= 20, "{files:?}");
+    let missing: Vec<&String> = files.iter().filter(|f| !declared.contains(f)).collect();
+    assert!(
+        missing.is_empty(),
+        "tests/suite.rs does not declare {missing:?}"
+    );
+    assert!(declared.contains(&"common".to_string()));
+    assert_eq!(
+        suite_modules("//! x\nmod common;\nmod a;\nuse b;\n"),
+        ["common", "a"],
+        "the declaration reader"
+    );
+}

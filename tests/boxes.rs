@@ -3,7 +3,7 @@
 //! shape the box misses is a failed shape (stage normalise, the box and its bounds named)
 //! unless `--allow-empty` keeps it.
 
-mod common;
+use crate::common;
 
 use arrow_array::{Array, StringArray, UInt64Array};
 use common::{bin, fixture, run_in, text};

@@ -3,7 +3,7 @@
 //! pipe whose reader has already gone; a run whose stdout and stderr are both closed pipes
 //! still completes its dataset.
 
-mod common;
+use crate::common;
 
 use common::bin;
 use std::path::Path;

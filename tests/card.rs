@@ -2,7 +2,7 @@
 //! Hugging Face `configs:` of the points (default) and shapes tables; `check` accepts it; a
 //! README the user wrote is kept. (`python/tests/test_tools.py` loads it with `datasets`.)
 
-mod common;
+use crate::common;
 
 use common::{assert_ok, bin, fixture, run, text};
 use std::fs;

@@ -1,6 +1,6 @@
 //! `gen-dataset check` on a clean dataset and on datasets broken one way each.
 
-mod common;
+use crate::common;
 
 use arrow_array::{ArrayRef, Float32Array, RecordBatch, UInt8Array, UInt16Array};
 use common::run as bin;

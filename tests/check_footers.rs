@@ -1,19 +1,15 @@
 //! `check` reads each shard's footer once, however many shapes the shard holds (issue 36: it
 //! used to reopen the points shard and reparse its whole footer for every shape, so a check
-//! was quadratic in shapes per shard). Counted with `read::footers_read`, a process-wide
-//! counter: the tests of this file take one lock, so no other test of this binary parses
-//! footers beside the one counting. The time itself is a benchmark
+//! was quadratic in shapes per shard). Counted with `read::footers_read_under`, the
+//! footers this process parsed of the files under a dataset's folder (other tests of the same
+//! binary read other datasets beside these). The time itself is a benchmark
 //! (`scripts/bench/check-scale.sh`), never a test.
 
-mod common;
+use crate::common;
 
 use gen_dataset::dataset::{check, lookup, read};
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-
-/// Held by each test while it counts footers.
-static COUNTING: Mutex<()> = Mutex::new(());
 
 /// `n` small closed boxes of different sizes, one OBJ each, in `dir`.
 fn boxes(dir: &Path, n: usize) {
@@ -84,10 +80,9 @@ fn check_reads_each_footer_once_however_many_shapes() {
         files += n;
     }
 
-    let _counting = COUNTING.lock().unwrap_or_else(|p| p.into_inner());
-    let before = read::footers_read();
+    let before = read::footers_read_under(&out);
     let rep = check::check(&out).unwrap();
-    let parsed = read::footers_read() - before;
+    let parsed = read::footers_read_under(&out) - before;
     assert!(rep.is_clean(), "{:?}", rep.problems);
     assert_eq!(rep.shapes, shapes);
     assert!(rep.manifest, "the run writes manifest.json");
@@ -105,15 +100,14 @@ fn a_walk_over_a_shards_shapes_reads_its_footer_once() {
     let out = dataset(tmp.path(), 60);
     let rows = lookup::shapes(&out).unwrap();
     assert_eq!(rows.len(), 60);
-    let _counting = COUNTING.lock().unwrap_or_else(|p| p.into_inner());
-    let before = read::footers_read();
+    let before = read::footers_read_under(&out);
     for row in &rows {
         lookup::params(&out.join(&row.points_shard)).unwrap();
         let pts = lookup::read_shape_points(&out, row).unwrap();
         assert_eq!(pts.labels.len() as u64, row.points);
     }
     assert_eq!(
-        read::footers_read() - before,
+        read::footers_read_under(&out) - before,
         1,
         "one points shard, one footer"
     );

@@ -3,7 +3,7 @@
 //! the same rows under the old tie rule or with two labels swapped do not, and the sample is
 //! bounded per shape.
 
-mod common;
+use crate::common;
 
 use arrow_array::{Float32Array, RecordBatch, UInt8Array};
 use common::{run as bin, text};

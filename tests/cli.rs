@@ -1,6 +1,6 @@
 //! The real binary on small inputs: defaults, exit codes, failures, determinism, resume.
 
-mod common;
+use crate::common;
 
 use common::{fixture, text};
 use gen_dataset::dataset::read;

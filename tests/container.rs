@@ -5,7 +5,7 @@
 //! machines); hadolint lints the file in `.ci/run` (`scripts/ci/lint-containerfile.sh`), and here
 //! too when it is on PATH.
 
-mod common;
+use crate::common;
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! finalize, faults (kill -9 after a shard and in the middle of one), two workers on one
 //! rank, refusals (plan parameters, world size, incomplete ranks).
 
-mod common;
+use crate::common;
 
 use common::{assert_same_dataset, bin, dataset_shapes, text};
 use std::fs;

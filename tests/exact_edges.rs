@@ -2,7 +2,7 @@
 //! binary, its rows compared with an exact rational reference of rules v1
 //! (`common::exact`) on the few cells involved.
 
-mod common;
+use crate::common;
 
 use common::exact::{self, Topology};
 use common::{assert_ok, run, shape_rows, shard_files, text};

@@ -22,7 +22,7 @@
 //!
 //! A command that matches no rule fails: a new kind of example needs a rule here.
 
-mod common;
+use crate::common;
 
 use common::examples::{self, Example, Workspace, output_shape};
 use std::fs;
@@ -347,6 +347,27 @@ fn check_container(ex: &Example, w: &[&str]) {
     }
 }
 
+/// A documented `cargo test --test suite NAME::` names the one test target and a file of it:
+/// `tests/NAME.rs`, a module of `tests/suite.rs`.
+fn cargo_test_targets_exist(w: &[&str], place: &str) {
+    let Some(at) = w.iter().position(|a| *a == "--test") else {
+        return;
+    };
+    assert_eq!(
+        w.get(at + 1),
+        Some(&"suite"),
+        "{place}: the one test target is `suite`"
+    );
+    let Some(name) = w.get(at + 2).and_then(|f| f.strip_suffix("::")) else {
+        return;
+    };
+    let suite = fs::read_to_string(examples::root().join("tests/suite.rs")).unwrap();
+    assert!(
+        examples::root().join(format!("tests/{name}.rs")).is_file()
+            && suite.lines().any(|l| l == format!("mod {name};")),
+        "{place}: no test file tests/{name}.rs in tests/suite.rs"
+    );
+}
 /// What the harness does with one example (see the module's documentation).
 fn treat(ex: &Example, ws: &Workspace) {
     if ex.output.is_some() {
@@ -412,11 +433,7 @@ fn treat(ex: &Example, ws: &Workspace) {
         .1;
     eprintln!("{}: checked, not run ({why}): {}", ex.place, ex.command);
     match w.as_slice() {
-        ["cargo", "test", .., "--test", name] => assert!(
-            examples::root().join(format!("tests/{name}.rs")).is_file(),
-            "{}: no test target {name}",
-            ex.place
-        ),
+        ["cargo", "test", ..] => cargo_test_targets_exist(&w, &ex.place),
         ["python3", script] => assert!(examples::root().join(script).is_file(), "{}", ex.place),
         ["python3", script, ..] if script.starts_with("python/examples/") => {
             assert!(examples::root().join(script).is_file(), "{}", ex.place)

@@ -1,6 +1,6 @@
 //! Label rules v1 checked against independent references on real and procedural meshes.
 
-mod common;
+use crate::common;
 
 use common::*;
 use gen_dataset::field::label::{INSIDE, NULL, OUTSIDE};

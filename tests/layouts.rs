@@ -1,6 +1,6 @@
 //! Dataset layouts (ShapeNet v1/v2, MGN, 3D-FRONT) and the pipeline files, through the binary.
 
-mod common;
+use crate::common;
 
 use common::{assert_ok as ok, fixture, run, shape_rows as shapes};
 use gen_dataset::dataset::read;

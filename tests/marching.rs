@@ -1,6 +1,6 @@
 //! Labels back to meshes: closed shapes close, open ones keep their boundary, sheets stay apart.
 
-mod common;
+use crate::common;
 
 use common::{identity, label_at, label_with, load_fixture};
 use gen_dataset::field::label::NULL;

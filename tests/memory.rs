@@ -2,7 +2,7 @@
 //! the bytes of the in-memory path; a shape that cannot fit even so fails with the limit in
 //! its error while the others are written; bad sizes are refused.
 
-mod common;
+use crate::common;
 
 use common::{assert_ok, fixture, run, shard_files, text};
 use serde_json::Value;

@@ -2,7 +2,7 @@
 //! `normal`): each triangle carries the sum of its corner normals, transformed with the
 //! geometry, so orientation can weigh them against its rays.
 
-mod common;
+use crate::common;
 
 use base64::Engine as _;
 use common::fixture;

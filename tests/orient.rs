@@ -1,7 +1,7 @@
 //! Visibility orientation on real meshes, scenes and polygon soups with faces flipped on
 //! purpose: the labels after orientation against the labels of the authored mesh.
 
-mod common;
+use crate::common;
 
 use common::*;
 use gen_dataset::dataset::params::Params;

@@ -1,7 +1,7 @@
 //! Predictions back to meshes and scores (`mesh`/`eval --predictions`), and sources that
 //! resolve from any folder or, moved, with `--sources` (issue 37).
 
-mod common;
+use crate::common;
 
 use arrow_array::{ArrayRef, Float32Array, RecordBatch, UInt8Array, UInt16Array};
 use common::{run, run_in, text};

@@ -2,7 +2,7 @@
 //! labelling, the triangle–box test against an independent clipping reference, and the
 //! loaders on arbitrary and mutated bytes.
 
-mod common;
+use crate::common;
 
 use common::{corner, exact, fixture, mesh_distance};
 use gen_dataset::dataset::params::Params;

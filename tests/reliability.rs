@@ -2,7 +2,7 @@
 //! inputs that are made at test time: unreadable files, non-UTF-8 names, a folder without
 //! meshes, a full disk, and 10 million tiny faces.
 
-mod common;
+use crate::common;
 
 use common::{bin, run_in, text};
 use gen_dataset::dataset::read;

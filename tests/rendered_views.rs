@@ -2,7 +2,7 @@
 //! materials and textures (OBJ+MTL, GLB) give the right colours at the right pixels, the
 //! bytes do not depend on the thread count, and scenes' cameras stand in the room air.
 
-mod common;
+use crate::common;
 
 use common::{fixture, run, shape_rows, shard_files};
 use gen_dataset::dataset::params::Params;

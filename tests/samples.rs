@@ -2,7 +2,7 @@
 //! by area, query points labelled by rules v1, unsigned distances, occupancy, near-surface
 //! sigmas, determinism across threads and ranks, resume, and their rules in `check`.
 
-mod common;
+use crate::common;
 
 use common::{
     assert_ok, assert_same_dataset, brute_cells, fixture, load_fixture, mesh_distance, run,

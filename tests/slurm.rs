@@ -5,7 +5,7 @@
 //!
 //! Skipped, loudly, only when Slurm is not installed (`sinfo` not found); .ci/run installs it.
 
-mod common;
+use crate::common;
 
 use common::{assert_same_dataset, dataset_shapes};
 use std::fs;

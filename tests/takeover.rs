@@ -6,7 +6,7 @@
 //! Skipped, loudly, where `unshare --uts` is not permitted (it needs root or a user
 //! namespace).
 
-mod common;
+use crate::common;
 
 use common::{assert_same_dataset, bin, text};
 use std::fs;

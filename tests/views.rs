@@ -1,6 +1,6 @@
 //! The mesh and preview verbs on a real dataset: files written, sizes, decodable PNGs, report links.
 
-mod common;
+use crate::common;
 
 use common::{fixture, run as bin};
 use std::fs;

@@ -2,7 +2,7 @@
 //! (`field::inside`): soups and holed copies of closed shapes agree with the clean shape's
 //! parity occupancy, closed meshes keep their parity bytes, open shapes stay null.
 
-mod common;
+use crate::common;
 
 use common::*;
 use gen_dataset::dataset::params::Params;

@@ -13,7 +13,7 @@ use parquet::arrow::arrow_reader::{
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 /// Errors of reading a shard.
 #[derive(Debug, thiserror::Error)]
@@ -58,14 +58,27 @@ pub enum ReadError {
     },
 }
 
-/// Footers parsed by this process (see [`footers_read`]).
-static FOOTERS: AtomicU64 = AtomicU64::new(0);
+/// Footers parsed by this process, per shard path (see [`footers_read_under`]).
+static FOOTERS: Mutex<BTreeMap<PathBuf, u64>> = Mutex::new(BTreeMap::new());
 
-/// How many Parquet footers this process has parsed so far: one per [`Shard::open`] (and per
-/// call of the one-shot readers below, which open a shard each). For tests and benchmarks
-/// that prove a reader of many shapes parses each shard's footer once.
-pub fn footers_read() -> u64 {
-    FOOTERS.load(Ordering::Relaxed)
+/// How many Parquet footers this process has parsed so far of the files under `root`: one per
+/// [`Shard::open`] (and per call of the one-shot readers below, which open a shard each). For
+/// tests and benchmarks that prove a reader of many shapes parses each shard's footer once;
+/// counted per path, so readers of other datasets in the same process (other tests) do not
+/// change the count.
+pub fn footers_read_under(root: &Path) -> u64 {
+    let counts = FOOTERS.lock().unwrap_or_else(|p| p.into_inner());
+    counts
+        .range(root.to_path_buf()..)
+        .take_while(|(path, _)| path.starts_with(root))
+        .map(|(_, n)| n)
+        .sum()
+}
+
+/// Counts one parsed footer of `path`.
+fn count_footer(path: &Path) {
+    let mut counts = FOOTERS.lock().unwrap_or_else(|p| p.into_inner());
+    *counts.entry(path.to_path_buf()).or_default() += 1;
 }
 
 /// One Parquet shard opened once: its file and its parsed footer, from which any number of
@@ -92,7 +105,7 @@ impl Shard {
                     error,
                 }
             })?;
-        FOOTERS.fetch_add(1, Ordering::Relaxed);
+        count_footer(path);
         Ok(Shard {
             path: path.to_path_buf(),
             file,
