@@ -186,22 +186,40 @@ fn depth_unprojects_onto_the_mesh_and_seen_surface_points_fall_inside_the_silhou
 }
 
 /// A 64x64 texture in four quadrants: red top left, green top right, blue bottom left,
-/// white bottom right (rows top to bottom, as images store them).
-fn checker() -> image::RgbImage {
-    image::RgbImage::from_fn(64, 64, |x, y| {
-        image::Rgb(match (x < 32, y < 32) {
-            (true, true) => [255, 0, 0],
-            (false, true) => [0, 255, 0],
-            (true, false) => [0, 0, 255],
-            (false, false) => [255, 255, 255],
-        })
-    })
+/// white bottom right (RGB rows top to bottom, as images store them).
+fn checker() -> Vec<u8> {
+    let mut px = Vec::with_capacity(64 * 64 * 3);
+    for y in 0..64 {
+        for x in 0..64 {
+            px.extend(match (x < 32, y < 32) {
+                (true, true) => [255, 0, 0],
+                (false, true) => [0, 255, 0],
+                (true, false) => [0, 0, 255],
+                (false, false) => [255, 255, 255],
+            });
+        }
+    }
+    px
 }
 
-fn encoded(format: image::ImageFormat) -> Vec<u8> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    checker().write_to(&mut out, format).unwrap();
-    out.into_inner()
+/// RGB8 pixels `w` by `h` as a PNG file's bytes.
+fn png_rgb(w: u32, h: u32, px: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut enc = png::Encoder::new(&mut out, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().unwrap().write_image_data(px).unwrap();
+    out
+}
+
+/// The checker as a PNG.
+fn checker_png() -> Vec<u8> {
+    png_rgb(64, 64, &checker())
+}
+
+/// The checker as a JPEG (a fixture: the crates here decode JPEG, none encodes it).
+fn checker_jpeg() -> Vec<u8> {
+    std::fs::read(common::fixture("textures/checker.jpg")).unwrap()
 }
 
 /// The quad `[-1, 1]^2` at z = 0 with OBJ UVs (v up), facing +z, with `mtl` lines.
@@ -348,8 +366,8 @@ fn dominant(c: [u8; 4], k: usize) -> bool {
 fn a_textured_quad_shows_its_texture_at_the_right_pixels_from_obj_mtl_png_jpeg_and_glb() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    std::fs::write(d.join("checker.png"), encoded(image::ImageFormat::Png)).unwrap();
-    std::fs::write(d.join("checker.jpg"), encoded(image::ImageFormat::Jpeg)).unwrap();
+    std::fs::write(d.join("checker.png"), checker_png()).unwrap();
+    std::fs::write(d.join("checker.jpg"), checker_jpeg()).unwrap();
     let png = quad_obj(
         d,
         "png",
@@ -360,7 +378,7 @@ fn a_textured_quad_shows_its_texture_at_the_right_pixels_from_obj_mtl_png_jpeg_a
         "jpg",
         Some("newmtl look\nKd 1 1 1\nmap_Kd checker.jpg\n"),
     );
-    let glb = quad_glb(d, &encoded(image::ImageFormat::Png));
+    let glb = quad_glb(d, &checker_png());
     for mesh in [png, jpg, glb] {
         let (w, px) = front_view(d, &mesh);
         let [tl, tr, bl, br] = quadrants(w, &px);
@@ -645,9 +663,11 @@ fn front3d_floors_and_walls_take_their_json_colours_and_textures() {
     let (scenes, models) = front_scene(&dir.path().join("tex"), true);
     let textures = dir.path().join("tex/3D-FRONT-texture");
     std::fs::create_dir_all(textures.join("floorhash")).unwrap();
-    image::RgbImage::from_pixel(4, 4, image::Rgb([230, 0, 0]))
-        .save(textures.join("floorhash/texture.png"))
-        .unwrap();
+    std::fs::write(
+        textures.join("floorhash/texture.png"),
+        png_rgb(4, 4, &[230, 0, 0].repeat(16)),
+    )
+    .unwrap();
     let (floor, _, _) = gen_dataset::run::source::front3d::assemble(
         &job(Some(textures.clone()), &scenes, &models),
         &mut hash,
@@ -694,7 +714,7 @@ fn front3d_floors_and_walls_take_their_json_colours_and_textures() {
 fn gltf_texture_transform_and_texcoord_1_choose_the_texels() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let png = encoded(image::ImageFormat::Png);
+    let png = checker_png();
     // (glb, expected quadrant colours TL, TR, BL, BR: 0 red, 1 green, 2 blue, 3 white)
     let mirror = r#","extensions":{"KHR_texture_transform":{"offset":[1,0],"scale":[-1,1]}}"#;
     // 90 degrees with offset (1, 0): u' = 1 - v, v' = u (the extension's GLSL matrices).
