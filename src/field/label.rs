@@ -102,16 +102,6 @@ impl Labels {
         c
     }
 
-    fn clear(&mut self) {
-        self.i.clear();
-        self.j.clear();
-        self.k.clear();
-        self.level.clear();
-        self.label.clear();
-        self.sdf.clear();
-        self.surface.clear();
-    }
-
     fn append(&mut self, other: Labels) {
         self.i.extend(other.i);
         self.j.extend(other.j);
@@ -527,6 +517,7 @@ pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> P
 
 /// Bytes of one labelled row in memory (`i`, `j`, `k`, `level`, `label`, `sdf`, `surface`).
 pub const ROW_BYTES: u64 = 13;
+const _: () = assert!(std::mem::size_of::<Row>() == ROW_BYTES as usize);
 
 /// Leaves per block of [`PlaneIndex`]: the range of planes is kept per this many
 /// consecutive leaves.
@@ -937,7 +928,35 @@ struct PlaneBuffers {
     waiting: Vec<Waiting>,
     cells: Vec<u32>,
     tris: Vec<u32>,
-    rows: Labels,
+    rows: Vec<Row>,
+}
+
+/// One labelled corner, as [`plane`] gathers it: one push a corner instead of one a
+/// column (seven length checks), the columns made at the end. Packed: [`ROW_BYTES`]
+/// bytes, as in the columns.
+#[derive(Clone, Copy)]
+#[repr(C, packed)]
+struct Row {
+    i: u16,
+    j: u16,
+    k: u16,
+    level: u8,
+    label: u8,
+    surface: u8,
+    sdf: f32,
+}
+
+/// The columns of `rows`, each at its exact size.
+fn columns(rows: &[Row]) -> Labels {
+    Labels {
+        i: rows.iter().map(|r| r.i).collect(),
+        j: rows.iter().map(|r| r.j).collect(),
+        k: rows.iter().map(|r| r.k).collect(),
+        level: rows.iter().map(|r| r.level).collect(),
+        label: rows.iter().map(|r| r.label).collect(),
+        sdf: rows.iter().map(|r| r.sdf).collect(),
+        surface: rows.iter().map(|r| r.surface).collect(),
+    }
 }
 
 /// A leaf waiting in a row for the corner at `x`, the right end of its edge.
@@ -1011,8 +1030,7 @@ fn plane(
         }
         g = e;
     }
-    // A clone's columns are at their exact size.
-    out.clone()
+    columns(out)
 }
 
 /// The `x` of a plane key (the left end of its edge).
@@ -1098,30 +1116,32 @@ fn corner(
     surface: &Surface<'_>,
     closest: Closest,
     tris: &mut Vec<u32>,
-    out: &mut Labels,
+    out: &mut Vec<Row>,
 ) {
     let [x, y, z] = at;
-    out.i.push(x);
-    out.j.push(y);
-    out.k.push(z);
-    out.level.push(level);
     let mut mask = 0u8;
     for &c in cells {
         let m = tree.surface[c as usize];
         let bit = (x - m[0]) | (y - m[1]) << 1 | (z - m[2]) << 2;
         mask |= 1 << bit;
     }
-    out.surface.push(mask);
-    if cells.is_empty() {
-        out.label.push(NULL);
-        out.sdf.push(f32::NAN);
-        return;
-    }
-    let p = lattice_point(x as u32, y as u32, z as u32, tree.depth);
-    let signed = signed_at(tree, surface, closest, cells, p, tris)
-        .expect("a surface cell has at least one triangle");
-    out.label.push(signed.label());
-    out.sdf.push(sdf_f32(signed.sdf));
+    let (label, sdf) = if cells.is_empty() {
+        (NULL, f32::NAN)
+    } else {
+        let p = lattice_point(x as u32, y as u32, z as u32, tree.depth);
+        let signed = signed_at(tree, surface, closest, cells, p, tris)
+            .expect("a surface cell has at least one triangle");
+        (signed.label(), sdf_f32(signed.sdf))
+    };
+    out.push(Row {
+        i: x,
+        j: y,
+        k: z,
+        level,
+        label,
+        surface: mask,
+        sdf,
+    });
 }
 
 /// The signed distance of a point `p` by rules v1, given the surface cells `cells` of
