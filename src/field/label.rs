@@ -32,8 +32,8 @@ pub const OUTSIDE: u8 = 1;
 /// Label of a null corner: every leaf touching it is empty.
 pub const NULL: u8 = 2;
 
-/// Up to this many gathered triangle indices, a corner's candidates are deduplicated by
-/// a linear scan rather than a sort.
+/// Up to this many distinct triangle indices and the next cell's list, a corner's
+/// candidates are deduplicated by a linear scan rather than a sort.
 const SCAN_DEDUP: usize = 48;
 
 /// Where the closest point of a signed corner is searched.
@@ -1160,35 +1160,34 @@ pub fn signed_at(
     match closest {
         Closest::Local => {
             // The cells around a corner mostly share their triangles: each is
-            // measured once. Short lists are deduplicated by a scan, long ones sorted.
+            // measured once. Short lists are deduplicated by a scan, long ones sorted
+            // (the order of the candidates does not change the answer).
+            // A cell's own list is ascending and distinct: the first needs no scan.
+            // `seen` has bit `t % 64` of every triangle kept: a triangle whose bit is
+            // clear is new without a scan.
             tris.clear();
-            let total: usize = cells
-                .iter()
-                .map(|&c| tree.cell_triangles(c as usize).len())
-                .sum();
-            if total <= SCAN_DEDUP {
-                // A cell's own list is ascending and distinct: the first needs no scan.
-                // `seen` has bit `t % 64` of every triangle kept: a triangle whose bit is
-                // clear is new without a scan.
-                let (&first, rest) = cells.split_first()?;
-                let first = tree.cell_triangles(first as usize);
-                tris.extend_from_slice(first);
-                let mut seen = first.iter().fold(0u64, |m, &t| m | 1 << (t % 64));
-                for &c in rest {
-                    for &t in tree.cell_triangles(c as usize) {
-                        let bit = 1u64 << (t % 64);
-                        if seen & bit == 0 || !tris.contains(&t) {
-                            tris.push(t);
-                            seen |= bit;
-                        }
+            let (&first, rest) = cells.split_first()?;
+            let first = tree.cell_triangles(first as usize);
+            tris.extend_from_slice(first);
+            let mut seen = first.iter().fold(0u64, |m, &t| m | 1 << (t % 64));
+            for (n, &c) in rest.iter().enumerate() {
+                let list = tree.cell_triangles(c as usize);
+                if tris.len() + list.len() > SCAN_DEDUP {
+                    // Too many to scan: the rest gathered whole, then sorted.
+                    for &c in &rest[n..] {
+                        tris.extend_from_slice(tree.cell_triangles(c as usize));
+                    }
+                    tris.sort_unstable();
+                    tris.dedup();
+                    break;
+                }
+                for &t in list {
+                    let bit = 1u64 << (t % 64);
+                    if seen & bit == 0 || !tris.contains(&t) {
+                        tris.push(t);
+                        seen |= bit;
                     }
                 }
-            } else {
-                for &c in cells {
-                    tris.extend_from_slice(tree.cell_triangles(c as usize));
-                }
-                tris.sort_unstable();
-                tris.dedup();
             }
             surface.signed_among(p, tris.iter().copied())
         }
