@@ -1076,11 +1076,13 @@ impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
                 leaf: l,
                 level: lv,
             };
-            // Before the first that waits no further (the list holds a few): shifted by
-            // hand, as `insert` calls `memmove` for a move of a few entries.
+            // After the last that waits further and those that wait as far (the list
+            // holds a few; a corner's order of leaves does not matter, and a surface
+            // cell, the usual leaf, goes to the end without a move): shifted by hand, as
+            // `insert` calls `memmove` for a move of a few entries.
             self.waiting.push(w);
             let mut at = self.waiting.len() - 1;
-            while at > 0 && self.waiting[at - 1].x <= w.x {
+            while at > 0 && self.waiting[at - 1].x < w.x {
                 self.waiting[at] = self.waiting[at - 1];
                 at -= 1;
             }
