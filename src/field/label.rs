@@ -965,6 +965,9 @@ struct Waiting {
     x: u32,
     leaf: u32,
     level: u8,
+    /// For a surface cell, its bit in the mask of the corner at `x`
+    /// ([`Labels::surface`]).
+    bit: u8,
 }
 
 /// Labels the corners of plane `z`, whose leaves (with their lower or upper face on it)
@@ -1023,10 +1026,15 @@ fn plane(
             leaf,
             n_surface,
             depth: tree.depth,
+            y,
+            z: z as u16,
+            mask: 0,
         };
         while let Some((x, level)) = row.next_corner() {
             let at = [x as u16, y, z as u16];
-            corner(at, level, row.cells, tree, surface, closest, tris, out);
+            corner(
+                at, level, row.mask, row.cells, tree, surface, closest, tris, out,
+            );
         }
         g = e;
     }
@@ -1048,10 +1056,16 @@ struct RowSweep<'a, F> {
     leaf: &'a F,
     n_surface: usize,
     depth: u8,
+    /// The row's `y` and the plane's `z`.
+    y: u16,
+    z: u16,
+    /// The surface mask of the current corner.
+    mask: u8,
 }
 
 impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
-    /// The next corner of the row: its `x` and level, its surface cells left in `cells`.
+    /// The next corner of the row: its `x` and level, its surface cells left in `cells`
+    /// and their mask in `mask`.
     #[inline]
     fn next_corner(&mut self) -> Option<(u32, u8)> {
         let x = match (self.waiting.last(), self.edges.first()) {
@@ -1061,20 +1075,36 @@ impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
             (None, None) => return None,
         };
         self.cells.clear();
+        self.mask = 0;
         let mut level = 0u8;
         while let Some(w) = self.waiting.last().copied().filter(|w| w.x == x) {
             self.waiting.pop();
-            self.join(w.leaf, w.level, &mut level);
+            if (w.leaf as usize) < self.n_surface {
+                self.cells.push(w.leaf);
+                self.mask |= 1 << w.bit;
+            } else {
+                level = level.max(w.level);
+            }
         }
         while let Some(&k) = self.edges.first().filter(|&&k| x_of(k) == x) {
             self.edges = &self.edges[1..];
             let l = (k & 0xffff_ffff) as u32;
-            let (_, s, lv) = (self.leaf)(l);
-            self.join(l, lv, &mut level);
+            let (m, s, lv) = (self.leaf)(l);
+            // A surface cell is corner `dx + 2 dy + 4 dz` of the corner: here its edge's
+            // left end (`dx = 0`), waiting, its right end.
+            let mut bit = 0;
+            if (l as usize) < self.n_surface {
+                bit = ((self.y != m[1]) as u8) << 1 | ((self.z != m[2]) as u8) << 2;
+                self.cells.push(l);
+                self.mask |= 1 << bit;
+            } else {
+                level = level.max(lv);
+            }
             let w = Waiting {
                 x: x + s,
                 leaf: l,
                 level: lv,
+                bit: bit | 1,
             };
             // After the last that waits further and those that wait as far (the list
             // holds a few; a corner's order of leaves does not matter, and a surface
@@ -1093,26 +1123,16 @@ impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
         }
         Some((x, level))
     }
-
-    /// Leaf `l` (of level `lv`) has the current corner: a surface cell is kept, an empty
-    /// leaf raises the level.
-    #[inline]
-    fn join(&mut self, l: u32, lv: u8, level: &mut u8) {
-        if (l as usize) < self.n_surface {
-            self.cells.push(l);
-        } else {
-            *level = (*level).max(lv);
-        }
-    }
 }
 
 /// Appends the row of corner `at` (`[x, y, z]`), of level `level`, a face corner of the
-/// surface cells `cells` (none: a null corner).
+/// surface cells `cells` (none: a null corner) whose mask is `mask` ([`Labels::surface`]).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn corner(
     at: [u16; 3],
     level: u8,
+    mask: u8,
     cells: &[u32],
     tree: &Octree,
     surface: &Surface<'_>,
@@ -1121,12 +1141,6 @@ fn corner(
     out: &mut Vec<Row>,
 ) {
     let [x, y, z] = at;
-    let mut mask = 0u8;
-    for &c in cells {
-        let m = tree.surface[c as usize];
-        let bit = (x - m[0]) | (y - m[1]) << 1 | (z - m[2]) << 2;
-        mask |= 1 << bit;
-    }
     let (label, sdf) = if cells.is_empty() {
         (NULL, f32::NAN)
     } else {
