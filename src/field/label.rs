@@ -32,8 +32,8 @@ pub const OUTSIDE: u8 = 1;
 /// Label of a null corner: every leaf touching it is empty.
 pub const NULL: u8 = 2;
 
-/// Up to this many gathered triangle indices, a corner's candidates are deduplicated by
-/// a linear scan rather than a sort.
+/// Up to this many distinct triangle indices and the next cell's list, a corner's
+/// candidates are deduplicated by a linear scan rather than a sort.
 const SCAN_DEDUP: usize = 48;
 
 /// Where the closest point of a signed corner is searched.
@@ -100,16 +100,6 @@ impl Labels {
             c[l as usize] += 1;
         }
         c
-    }
-
-    fn clear(&mut self) {
-        self.i.clear();
-        self.j.clear();
-        self.k.clear();
-        self.level.clear();
-        self.label.clear();
-        self.sdf.clear();
-        self.surface.clear();
     }
 
     fn append(&mut self, other: Labels) {
@@ -527,6 +517,7 @@ pub fn label_planes(tree: &Octree, surface: &Surface<'_>, closest: Closest) -> P
 
 /// Bytes of one labelled row in memory (`i`, `j`, `k`, `level`, `label`, `sdf`, `surface`).
 pub const ROW_BYTES: u64 = 13;
+const _: () = assert!(std::mem::size_of::<Row>() == ROW_BYTES as usize);
 
 /// Leaves per block of [`PlaneIndex`]: the range of planes is kept per this many
 /// consecutive leaves.
@@ -937,7 +928,35 @@ struct PlaneBuffers {
     waiting: Vec<Waiting>,
     cells: Vec<u32>,
     tris: Vec<u32>,
-    rows: Labels,
+    rows: Vec<Row>,
+}
+
+/// One labelled corner, as [`plane`] gathers it: one push a corner instead of one a
+/// column (seven length checks), the columns made at the end. Packed: [`ROW_BYTES`]
+/// bytes, as in the columns.
+#[derive(Clone, Copy)]
+#[repr(C, packed)]
+struct Row {
+    i: u16,
+    j: u16,
+    k: u16,
+    level: u8,
+    label: u8,
+    surface: u8,
+    sdf: f32,
+}
+
+/// The columns of `rows`, each at its exact size.
+fn columns(rows: &[Row]) -> Labels {
+    Labels {
+        i: rows.iter().map(|r| r.i).collect(),
+        j: rows.iter().map(|r| r.j).collect(),
+        k: rows.iter().map(|r| r.k).collect(),
+        level: rows.iter().map(|r| r.level).collect(),
+        label: rows.iter().map(|r| r.label).collect(),
+        sdf: rows.iter().map(|r| r.sdf).collect(),
+        surface: rows.iter().map(|r| r.surface).collect(),
+    }
 }
 
 /// A leaf waiting in a row for the corner at `x`, the right end of its edge.
@@ -946,6 +965,9 @@ struct Waiting {
     x: u32,
     leaf: u32,
     level: u8,
+    /// For a surface cell, its bit in the mask of the corner at `x`
+    /// ([`Labels::surface`]).
+    bit: u8,
 }
 
 /// Labels the corners of plane `z`, whose leaves (with their lower or upper face on it)
@@ -1004,15 +1026,19 @@ fn plane(
             leaf,
             n_surface,
             depth: tree.depth,
+            y,
+            z: z as u16,
+            mask: 0,
         };
         while let Some((x, level)) = row.next_corner() {
             let at = [x as u16, y, z as u16];
-            corner(at, level, row.cells, tree, surface, closest, tris, out);
+            corner(
+                at, level, row.mask, row.cells, tree, surface, closest, tris, out,
+            );
         }
         g = e;
     }
-    // A clone's columns are at their exact size.
-    out.clone()
+    columns(out)
 }
 
 /// The `x` of a plane key (the left end of its edge).
@@ -1030,10 +1056,16 @@ struct RowSweep<'a, F> {
     leaf: &'a F,
     n_surface: usize,
     depth: u8,
+    /// The row's `y` and the plane's `z`.
+    y: u16,
+    z: u16,
+    /// The surface mask of the current corner.
+    mask: u8,
 }
 
 impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
-    /// The next corner of the row: its `x` and level, its surface cells left in `cells`.
+    /// The next corner of the row: its `x` and level, its surface cells left in `cells`
+    /// and their mask in `mask`.
     #[inline]
     fn next_corner(&mut self) -> Option<(u32, u8)> {
         let x = match (self.waiting.last(), self.edges.first()) {
@@ -1043,26 +1075,44 @@ impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
             (None, None) => return None,
         };
         self.cells.clear();
+        self.mask = 0;
         let mut level = 0u8;
         while let Some(w) = self.waiting.last().copied().filter(|w| w.x == x) {
             self.waiting.pop();
-            self.join(w.leaf, w.level, &mut level);
+            if (w.leaf as usize) < self.n_surface {
+                self.cells.push(w.leaf);
+                self.mask |= 1 << w.bit;
+            } else {
+                level = level.max(w.level);
+            }
         }
         while let Some(&k) = self.edges.first().filter(|&&k| x_of(k) == x) {
             self.edges = &self.edges[1..];
             let l = (k & 0xffff_ffff) as u32;
-            let (_, s, lv) = (self.leaf)(l);
-            self.join(l, lv, &mut level);
+            let (m, s, lv) = (self.leaf)(l);
+            // A surface cell is corner `dx + 2 dy + 4 dz` of the corner: here its edge's
+            // left end (`dx = 0`), waiting, its right end.
+            let mut bit = 0;
+            if (l as usize) < self.n_surface {
+                bit = ((self.y != m[1]) as u8) << 1 | ((self.z != m[2]) as u8) << 2;
+                self.cells.push(l);
+                self.mask |= 1 << bit;
+            } else {
+                level = level.max(lv);
+            }
             let w = Waiting {
                 x: x + s,
                 leaf: l,
                 level: lv,
+                bit: bit | 1,
             };
-            // Before the first that waits no further (the list holds a few): shifted by
-            // hand, as `insert` calls `memmove` for a move of a few entries.
+            // After the last that waits further and those that wait as far (the list
+            // holds a few; a corner's order of leaves does not matter, and a surface
+            // cell, the usual leaf, goes to the end without a move): shifted by hand, as
+            // `insert` calls `memmove` for a move of a few entries.
             self.waiting.push(w);
             let mut at = self.waiting.len() - 1;
-            while at > 0 && self.waiting[at - 1].x <= w.x {
+            while at > 0 && self.waiting[at - 1].x < w.x {
                 self.waiting[at] = self.waiting[at - 1];
                 at -= 1;
             }
@@ -1073,55 +1123,41 @@ impl<F: Fn(u32) -> ([u16; 3], u32, u8)> RowSweep<'_, F> {
         }
         Some((x, level))
     }
-
-    /// Leaf `l` (of level `lv`) has the current corner: a surface cell is kept, an empty
-    /// leaf raises the level.
-    #[inline]
-    fn join(&mut self, l: u32, lv: u8, level: &mut u8) {
-        if (l as usize) < self.n_surface {
-            self.cells.push(l);
-        } else {
-            *level = (*level).max(lv);
-        }
-    }
 }
 
 /// Appends the row of corner `at` (`[x, y, z]`), of level `level`, a face corner of the
-/// surface cells `cells` (none: a null corner).
+/// surface cells `cells` (none: a null corner) whose mask is `mask` ([`Labels::surface`]).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn corner(
     at: [u16; 3],
     level: u8,
+    mask: u8,
     cells: &[u32],
     tree: &Octree,
     surface: &Surface<'_>,
     closest: Closest,
     tris: &mut Vec<u32>,
-    out: &mut Labels,
+    out: &mut Vec<Row>,
 ) {
     let [x, y, z] = at;
-    out.i.push(x);
-    out.j.push(y);
-    out.k.push(z);
-    out.level.push(level);
-    let mut mask = 0u8;
-    for &c in cells {
-        let m = tree.surface[c as usize];
-        let bit = (x - m[0]) | (y - m[1]) << 1 | (z - m[2]) << 2;
-        mask |= 1 << bit;
-    }
-    out.surface.push(mask);
-    if cells.is_empty() {
-        out.label.push(NULL);
-        out.sdf.push(f32::NAN);
-        return;
-    }
-    let p = lattice_point(x as u32, y as u32, z as u32, tree.depth);
-    let signed = signed_at(tree, surface, closest, cells, p, tris)
-        .expect("a surface cell has at least one triangle");
-    out.label.push(signed.label());
-    out.sdf.push(sdf_f32(signed.sdf));
+    let (label, sdf) = if cells.is_empty() {
+        (NULL, f32::NAN)
+    } else {
+        let p = lattice_point(x as u32, y as u32, z as u32, tree.depth);
+        let signed = signed_at(tree, surface, closest, cells, p, tris)
+            .expect("a surface cell has at least one triangle");
+        (signed.label(), sdf_f32(signed.sdf))
+    };
+    out.push(Row {
+        i: x,
+        j: y,
+        k: z,
+        level,
+        label,
+        surface: mask,
+        sdf,
+    });
 }
 
 /// The signed distance of a point `p` by rules v1, given the surface cells `cells` of
@@ -1140,35 +1176,34 @@ pub fn signed_at(
     match closest {
         Closest::Local => {
             // The cells around a corner mostly share their triangles: each is
-            // measured once. Short lists are deduplicated by a scan, long ones sorted.
+            // measured once. Short lists are deduplicated by a scan, long ones sorted
+            // (the order of the candidates does not change the answer).
+            // A cell's own list is ascending and distinct: the first needs no scan.
+            // `seen` has bit `t % 64` of every triangle kept: a triangle whose bit is
+            // clear is new without a scan.
             tris.clear();
-            let total: usize = cells
-                .iter()
-                .map(|&c| tree.cell_triangles(c as usize).len())
-                .sum();
-            if total <= SCAN_DEDUP {
-                // A cell's own list is ascending and distinct: the first needs no scan.
-                // `seen` has bit `t % 64` of every triangle kept: a triangle whose bit is
-                // clear is new without a scan.
-                let (&first, rest) = cells.split_first()?;
-                let first = tree.cell_triangles(first as usize);
-                tris.extend_from_slice(first);
-                let mut seen = first.iter().fold(0u64, |m, &t| m | 1 << (t % 64));
-                for &c in rest {
-                    for &t in tree.cell_triangles(c as usize) {
-                        let bit = 1u64 << (t % 64);
-                        if seen & bit == 0 || !tris.contains(&t) {
-                            tris.push(t);
-                            seen |= bit;
-                        }
+            let (&first, rest) = cells.split_first()?;
+            let first = tree.cell_triangles(first as usize);
+            tris.extend_from_slice(first);
+            let mut seen = first.iter().fold(0u64, |m, &t| m | 1 << (t % 64));
+            for (n, &c) in rest.iter().enumerate() {
+                let list = tree.cell_triangles(c as usize);
+                if tris.len() + list.len() > SCAN_DEDUP {
+                    // Too many to scan: the rest gathered whole, then sorted.
+                    for &c in &rest[n..] {
+                        tris.extend_from_slice(tree.cell_triangles(c as usize));
+                    }
+                    tris.sort_unstable();
+                    tris.dedup();
+                    break;
+                }
+                for &t in list {
+                    let bit = 1u64 << (t % 64);
+                    if seen & bit == 0 || !tris.contains(&t) {
+                        tris.push(t);
+                        seen |= bit;
                     }
                 }
-            } else {
-                for &c in cells {
-                    tris.extend_from_slice(tree.cell_triangles(c as usize));
-                }
-                tris.sort_unstable();
-                tris.dedup();
             }
             surface.signed_among(p, tris.iter().copied())
         }
