@@ -233,6 +233,13 @@ mod tests {
         out
     }
 
+    /// A file of `tests/fixtures/textures` (read at run time: the container's build context,
+    /// which tests/container.rs checks, holds no test fixtures).
+    fn fixture(name: &str) -> Vec<u8> {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/textures/");
+        std::fs::read(format!("{dir}{name}")).unwrap()
+    }
+
     fn texels(bytes: &[u8]) -> (u32, u32, Vec<[u8; 4]>) {
         let t = Texture::decode(bytes).unwrap();
         (t.width, t.height, t.texels)
@@ -271,7 +278,7 @@ mod tests {
     #[test]
     fn jpegs_decode_to_their_colours() {
         // A 64x64 checker: red, green / blue, white quadrants (tests/fixtures/CREDITS.md).
-        let (w, h, t) = texels(include_bytes!("../../tests/fixtures/textures/checker.jpg"));
+        let (w, h, t) = texels(&fixture("checker.jpg"));
         assert_eq!((w, h), (64, 64));
         let at = |x: usize, y: usize| t[y * 64 + x];
         let near = |a: [u8; 4], b: [u8; 4]| (0..4).all(|i| a[i].abs_diff(b[i]) <= 24);
@@ -280,9 +287,7 @@ mod tests {
         assert!(near(at(10, 50), [0, 0, 255, 255]), "{:?}", at(10, 50));
         assert!(near(at(50, 50), [255, 255, 255, 255]), "{:?}", at(50, 50));
         // A progressive greyscale JPEG, 16x8: grey 40 on the left half, 200 on the right.
-        let (w, h, t) = texels(include_bytes!(
-            "../../tests/fixtures/textures/grey_progressive.jpg"
-        ));
+        let (w, h, t) = texels(&fixture("grey_progressive.jpg"));
         assert_eq!((w, h), (16, 8));
         for (i, p) in t.iter().enumerate() {
             let want = if i % 16 < 8 { 40 } else { 200 };
