@@ -386,3 +386,44 @@ fn print_clear_shares() {
         );
     }
 }
+
+/// For the per-point null question (schemas/README.md): on the soups and holed copies of
+/// the agreement test, and on open shapes, how many samples have a winding number within
+/// 0.1 (and 0.25) of a half, near the surface (udf <= 1e-3) and farther.
+#[test]
+#[ignore = "prints the samples whose winding number is far from an integer"]
+fn print_fractional_windings() {
+    let mut all: Vec<(String, Mesh, Mesh)> = Vec::new();
+    for (name, m) in shapes() {
+        all.push((format!("{name} soup"), m.clone(), soup(&m, 3)));
+        all.push((format!("{name} holed"), m.clone(), holed(&m, 12, 4)));
+    }
+    for rel in ["topology/hemisphere.obj", "classic/blub_open.obj"] {
+        let m = load_fixture(rel);
+        all.push((rel.into(), m.clone(), m));
+    }
+    let sets = ["near-surface:20000:0.08/0.02/0.003:1/49/50", "random:10000"];
+    for (name, clean, variant) in all {
+        let p = params(&sets, box_around(&clean));
+        let l = prepared(&variant, &p);
+        let (pos, tri) = (&l.normalised.positions, &l.normalised.triangles);
+        let w = Winding::new(pos, tri);
+        let (samples, _) = sample_sets(&l, &p, "shape");
+        let mut counts = [0usize; 6];
+        for set in &samples {
+            for (k, q) in set.points.iter().enumerate() {
+                let v = w.winding(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64));
+                let off = (v - v.round()).abs();
+                let far = usize::from(set.udf[k] > 1e-3) * 3;
+                counts[far] += 1;
+                counts[far + 1] += usize::from(off > 0.4);
+                counts[far + 2] += usize::from(off > 0.25);
+            }
+        }
+        eprintln!(
+            "{name:28} near: {} samples, {} within 0.1 of a half, {} within 0.25; \
+             farther than 1e-3: {} samples, {} within 0.1, {} within 0.25",
+            counts[0], counts[1], counts[2], counts[3], counts[4], counts[5]
+        );
+    }
+}

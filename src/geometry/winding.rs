@@ -15,21 +15,30 @@
 //! of equal codes), leaves of at most [`LEAF`] triangles. It is built here and not taken
 //! from obvhs: obvhs builds in parallel with unstable sorts, so its tree (and with it the
 //! far-field approximation) could depend on the thread count, and the values must not.
-//! The leaves' triangle corners are stored in leaf order (72 bytes a face), so the exact
-//! near field reads them in sequence, and a leaf's small solid angles are summed with one
-//! `atan2` ([`solid_angle`] explains the terms): a tighter ball per node (the farthest
-//! corner instead of the box) was tried, cut the exact triangles by a quarter and raised the
-//! error 0.02 inside a sphere from under 0.03 to 0.033, so it is left out.
+//! The leaves' triangle corners are stored in leaf order, two triangles a block with each
+//! coordinate in a pair of lanes ([`Pair`]), so a leaf's exact near field reads them in
+//! sequence and computes two triangles' terms in each arithmetic step (SSE2 on x86-64; the
+//! same IEEE operations in the same order as one triangle at a time, so the values do not
+//! depend on it), and a leaf's small solid angles are summed with one `atan2`
+//! ([`solid_angle`] explains the terms).
 //! Each node keeps its area vector `N = Σ a_t` (`a_t` half the cross product of two edges),
-//! its area-weighted centroid `c`, and the radius `r` of the ball around `c` that holds its
-//! bounding box. A node with `|q - c| > β r` ([`BETA`]) counts as the dipole
-//! `N · (c - q) / |c - q|^3`; otherwise its children (its triangles, exactly) are visited.
-//! The error is a few hundredths at worst (0.024 at the centre of a 2300-face sphere, where
-//! every node is seen at its largest angle; the unit tests bound it), far below the half
-//! that rounding the winding number tolerates. Barill et al.'s next term (the first moment
-//! of each node) was tried and made that error larger (0.066): on a curved patch the terms
-//! alternate, so it is left out.
+//! its area-weighted centroid `c`, and the radius `r` of the ball around `c` that holds
+//! every corner of its triangles (the farthest corner; the ball around its bounding box
+//! was used before, and is up to √3 times larger for no accuracy a rounding needs). A node
+//! with `|q - c| > β r` ([`BETA`]) counts as the dipole `N · (c - q) / |c - q|^3`;
+//! otherwise its children (its triangles, exactly) are visited.
+//!
+//! The error is a few hundredths: at most 0.04 at the centre of a 2300-face sphere, where
+//! every node is seen at its largest angle (0.033 there; 0.024 with the box's ball), and
+//! below 0.09 at 1000 near-surface points of a 93,696-face soup (0.068 with the box's
+//! ball). Rounding the winding number tolerates 0.5, so the unit tests bound it by 0.05 (a
+//! tenfold margin) and the agreement tests (tests/winding.rs) check what matters: soups and
+//! holed meshes give the clean mesh's occupancy. The tighter ball visits a quarter fewer
+//! nodes and exact triangles. Barill et al.'s next term (the first moment of each node)
+//! halves the error at the same `β` but costs as much as the nodes it saves when `β` is
+//! lowered to spend that margin, so it is left out.
 
+use crate::geometry::vertices;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -49,7 +58,7 @@ struct Node {
     normal: DVec3,
     /// `(BETA r)^2`: the query is far beyond this squared distance from `centre`.
     far2: f64,
-    /// A leaf: its triangles are `order[first..first + count]`; otherwise its children are
+    /// A leaf: its triangles are `faces[first..first + count]`; otherwise its children are
     /// nodes `first` and `count`.
     first: u32,
     count: u32,
@@ -61,10 +70,16 @@ pub struct WindingTree {
     nodes: Vec<Node>,
     /// The triangles in leaf order.
     faces: Vec<[u32; 3]>,
-    /// Their corners, in leaf order: a leaf's exact sum reads them in sequence, not through
-    /// the vertex indices (the same values, the same arithmetic).
-    corners: Vec<[DVec3; 3]>,
+    /// Their corners in the same order, two triangles a [`Pair`] (`faces[2 j]` and
+    /// `faces[2 j + 1]` in `pairs[j]`): a leaf's exact sum reads them in sequence, not
+    /// through the vertex indices (the same values, the same arithmetic).
+    pairs: Vec<Pair>,
 }
+
+/// Two triangles' corners, coordinate by coordinate: `p[3 v + axis][lane]` is coordinate
+/// `axis` of corner `v` of the block's triangle `lane`. The last block of an odd count
+/// repeats its triangle in the second lane, which no leaf sums.
+type Pair = [[f64; 2]; 9];
 
 /// What a node's build returns to its parent: index, area vector, area, area-weighted
 /// centroid sum, box.
@@ -74,7 +89,7 @@ impl WindingTree {
     /// The tree of `triangles` over `positions`.
     pub fn build(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
         let centroid = |t: &[u32; 3]| {
-            let [a, b, c] = crate::geometry::vertices(positions, *t);
+            let [a, b, c] = vertices(positions, *t);
             (a + b + c) / 3.0
         };
         let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
@@ -99,14 +114,12 @@ impl WindingTree {
         let codes: Vec<u64> = keyed.iter().map(|k| k.0).collect();
         let faces: Vec<[u32; 3]> = keyed.iter().map(|k| triangles[k.1 as usize]).collect();
         drop(keyed);
-        let corners = faces
-            .iter()
-            .map(|t| crate::geometry::vertices(positions, *t))
-            .collect();
+        let corners: Vec<[DVec3; 3]> = faces.iter().map(|t| vertices(positions, *t)).collect();
+        let pairs = pairs(&corners);
         let mut tree = WindingTree {
             nodes: Vec::with_capacity(2 * faces.len() / LEAF + 1),
             faces,
-            corners,
+            pairs,
         };
         if !tree.faces.is_empty() {
             tree.node(positions, &codes, 0, codes.len());
@@ -145,12 +158,32 @@ impl WindingTree {
         } else {
             0.5 * (lo + hi)
         };
-        let radius = (centre - lo).max(hi - centre).length();
+        let radius = self.farthest(start, end, centre);
         let n = &mut self.nodes[at as usize];
         n.centre = centre;
         n.normal = normal;
         n.far2 = (BETA * radius).powi(2);
         (at, normal, area, weighted, (lo, hi))
+    }
+
+    /// The distance from `c` to the farthest corner of the sorted triangles `start..end`
+    /// (read from the pairs, both lanes of a block at once; a lane outside the range counts
+    /// as `c` itself).
+    fn farthest(&self, start: usize, end: usize, c: DVec3) -> f64 {
+        let mut r2 = [0.0f64; 2];
+        for k in start / 2..end.div_ceil(2) {
+            let p = &self.pairs[k];
+            let inside = [2 * k >= start, 2 * k + 1 < end];
+            for l in 0..2 {
+                let mut m = 0.0f64;
+                for v in 0..3 {
+                    let d = DVec3::new(p[3 * v][l], p[3 * v + 1][l], p[3 * v + 2][l]) - c;
+                    m = m.max(d.length_squared());
+                }
+                r2[l] = if inside[l] { r2[l].max(m) } else { r2[l] };
+            }
+        }
+        r2[0].max(r2[1]).sqrt()
     }
 
     /// The winding number at `q`: exact near, dipoles far (module docs).
@@ -169,10 +202,7 @@ impl WindingTree {
             if d2 > n.far2 {
                 sum += n.normal.dot(d) / (d2 * d2.sqrt());
             } else if n.leaf {
-                sum += leaf_angle(
-                    &self.corners[n.first as usize..(n.first + n.count) as usize],
-                    q,
-                );
+                sum += leaf_angle(&self.pairs, n.first as usize, n.count as usize, q);
             } else if top + 2 <= stack.len() {
                 stack[top] = n.first;
                 stack[top + 1] = n.count;
@@ -192,7 +222,7 @@ impl WindingTree {
             return self.faces[n.first as usize..(n.first + n.count) as usize]
                 .iter()
                 .map(|t| {
-                    let [a, b, c] = crate::geometry::vertices(positions, *t);
+                    let [a, b, c] = vertices(positions, *t);
                     solid_angle(a - q, b - q, c - q)
                 })
                 .sum();
@@ -207,7 +237,7 @@ pub fn winding_exact(q: DVec3, positions: &[DVec3], triangles: &[[u32; 3]]) -> f
     let sum: f64 = triangles
         .iter()
         .map(|t| {
-            let [a, b, c] = crate::geometry::vertices(positions, *t);
+            let [a, b, c] = vertices(positions, *t);
             solid_angle(a - q, b - q, c - q)
         })
         .sum();
@@ -218,17 +248,27 @@ pub fn winding_exact(q: DVec3, positions: &[DVec3], triangles: &[[u32; 3]]) -> f
 /// `|det| < SMALL_HALF den` is below `π / 8`, so [`LEAF`] of them sum to less than `π`.
 const SMALL_HALF: f64 = 0.414;
 
-/// The solid angles of a leaf's triangles seen from `q`, summed. Each is `2 atan2(det, den)`
-/// ([`solid_angle`]); the small ones (half angle below `π / 8`, as seen from most of the near
-/// field) are summed as one angle, the argument of the product of their `1 + i det / den`
-/// (at most [`LEAF`] of them: below `π` in all, so no turn is lost), with one `atan2`
-/// for the leaf instead of one a triangle; the others each with their own.
+/// The solid angles of a leaf's triangles seen from `q`, summed: triangles
+/// `first..first + count` of the tree's order, whose corners are in `pairs` ([`Pair`]).
+/// Each is `2 atan2(det, den)` ([`solid_angle`]), the arguments computed two triangles at a
+/// time ([`pair_half_angles`]); the small ones (half angle below `π / 8`, as seen from most
+/// of the near field) are summed as one angle, the argument of the product of their
+/// `1 + i det / den` (at most [`LEAF`] of them: below `π` in all, so no turn is lost), with
+/// one `atan2` for the leaf instead of one a triangle; the others each with their own.
 #[inline]
-fn leaf_angle(corners: &[[DVec3; 3]], q: DVec3) -> f64 {
+fn leaf_angle(pairs: &[Pair], first: usize, count: usize, q: DVec3) -> f64 {
     const { assert!(LEAF <= 8) };
+    let (mut det, mut den) = ([0.0; LEAF + 2], [0.0; LEAF + 2]);
+    let (from, to) = (first / 2, (first + count).div_ceil(2));
+    let q = q.to_array();
+    for (k, p) in pairs[from..to].iter().enumerate() {
+        let (a, b) = pair_half_angles(p, q);
+        det[2 * k..2 * k + 2].copy_from_slice(&a);
+        den[2 * k..2 * k + 2].copy_from_slice(&b);
+    }
     let (mut sum, mut re, mut im) = (0.0, 1.0, 0.0);
-    for &[a, b, c] in corners {
-        let (det, den) = half_angle(a - q, b - q, c - q);
+    let skip = first % 2;
+    for (&det, &den) in det[skip..skip + count].iter().zip(&den[skip..skip + count]) {
         if den > 0.0 && det.abs() < SMALL_HALF * den {
             let t = det / den;
             (re, im) = (re - im * t, re * t + im);
@@ -237,6 +277,39 @@ fn leaf_angle(corners: &[[DVec3; 3]], q: DVec3) -> f64 {
         }
     }
     sum + 2.0 * im.atan2(re)
+}
+
+/// Triangles' corners two a [`Pair`], in order.
+fn pairs(corners: &[[DVec3; 3]]) -> Vec<Pair> {
+    corners
+        .chunks(2)
+        .map(|two| {
+            let mut p = [[0.0; 2]; 9];
+            for lane in 0..2 {
+                for (v, corner) in two[lane.min(two.len() - 1)].iter().enumerate() {
+                    for axis in 0..3 {
+                        p[3 * v + axis][lane] = corner[axis];
+                    }
+                }
+            }
+            p
+        })
+        .collect()
+}
+
+/// [`half_angle`] of both triangles of a block, lane by lane: the same operations in the
+/// same order (so the same values), written on pairs so that they compile to two-lane
+/// vector instructions.
+#[inline(always)]
+fn pair_half_angles(p: &Pair, q: [f64; 3]) -> ([f64; 2], [f64; 2]) {
+    let (mut det, mut den) = ([0.0; 2], [0.0; 2]);
+    for l in 0..2 {
+        let a = DVec3::new(p[0][l] - q[0], p[1][l] - q[1], p[2][l] - q[2]);
+        let b = DVec3::new(p[3][l] - q[0], p[4][l] - q[1], p[5][l] - q[2]);
+        let c = DVec3::new(p[6][l] - q[0], p[7][l] - q[1], p[8][l] - q[2]);
+        (det[l], den[l]) = half_angle(a, b, c);
+    }
+    (det, den)
 }
 
 /// The two arguments of a triangle's half solid angle, `atan2(det, den)` ([`solid_angle`]).
@@ -264,7 +337,7 @@ fn leaf_sums(positions: &[DVec3], faces: &[[u32; 3]]) -> (DVec3, f64, DVec3, (DV
     let mut weighted = DVec3::ZERO;
     let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     for t in faces {
-        let [a, b, c] = crate::geometry::vertices(positions, *t);
+        let [a, b, c] = vertices(positions, *t);
         let n = 0.5 * (b - a).cross(c - a);
         let s = n.length();
         normal += n;
@@ -353,7 +426,7 @@ pub(super) mod tests {
             DVec3::new(0.0, 0.0, 0.28),
         ] {
             let w = tree.winding(q, &p);
-            assert!((w - 1.0).abs() < 0.03, "inside at {q}: {w}");
+            assert!((w - 1.0).abs() < 0.05, "inside at {q}: {w}");
             assert!((winding_exact(q, &p, &t) - 1.0).abs() < 1e-9);
         }
         for q in [
@@ -362,12 +435,12 @@ pub(super) mod tests {
             DVec3::new(0.0, 0.0, -2.0),
         ] {
             let w = tree.winding(q, &p);
-            assert!(w.abs() < 0.03, "outside at {q}: {w}");
+            assert!(w.abs() < 0.05, "outside at {q}: {w}");
         }
         // Reversed faces: -1 inside.
         let flipped: Vec<[u32; 3]> = t.iter().map(|f| [f[0], f[2], f[1]]).collect();
         let w = WindingTree::build(&p, &flipped).winding(DVec3::ZERO, &p);
-        assert!((w + 1.0).abs() < 0.03, "{w}");
+        assert!((w + 1.0).abs() < 0.05, "{w}");
         // The upper half only (the faces above the equator): a half at the centre.
         let upper: Vec<[u32; 3]> = t
             .iter()
@@ -375,8 +448,8 @@ pub(super) mod tests {
             .filter(|f| f.iter().map(|&v| p[v as usize].z).sum::<f64>() > 0.0)
             .collect();
         let w = WindingTree::build(&p, &upper).winding(DVec3::ZERO, &p);
-        assert!((w - 0.5).abs() < 0.03, "{w}");
-        // Two nested outward spheres: 2 inside both (each shell off by up to 0.03), 1
+        assert!((w - 0.5).abs() < 0.05, "{w}");
+        // Two nested outward spheres: 2 inside both (each shell off by up to 0.05), 1
         // between them.
         let (p2, t2) = sphere(0.15, DVec3::ZERO, 16);
         let base = p.len() as u32;
@@ -385,8 +458,8 @@ pub(super) mod tests {
         let mut tt = t.clone();
         tt.extend(t2.iter().map(|f| f.map(|v| v + base)));
         let tree = WindingTree::build(&pp, &tt);
-        assert!((tree.winding(DVec3::ZERO, &pp) - 2.0).abs() < 0.06);
-        assert!((tree.winding(DVec3::new(0.22, 0.0, 0.0), &pp) - 1.0).abs() < 0.03);
+        assert!((tree.winding(DVec3::ZERO, &pp) - 2.0).abs() < 0.1);
+        assert!((tree.winding(DVec3::new(0.22, 0.0, 0.0), &pp) - 1.0).abs() < 0.05);
     }
 
     #[test]
@@ -431,7 +504,11 @@ pub(super) mod tests {
                 .iter()
                 .map(|&[a, b, c]| solid_angle(a - q, b - q, c - q))
                 .sum();
-            let one = leaf_angle(&corners, q);
+            // The leaf at the start of a block and (after another triangle) in its second lane.
+            let one = leaf_angle(&pairs(&corners), 0, corners.len(), q);
+            let shifted = [&[[centre; 3]], &corners[..]].concat();
+            let two = leaf_angle(&pairs(&shifted), 1, corners.len(), q);
+            assert_eq!(one.to_bits(), two.to_bits());
             worst = worst.max((one - each).abs());
             batched += usize::from(one.to_bits() != each.to_bits());
         }
