@@ -219,7 +219,7 @@ fn open_shapes_stay_null() {
         let (sets, method) = sample_sets(&prepared(&m, &p), &p, "open");
         assert_eq!(method, None, "{name}");
         assert!(sets[0].occupancy.is_none(), "{name}");
-        // Well below the share a shape needs (garments are the closest: 0.93 and 0.84).
+        // Well below the share a shape needs (garments are the closest: 0.92 and 0.81).
         let share = clear_share(&m, &p);
         assert!(share < 0.95, "{name}: {share}");
     }

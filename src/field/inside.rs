@@ -24,7 +24,10 @@
 //! point does (occupancy stays all or nothing per shape, as readers and `check` expect). A
 //! point near a hole's mouth, where `w` is near a half, gets the rounded value: the null
 //! share would be tiny (the mouths are small, or the shape would not be decided) and a
-//! trainer needs a value at every point of a shape it trains occupancy on.
+//! trainer needs a value at every point of a shape it trains occupancy on. Measured
+//! (schemas/README.md): a null for `w` within 0.1 of a half would hit no sample of the
+//! tests' soups and 3 to 11 of about 27,000 samples farther than 1e-3 from the surface of
+//! each holed shape, all of which the rounding gives the clean shape's occupancy.
 
 use crate::field::occupancy::Occupancy;
 use crate::geometry::vertices;

@@ -17,26 +17,32 @@
 //! far-field approximation) could depend on the thread count, and the values must not.
 //! The leaves' triangle corners are stored in leaf order, two triangles a block with each
 //! coordinate in a pair of lanes ([`Pair`]), so a leaf's exact near field reads them in
-//! sequence and computes two triangles' terms in each arithmetic step (SSE2 on x86-64; the
-//! same IEEE operations in the same order as one triangle at a time, so the values do not
-//! depend on it), and a leaf's small solid angles are summed with one `atan2`
+//! sequence and computes two triangles' terms in each arithmetic step ([`F2`]: SSE2 on
+//! x86-64; the same IEEE operations in the same order as one triangle at a time, so the
+//! values do not depend on it), and a leaf's small solid angles are summed with one `atan2`
 //! ([`solid_angle`] explains the terms).
 //! Each node keeps its area vector `N = Σ a_t` (`a_t` half the cross product of two edges),
 //! its area-weighted centroid `c`, and the radius `r` of the ball around `c` that holds
-//! every corner of its triangles (the farthest corner; the ball around its bounding box
-//! was used before, and is up to √3 times larger for no accuracy a rounding needs). A node
+//! every corner of its triangles (the farthest corner; the ball around its bounding box,
+//! used before, is larger wherever the triangles do not fill the box's corners). A node
 //! with `|q - c| > β r` ([`BETA`]) counts as the dipole `N · (c - q) / |c - q|^3`;
 //! otherwise its children (its triangles, exactly) are visited.
 //!
-//! The error is a few hundredths: at most 0.04 at the centre of a 2300-face sphere, where
-//! every node is seen at its largest angle (0.033 there; 0.024 with the box's ball), and
-//! below 0.09 at 1000 near-surface points of a 93,696-face soup (0.068 with the box's
-//! ball). Rounding the winding number tolerates 0.5, so the unit tests bound it by 0.05 (a
-//! tenfold margin) and the agreement tests (tests/winding.rs) check what matters: soups and
-//! holed meshes give the clean mesh's occupancy. The tighter ball visits a quarter fewer
-//! nodes and exact triangles. Barill et al.'s next term (the first moment of each node)
-//! halves the error at the same `β` but costs as much as the nodes it saves when `β` is
-//! lowered to spend that margin, so it is left out.
+//! The tree is walked from the root; a visit takes an inner node's two children at once
+//! ([`Twins`], their distances and dipoles in two lanes), adds a far child's dipole without
+//! visiting it, sums a near leaf exactly and pushes a near inner child.
+//!
+//! The error is a few hundredths: 0.025 at the centre of a 2304-face sphere and 0.042 at
+//! 0.02 inside its surface (the unit tests), at most 0.088 at 1000 near-surface points of
+//! the 93,696-face soup of `scripts/bench/winding.sh` (0.068 with the box's ball). Rounding
+//! the winding number tolerates 0.5, so the unit tests bound it by 0.05 (a tenfold margin;
+//! 0.03 with the box's ball), and the agreement tests (tests/winding.rs) check what matters:
+//! soups and holed meshes give the clean mesh's occupancy. The tighter ball visits a
+//! quarter fewer nodes and exact triangles. Barill et al.'s next term (the first moment of
+//! each node) halves the error at the same `β`, but lowering `β` to spend that margin
+//! (1.5) cost as many instructions as `β = 1.75` without it at the same error, so it is
+//! left out. So is a lower `β`: at 1.75 the soup's error reached 0.092, near the 0.1 the
+//! probes that decide a shape tolerate ([`crate::field::inside`]).
 
 use crate::geometry::vertices;
 use glam::DVec3;
@@ -49,8 +55,8 @@ pub const BETA: f64 = 2.0;
 /// Triangles per leaf, at most.
 pub const LEAF: usize = 8;
 
-/// One node of the tree.
-#[derive(Clone, Copy, Debug)]
+/// One node of the tree, as its parent holds it ([`Twins`]) or as the root.
+#[derive(Clone, Copy, Debug, Default)]
 struct Node {
     /// Area-weighted centroid of its triangles.
     centre: DVec3,
@@ -58,16 +64,52 @@ struct Node {
     normal: DVec3,
     /// `(BETA r)^2`: the query is far beyond this squared distance from `centre`.
     far2: f64,
-    /// A leaf: its triangles are `faces[first..first + count]`; otherwise its children are
-    /// nodes `first` and `count`.
+    /// A leaf (`count > 0`): its triangles are `faces[first..first + count]`; otherwise
+    /// its children are `twins[first]`.
     first: u32,
     count: u32,
-    leaf: bool,
+}
+
+/// The two children of a node, lane by lane (`centre[axis][lane]`, ...), so that a visit
+/// tests both against the query at once and a far child is summed without being visited.
+#[derive(Clone, Copy, Debug, Default)]
+struct Twins {
+    centre: [[f64; 2]; 3],
+    normal: [[f64; 2]; 3],
+    far2: [f64; 2],
+    first: [u32; 2],
+    count: [u32; 2],
+}
+
+impl Twins {
+    fn of(l: &Node, r: &Node) -> Self {
+        let lanes = |a: DVec3, b: DVec3| [[a.x, b.x], [a.y, b.y], [a.z, b.z]];
+        Twins {
+            centre: lanes(l.centre, r.centre),
+            normal: lanes(l.normal, r.normal),
+            far2: [l.far2, r.far2],
+            first: [l.first, r.first],
+            count: [l.count, r.count],
+        }
+    }
+
+    fn lane(&self, l: usize) -> Node {
+        Node {
+            centre: DVec3::new(self.centre[0][l], self.centre[1][l], self.centre[2][l]),
+            normal: DVec3::new(self.normal[0][l], self.normal[1][l], self.normal[2][l]),
+            far2: self.far2[l],
+            first: self.first[l],
+            count: self.count[l],
+        }
+    }
 }
 
 /// The winding number tree of one mesh.
 pub struct WindingTree {
-    nodes: Vec<Node>,
+    /// The root (`count == 0` and no twins: no triangles).
+    root: Node,
+    /// Every inner node's children.
+    twins: Vec<Twins>,
     /// The triangles in leaf order.
     faces: Vec<[u32; 3]>,
     /// Their corners in the same order, two triangles a [`Pair`] (`faces[2 j]` and
@@ -81,9 +123,9 @@ pub struct WindingTree {
 /// repeats its triangle in the second lane, which no leaf sums.
 type Pair = [[f64; 2]; 9];
 
-/// What a node's build returns to its parent: index, area vector, area, area-weighted
-/// centroid sum, box.
-type Built = (u32, DVec3, f64, DVec3, (DVec3, DVec3));
+/// What a node's build returns to its parent: the node, its area, area-weighted centroid
+/// sum and box.
+type Built = (Node, f64, DVec3, (DVec3, DVec3));
 
 impl WindingTree {
     /// The tree of `triangles` over `positions`.
@@ -117,53 +159,56 @@ impl WindingTree {
         let corners: Vec<[DVec3; 3]> = faces.iter().map(|t| vertices(positions, *t)).collect();
         let pairs = pairs(&corners);
         let mut tree = WindingTree {
-            nodes: Vec::with_capacity(2 * faces.len() / LEAF + 1),
+            root: Node::default(),
+            twins: Vec::with_capacity(faces.len() / LEAF + 1),
             faces,
             pairs,
         };
         if !tree.faces.is_empty() {
-            tree.node(positions, &codes, 0, codes.len());
+            tree.root = tree.node(positions, &codes, 0, codes.len()).0;
         }
         tree
     }
 
     /// Builds the node over sorted triangles `start..end` (and its subtree).
     fn node(&mut self, positions: &[DVec3], codes: &[u64], start: usize, end: usize) -> Built {
-        let at = self.nodes.len() as u32;
-        self.nodes.push(Node {
-            centre: DVec3::ZERO,
-            normal: DVec3::ZERO,
-            far2: 0.0,
-            first: start as u32,
-            count: (end - start) as u32,
-            leaf: true,
-        });
-        let (normal, area, weighted, (lo, hi)) = if end - start <= LEAF {
-            leaf_sums(positions, &self.faces[start..end])
+        let (mut node, area, weighted, (lo, hi)) = if end - start <= LEAF {
+            let (normal, area, weighted, bounds) = leaf_sums(positions, &self.faces[start..end]);
+            let (first, count) = (start as u32, (end - start) as u32);
+            let node = Node {
+                normal,
+                first,
+                count,
+                ..Node::default()
+            };
+            (node, area, weighted, bounds)
         } else {
+            let at = self.twins.len();
+            self.twins.push(Twins::default());
             let mid = split(codes, start, end);
             let l = self.node(positions, codes, start, mid);
             let r = self.node(positions, codes, mid, end);
-            let n = &mut self.nodes[at as usize];
-            (n.first, n.count, n.leaf) = (l.0, r.0, false);
+            self.twins[at] = Twins::of(&l.0, &r.0);
+            let normal = l.0.normal + r.0.normal;
+            let node = Node {
+                normal,
+                first: at as u32,
+                ..Node::default()
+            };
             (
+                node,
                 l.1 + r.1,
                 l.2 + r.2,
-                l.3 + r.3,
-                (l.4.0.min(r.4.0), l.4.1.max(r.4.1)),
+                (l.3.0.min(r.3.0), l.3.1.max(r.3.1)),
             )
         };
-        let centre = if area > 0.0 {
+        node.centre = if area > 0.0 {
             (weighted / area).clamp(lo, hi)
         } else {
             0.5 * (lo + hi)
         };
-        let radius = self.farthest(start, end, centre);
-        let n = &mut self.nodes[at as usize];
-        n.centre = centre;
-        n.normal = normal;
-        n.far2 = (BETA * radius).powi(2);
-        (at, normal, area, weighted, (lo, hi))
+        node.far2 = (BETA * self.farthest(start, end, node.centre)).powi(2);
+        (node, area, weighted, (lo, hi))
     }
 
     /// The distance from `c` to the farthest corner of the sorted triangles `start..end`
@@ -188,37 +233,58 @@ impl WindingTree {
 
     /// The winding number at `q`: exact near, dipoles far (module docs).
     pub fn winding(&self, q: DVec3, positions: &[DVec3]) -> f64 {
-        if self.nodes.is_empty() {
-            return 0.0;
-        }
+        let root = &self.root;
+        let d = root.centre - q;
+        let d2 = d.length_squared();
+        let sum = if self.faces.is_empty() {
+            0.0
+        } else if d2 > root.far2 {
+            root.normal.dot(d) / (d2 * d2.sqrt())
+        } else if root.count > 0 {
+            leaf_angle(&self.pairs, root.first as usize, root.count as usize, q)
+        } else {
+            self.below(root.first, q, positions)
+        };
+        sum / (4.0 * std::f64::consts::PI)
+    }
+
+    /// The solid angles of the triangles below `twins[at]`: each child tested at once,
+    /// a far one summed as its dipole, a near leaf exactly, a near inner node's children
+    /// visited in turn (a stack of them).
+    fn below(&self, at: u32, q: DVec3, positions: &[DVec3]) -> f64 {
         let mut sum = 0.0;
         let mut stack = [0u32; 128];
+        stack[0] = at;
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let n = &self.nodes[stack[top] as usize];
-            let d = n.centre - q;
-            let d2 = d.length_squared();
-            if d2 > n.far2 {
-                sum += n.normal.dot(d) / (d2 * d2.sqrt());
-            } else if n.leaf {
-                sum += leaf_angle(&self.pairs, n.first as usize, n.count as usize, q);
-            } else if top + 2 <= stack.len() {
-                stack[top] = n.first;
-                stack[top + 1] = n.count;
-                top += 2;
-            } else {
-                // Deeper than the stack (never for codes of 63 bits and leaves of 8): the
-                // subtree exactly.
-                sum += self.exact_below(n, q, positions);
+            let t = &self.twins[stack[top] as usize];
+            let [x, y, z] = [0, 1, 2].map(|k| F2::new(t.centre[k]) - F2::splat(q[k]));
+            let d2 = x * x + y * y + z * z;
+            let n = [0, 1, 2].map(|k| F2::new(t.normal[k]));
+            let dot = n[0] * x + n[1] * y + n[2] * z;
+            let (dipole, d2) = ((dot / (d2 * d2.sqrt())).get(), d2.get());
+            for l in 0..2 {
+                if d2[l] > t.far2[l] {
+                    sum += dipole[l];
+                } else if t.count[l] > 0 {
+                    sum += leaf_angle(&self.pairs, t.first[l] as usize, t.count[l] as usize, q);
+                } else if top < stack.len() {
+                    stack[top] = t.first[l];
+                    top += 1;
+                } else {
+                    // Deeper than the stack (never for codes of 63 bits and leaves of 8):
+                    // the subtree exactly.
+                    sum += self.exact_below(&t.lane(l), q, positions);
+                }
             }
         }
-        sum / (4.0 * std::f64::consts::PI)
+        sum
     }
 
     /// The exact solid angle of every triangle below `n`.
     fn exact_below(&self, n: &Node, q: DVec3, positions: &[DVec3]) -> f64 {
-        if n.leaf {
+        if n.count > 0 {
             return self.faces[n.first as usize..(n.first + n.count) as usize]
                 .iter()
                 .map(|t| {
@@ -227,8 +293,8 @@ impl WindingTree {
                 })
                 .sum();
         }
-        let (l, r) = (&self.nodes[n.first as usize], &self.nodes[n.count as usize]);
-        self.exact_below(l, q, positions) + self.exact_below(r, q, positions)
+        let t = &self.twins[n.first as usize];
+        self.exact_below(&t.lane(0), q, positions) + self.exact_below(&t.lane(1), q, positions)
     }
 }
 
@@ -297,19 +363,26 @@ fn pairs(corners: &[[DVec3; 3]]) -> Vec<Pair> {
         .collect()
 }
 
-/// [`half_angle`] of both triangles of a block, lane by lane: the same operations in the
-/// same order (so the same values), written on pairs so that they compile to two-lane
-/// vector instructions.
+/// [`half_angle`] of both triangles of a block, lane by lane ([`F2`]): the same operations
+/// in the same order, so the same values.
 #[inline(always)]
 fn pair_half_angles(p: &Pair, q: [f64; 3]) -> ([f64; 2], [f64; 2]) {
-    let (mut det, mut den) = ([0.0; 2], [0.0; 2]);
-    for l in 0..2 {
-        let a = DVec3::new(p[0][l] - q[0], p[1][l] - q[1], p[2][l] - q[2]);
-        let b = DVec3::new(p[3][l] - q[0], p[4][l] - q[1], p[5][l] - q[2]);
-        let c = DVec3::new(p[6][l] - q[0], p[7][l] - q[1], p[8][l] - q[2]);
-        (det[l], den[l]) = half_angle(a, b, c);
-    }
-    (det, den)
+    let at = |k: usize| F2::new(p[k]) - F2::splat(q[k % 3]);
+    let (a, b, c) = (
+        [at(0), at(1), at(2)],
+        [at(3), at(4), at(5)],
+        [at(6), at(7), at(8)],
+    );
+    let dot = |u: [F2; 3], v: [F2; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    let (la, lb, lc) = (dot(a, a).sqrt(), dot(b, b).sqrt(), dot(c, c).sqrt());
+    let cross = [
+        b[1] * c[2] - c[1] * b[2],
+        b[2] * c[0] - c[2] * b[0],
+        b[0] * c[1] - c[0] * b[1],
+    ];
+    let det = dot(a, cross);
+    let den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
+    (det.get(), den.get())
 }
 
 /// The two arguments of a triangle's half solid angle, `atan2(det, den)` ([`solid_angle`]).
@@ -375,6 +448,85 @@ fn spread(x: u64) -> u64 {
     x = (x | x << 2) & 0x1249249249249249;
     x
 }
+
+/// Two `f64` lanes: one SSE2 register on x86-64, a pair elsewhere. Each operation is the
+/// IEEE operation lane by lane (no fused multiply-add), so both give the same values as
+/// scalar code. The intrinsics are `unsafe` to call only because they are
+/// `#[target_feature(enable = "sse2")]` functions; SSE2 is part of every x86-64 CPU (the
+/// target's baseline), and none of them reads or writes memory through a pointer.
+#[derive(Clone, Copy)]
+struct F2(
+    #[cfg(target_arch = "x86_64")] x86::__m128d,
+    #[cfg(not(target_arch = "x86_64"))] [f64; 2],
+);
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64 as x86;
+
+#[cfg(target_arch = "x86_64")]
+impl F2 {
+    #[inline(always)]
+    fn new(v: [f64; 2]) -> Self {
+        // SAFETY: SSE2 is baseline on x86-64 (see the type's docs).
+        F2(unsafe { x86::_mm_set_pd(v[1], v[0]) })
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        // SAFETY: as in `new`.
+        F2(unsafe { x86::_mm_set1_pd(x) })
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        // SAFETY: as in `new`.
+        F2(unsafe { x86::_mm_sqrt_pd(self.0) })
+    }
+    #[inline(always)]
+    fn get(self) -> [f64; 2] {
+        // SAFETY: as in `new`.
+        unsafe {
+            let hi = x86::_mm_unpackhi_pd(self.0, self.0);
+            [x86::_mm_cvtsd_f64(self.0), x86::_mm_cvtsd_f64(hi)]
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl F2 {
+    #[inline(always)]
+    fn new(v: [f64; 2]) -> Self {
+        F2(v)
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F2([x; 2])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F2(self.0.map(f64::sqrt))
+    }
+    #[inline(always)]
+    fn get(self) -> [f64; 2] {
+        self.0
+    }
+}
+
+/// `F2`'s arithmetic operators, lane by lane.
+macro_rules! lanes {
+    ($($op:ident $f:ident $sse:ident $sym:tt),*) => {$(
+        impl std::ops::$op for F2 {
+            type Output = F2;
+            #[inline(always)]
+            fn $f(self, o: F2) -> F2 {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as in `F2::new`.
+                return F2(unsafe { x86::$sse(self.0, o.0) });
+                #[cfg(not(target_arch = "x86_64"))]
+                return F2([self.0[0] $sym o.0[0], self.0[1] $sym o.0[1]]);
+            }
+        }
+    )*};
+}
+lanes!(Add add _mm_add_pd +, Sub sub _mm_sub_pd -, Mul mul _mm_mul_pd *, Div div _mm_div_pd /);
 
 #[cfg(test)]
 pub(super) mod tests {
