@@ -16,8 +16,8 @@
 //! from obvhs: obvhs builds in parallel with unstable sorts, so its tree (and with it the
 //! far-field approximation) could depend on the thread count, and the values must not.
 //! The leaves' triangle corners are stored in leaf order, two triangles a block with each
-//! coordinate in a pair of lanes ([`Pair`]), so a leaf's exact near field reads them in
-//! sequence and computes two triangles' terms in each arithmetic step ([`F2`]: SSE2 on
+//! coordinate in a pair of lanes (`Pair`), so a leaf's exact near field reads them in
+//! sequence and computes two triangles' terms in each arithmetic step (`F2`: SSE2 on
 //! x86-64; the same IEEE operations in the same order as one triangle at a time, so the
 //! values do not depend on it), and a leaf's small solid angles are summed with one `atan2`
 //! ([`solid_angle`] explains the terms).
@@ -29,7 +29,7 @@
 //! otherwise its children (its triangles, exactly) are visited.
 //!
 //! The tree is walked from the root; a visit takes an inner node's two children at once
-//! ([`Twins`], their distances and dipoles in two lanes), adds a far child's dipole without
+//! (`Twins`, their distances and dipoles in two lanes), adds a far child's dipole without
 //! visiting it, sums a near leaf exactly and pushes a near inner child.
 //!
 //! The error is a few hundredths: 0.025 at the centre of a 2304-face sphere and 0.042 at
