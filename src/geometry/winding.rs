@@ -212,20 +212,25 @@ impl WindingTree {
     }
 
     /// The distance from `c` to the farthest corner of the sorted triangles `start..end`
-    /// (read from the pairs, both lanes of a block at once; a lane outside the range counts
-    /// as `c` itself).
+    /// (read from the pairs, both lanes of a block at once; a lane outside the range does
+    /// not count).
     fn farthest(&self, start: usize, end: usize, c: DVec3) -> f64 {
+        let (cx, cy, cz) = (F2::splat(c.x), F2::splat(c.y), F2::splat(c.z));
         let mut r2 = [0.0f64; 2];
         for k in start / 2..end.div_ceil(2) {
             let p = &self.pairs[k];
-            let inside = [2 * k >= start, 2 * k + 1 < end];
-            for l in 0..2 {
-                let mut m = 0.0f64;
-                for v in 0..3 {
-                    let d = DVec3::new(p[3 * v][l], p[3 * v + 1][l], p[3 * v + 2][l]) - c;
-                    m = m.max(d.length_squared());
+            let mut m = [0.0f64; 2];
+            for v in 0..3 {
+                let x = F2::new(p[3 * v]) - cx;
+                let y = F2::new(p[3 * v + 1]) - cy;
+                let z = F2::new(p[3 * v + 2]) - cz;
+                let d2 = (x * x + y * y + z * z).get();
+                m = [m[0].max(d2[0]), m[1].max(d2[1])];
+            }
+            for (l, m) in m.into_iter().enumerate() {
+                if (start..end).contains(&(2 * k + l)) {
+                    r2[l] = r2[l].max(m);
                 }
-                r2[l] = if inside[l] { r2[l].max(m) } else { r2[l] };
             }
         }
         r2[0].max(r2[1]).sqrt()
@@ -259,10 +264,16 @@ impl WindingTree {
         while top > 0 {
             top -= 1;
             let t = &self.twins[stack[top] as usize];
-            let [x, y, z] = [0, 1, 2].map(|k| F2::new(t.centre[k]) - F2::splat(q[k]));
+            let x = F2::new(t.centre[0]) - F2::splat(q.x);
+            let y = F2::new(t.centre[1]) - F2::splat(q.y);
+            let z = F2::new(t.centre[2]) - F2::splat(q.z);
             let d2 = x * x + y * y + z * z;
-            let n = [0, 1, 2].map(|k| F2::new(t.normal[k]));
-            let dot = n[0] * x + n[1] * y + n[2] * z;
+            let n = (
+                F2::new(t.normal[0]),
+                F2::new(t.normal[1]),
+                F2::new(t.normal[2]),
+            );
+            let dot = n.0 * x + n.1 * y + n.2 * z;
             let (dipole, d2) = ((dot / (d2 * d2.sqrt())).get(), d2.get());
             for l in 0..2 {
                 if d2[l] > t.far2[l] {
