@@ -42,7 +42,7 @@
 //! each node) halves the error at the same `β`, but lowering `β` to spend that margin
 //! (1.5) cost as many instructions as `β = 1.75` without it at the same error, so it is
 //! left out. So is a lower `β`: at 1.75 the soup's error reached 0.092, near the 0.1 the
-//! probes that decide a shape tolerate ([`crate::field::inside`]).
+//! probes that decide a shape tolerate (`field::inside`, a part above this one).
 
 use crate::geometry::vertices;
 use glam::DVec3;
