@@ -8,6 +8,8 @@
 use crate::common;
 
 use gen_dataset::dataset::{check, lookup, read};
+use gen_dataset::geometry::{box_corner, box_triangles};
+use glam::DVec3;
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -15,36 +17,14 @@ use std::path::{Path, PathBuf};
 fn boxes(dir: &Path, n: usize) {
     fs::create_dir_all(dir).unwrap();
     for s in 0..n {
-        let (a, b, c) = (
+        let hi = DVec3::new(
             1.0 + (s % 7) as f64 * 0.1,
             1.0 + (s % 5) as f64 * 0.2,
             1.0 + (s % 3) as f64 * 0.3,
         );
-        let mut obj = String::new();
-        for v in 0..8 {
-            let p = [v & 1, (v >> 1) & 1, (v >> 2) & 1];
-            obj += &format!(
-                "v {} {} {}\n",
-                p[0] as f64 * a,
-                p[1] as f64 * b,
-                p[2] as f64 * c
-            );
-        }
-        // Six faces, two outward-wound triangles each (1-based vertex numbers).
-        for f in [
-            [1, 3, 4, 2],
-            [5, 6, 8, 7],
-            [1, 2, 6, 5],
-            [3, 7, 8, 4],
-            [1, 5, 7, 3],
-            [2, 4, 8, 6],
-        ] {
-            obj += &format!(
-                "f {} {} {}\nf {} {} {}\n",
-                f[0], f[1], f[2], f[0], f[2], f[3]
-            );
-        }
-        fs::write(dir.join(format!("box{s:04}.obj")), obj).unwrap();
+        let corners: Vec<DVec3> = (0..8).map(|v| box_corner(v, DVec3::ZERO, hi)).collect();
+        let path = dir.join(format!("box{s:04}.obj"));
+        common::write_obj(&path, &corners, &box_triangles());
     }
 }
 

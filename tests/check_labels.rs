@@ -10,6 +10,7 @@ use common::{run as bin, text};
 use gen_dataset::dataset::check_mesh::{LabelSample, picks};
 use gen_dataset::dataset::read::read_shapes;
 use gen_dataset::field::label::{INSIDE, Labels, NULL, OUTSIDE};
+use gen_dataset::geometry::{box_corner, box_triangles};
 use gen_dataset::mesh::load::load_path;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
@@ -27,26 +28,8 @@ fn room(dir: &Path) -> PathBuf {
         .collect();
     let mut t: Vec<[u32; 3]> = vec![[0, 2, 1], [0, 3, 2]];
     let (lo, hi) = (DVec3::new(-0.25, 0.0, -0.375), DVec3::new(0.375, 0.5, 0.25));
-    for v in 0..8 {
-        let pick = |b: u32, l: f64, h: f64| if v >> b & 1 == 1 { h } else { l };
-        p.push(DVec3::new(
-            pick(0, lo.x, hi.x),
-            pick(1, lo.y, hi.y),
-            pick(2, lo.z, hi.z),
-        ));
-    }
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    for q in quads {
-        t.push([4 + q[0], 4 + q[1], 4 + q[2]]);
-        t.push([4 + q[0], 4 + q[2], 4 + q[3]]);
-    }
+    p.extend((0..8).map(|v| box_corner(v, lo, hi)));
+    t.extend(box_triangles().map(|tri| tri.map(|v| 4 + v)));
     let path = dir.join("room.obj");
     common::write_obj(&path, &p, &t);
     path

@@ -122,7 +122,8 @@ fn decode_png(bytes: &[u8]) -> Result<(u32, u32, Vec<[u8; 4]>), String> {
     Ok((frame.width, frame.height, texels))
 }
 
-/// A baseline or progressive JPEG (grey, YCbCr or CMYK) as opaque RGBA8.
+/// A baseline or progressive JPEG as opaque RGBA8 (grey and YCbCr are tested; other colour
+/// spaces are converted to RGB by zune-jpeg).
 fn decode_jpeg(bytes: &[u8]) -> Result<(u32, u32, Vec<[u8; 4]>), String> {
     use zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
     let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
